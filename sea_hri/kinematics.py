@@ -1,0 +1,105 @@
+"""Task map ``x = Γ(q)`` (1), Jacobian ``J`` (2), its time derivative ``J'``, damped pseudoinverse.
+
+For a frame task the coordinates are rows of the frame origin's world position, the
+Jacobian the matching rows of Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian
+(so ``x' = J q'`` exactly), and ``J' = dJ/dt`` the matching rows of
+``getFrameJacobianTimeVariation``. For the ``joint`` task, ``x = q``, ``J = I``, ``J' = 0``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .robot import TASK_KINDS, SEARobot
+
+
+class TaskKinematics:
+    """Evaluates ``x``, ``J`` and ``J'`` of a robot's task, into preallocated arrays.
+
+    It owns a Pinocchio ``Data`` of its own, so it never disturbs other users of the model.
+
+    Attributes after :meth:`update`:
+        x: Task coordinates [m] (or [rad] for ``joint``), shape ``(m,)``.
+        J: Task Jacobian, shape ``(m, n)``.
+        dJ: Its time derivative ``J'(q, q')``, shape ``(m, n)``.
+    """
+
+    def __init__(self, robot: SEARobot) -> None:
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.rows = TASK_KINDS[robot.task.kind]
+        n, m = robot.n, robot.m
+        self.x = np.zeros(m)
+        self.J = np.zeros((m, n))
+        self.dJ = np.zeros((m, n))
+        if self.rows is None:
+            self.J[:] = np.eye(n)
+            self.frame_id = -1
+        else:
+            self.frame_id = robot.model.getFrameId(robot.task.frame)
+        self._rows = None if self.rows is None else list(self.rows)
+
+    def update(self, q: np.ndarray, dq: np.ndarray) -> None:
+        """Compute ``x(q)``, ``J(q)``, ``J'(q, q')`` for joint coordinates ``q`` [rad], ``q'`` [rad/s]."""
+        if self._rows is None:
+            self.x[:] = q
+            return
+        qp = self.robot.configuration(q)
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, qp, dq)
+        pin.updateFramePlacement(self.model, self.data, self.frame_id)
+        rows = self._rows
+        self.x[:] = self.data.oMf[self.frame_id].translation[rows]
+        self.J[:] = pin.getFrameJacobian(self.model, self.data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)[rows]
+        self.dJ[:] = pin.getFrameJacobianTimeVariation(
+            self.model, self.data, self.frame_id, pin.LOCAL_WORLD_ALIGNED
+        )[rows]
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        """Task coordinates ``x = Γ(q)`` (1) (a copy)."""
+        if self._rows is None:
+            return np.array(q, dtype=float)
+        pin.framesForwardKinematics(self.model, self.data, self.robot.configuration(q))
+        return self.data.oMf[self.frame_id].translation[self._rows].copy()
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Task Jacobian ``J(q)`` (2) (a copy)."""
+        self.update(q, np.zeros(self.robot.n))
+        return self.J.copy()
+
+
+def damped_pinv(J: np.ndarray, damping: float) -> np.ndarray:
+    """Singularity-robust pseudoinverse ``J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹`` (damped least squares).
+
+    Args:
+        J: Jacobian, shape ``(m, n)`` with ``m ≤ n``.
+        damping: ``λ`` [same unit as the singular values of J], ≥ 0; ``0`` gives the
+            Moore–Penrose inverse of a full-row-rank ``J``.
+
+    Returns:
+        ``J⁺``, shape ``(n, m)``. Uses one linear solve, no SVD (cheaper than ``np.linalg.pinv``).
+    """
+    A = J @ J.T
+    A.flat[:: A.shape[0] + 1] += damping * damping
+    return np.linalg.solve(A, J).T
+
+
+def damped_pinv_dot_times(J: np.ndarray, dJ: np.ndarray, J_pinv: np.ndarray, damping: float,
+                          u: np.ndarray) -> np.ndarray:
+    """``(J⁺)' u`` for the damped pseudoinverse, without forming ``(J⁺)'``.
+
+    With ``A = J Jᵀ + λ² I`` and ``J⁺ = Jᵀ A⁻¹``:
+    ``(J⁺)' = J'ᵀ A⁻¹ − J⁺ (J' Jᵀ + J J'ᵀ) A⁻¹``, so with ``y = A⁻¹ u``:
+    ``(J⁺)' u = J'ᵀ y − J⁺ (J' (Jᵀ y) + J (J'ᵀ y))``.
+
+    Args:
+        J, dJ: Jacobian and its time derivative, shape ``(m, n)``.
+        J_pinv: ``damped_pinv(J, damping)``, shape ``(n, m)``.
+        damping: ``λ``, as given to :func:`damped_pinv`.
+        u: Task-space vector, shape ``(m,)``.
+    """
+    A = J @ J.T
+    A.flat[:: A.shape[0] + 1] += damping * damping
+    y = np.linalg.solve(A, u)
+    return dJ.T @ y - J_pinv @ (dJ @ (J.T @ y) + J @ (dJ.T @ y))
