@@ -53,17 +53,17 @@
     <origin xyz="0.42 0 0" rpy="0 0 0"/>
   </joint>
   <!-- SEA parameters of section V-A: K = 50 N m/rad, B = 0.2 kg m^2, D_theta = 1 N m s/rad.
-       link_damping (D_q) is not given by the paper: 1 N m s/rad chosen, see README.md. -->
+       link_damping (D_q) is not given by the paper: 2.5 N m s/rad, the smallest round value for which the paper gains meet (62) at w = 0 (needs D_q > 2.03); see README.md. -->
   <transmission name="joint1_sea">
     <type>transmission_interface/SimpleTransmission</type>
     <joint name="joint1"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
     <actuator name="motor1"><mechanicalReduction>1</mechanicalReduction></actuator>
-    <sea stiffness="50" rotor_inertia="0.2" rotor_damping="1.0" link_damping="1.0" torque_limit="500"/>
+    <sea stiffness="50" rotor_inertia="0.2" rotor_damping="1.0" link_damping="2.5" torque_limit="500"/>
   </transmission>
   <transmission name="joint2_sea">
     <type>transmission_interface/SimpleTransmission</type>
     <joint name="joint2"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
     <actuator name="motor2"><mechanicalReduction>1</mechanicalReduction></actuator>
-    <sea stiffness="50" rotor_inertia="0.2" rotor_damping="1.0" link_damping="1.0" torque_limit="500"/>
+    <sea stiffness="50" rotor_inertia="0.2" rotor_damping="1.0" link_damping="2.5" torque_limit="500"/>
   </transmission>
 </robot>
