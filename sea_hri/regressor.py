@@ -245,3 +245,58 @@ class FilteredRegressor:
         W *= self.lam
         W += self._y[1]
         return W, self._y_tau
+
+
+class BaseParameters:
+    """Base (identifiable) parameters: the columns of ``Y_q`` that are linearly independent.
+
+    Many of the ``p`` parameters never act on the dynamics (the inertia of a body about its own
+    joint axis in a plane, the mass of the first link of an arm...) or act only in fixed
+    combinations. With random samples of the Slotine–Li regressor stacked into ``Ȳ`` and a
+    rank-revealing QR with column pivoting ``Ȳ P = Q [R₁ R₂]``, the ``r`` pivot columns are the
+    base columns and ``ψ_b = ψ[base] + β ψ[rest]`` with ``β = R₁⁻¹ R₂``, so that
+    ``Y_q ψ = Y_q[:, base] ψ_b`` for every state. Adapting ``ψ_b`` (``r`` values) instead of
+    ``ψ`` costs less and leaves no direction that the data cannot excite.
+
+    Args:
+        regressors: The robot's :class:`Regressors`.
+        samples: Number of random states stacked.
+        seed: Seed of the random states.
+        tol: Relative rank tolerance on ``|diag R|``.
+
+    Attributes:
+        base: Indices of the base columns, shape ``(r,)``.
+        rest: Indices of the other columns, shape ``(p − r,)``.
+        beta: ``β``, shape ``(r, p − r)``.
+    """
+
+    def __init__(self, regressors: Regressors, samples: int = 60, seed: int = 0, tol: float = 1e-8) -> None:
+        from scipy.linalg import qr
+
+        robot = regressors.robot
+        rng = np.random.default_rng(seed)
+        rows = []
+        for _ in range(samples):
+            q = robot.random_coordinates(rng)
+            dq, v, a = rng.normal(size=(3, robot.n))
+            rows.append(regressors.slotine_li(q, dq, v, a).copy())
+        stacked = np.vstack(rows)
+        _, R, perm = qr(stacked, mode="economic", pivoting=True)
+        diag = np.abs(np.diag(R))
+        r = int(np.sum(diag > tol * diag[0]))
+        self.base = np.sort(perm[:r])
+        order = np.argsort(perm[:r])  # R's first r columns in sorted base order
+        self.rest = np.sort(perm[r:])
+        R1 = R[:r, :r][:, order]
+        R2 = R[:r, r:][:, np.argsort(perm[r:])]
+        self.beta = np.linalg.solve(R1, R2)
+        self.p = regressors.p
+        self.r = r
+
+    def reduce(self, psi: np.ndarray) -> np.ndarray:
+        """Base parameters ``ψ_b = ψ[base] + β ψ[rest]`` of a full parameter vector."""
+        return psi[self.base] + self.beta @ psi[self.rest]
+
+    def columns(self, Y: np.ndarray) -> np.ndarray:
+        """The base columns ``Y[:, base]`` of a regressor (a new array)."""
+        return Y[:, self.base]

@@ -129,3 +129,36 @@ def test_filtered_regressor_bad_config(two_link):
         FilteredRegressor(Regressors(two_link), lam=0.0, dt=1e-3)
     with pytest.raises(ConfigError, match="dt"):
         FilteredRegressor(Regressors(two_link), lam=5.0, dt=-1.0)
+
+
+def test_base_parameters(any_robot, rng):
+    """Y_q[:, base] ψ_b = Y_q ψ at states not used to find the base, and the base is minimal."""
+    from sea_hri.regressor import BaseParameters
+
+    reg = Regressors(any_robot)
+    basis = BaseParameters(reg, seed=1)
+    psi = true_parameters(any_robot)
+    psi_b = basis.reduce(psi)
+    assert basis.r < reg.p
+    stacked = []
+    for _ in range(5):
+        q = any_robot.random_coordinates(rng)
+        dq, v, a = rng.normal(size=(3, any_robot.n))
+        Y = reg.slotine_li(q, dq, v, a)
+        np.testing.assert_allclose(basis.columns(Y) @ psi_b, Y @ psi, atol=TOL, rtol=0)
+        stacked.append(basis.columns(Y))
+    # the base columns are independent: full column rank over a handful of states
+    assert np.linalg.matrix_rank(np.vstack(stacked * 1 + [basis.columns(reg.slotine_li(
+        any_robot.random_coordinates(rng), *rng.normal(size=(3, any_robot.n)))) for _ in range(20)])) == basis.r
+
+
+def test_two_link_base_parameter_count(two_link):
+    """A planar 2R arm under gravity has 6 inertial base parameters, plus 2 frictions.
+
+    They are ZZ₁ + m₂l₁², ZZ₂, the first moments of link 2 along and across it, and those of
+    link 1 (with m₂l₁ folded in). The paper's ψ_q ∈ R⁵ assumes the centres of mass on the link
+    axes (no cross moments) and keeps m₂l₁l_c2 and m₂l_c2 apart although they are proportional.
+    """
+    from sea_hri.regressor import BaseParameters
+
+    assert BaseParameters(Regressors(two_link)).r == 6 + 2
