@@ -107,6 +107,7 @@ class Regressors:
         self._YpYn = np.zeros((2, n, self.p))  # Y_p and Y_n stacked, so one filter step serves both
         self._Yp, self._Yn = self._YpYn[0], self._YpYn[1]
         self._diag = np.arange(n)
+        self._continuous = robot.has_continuous_joints
         self._f0 = self.p_inertial  # first friction column
         self._a0 = self.p_inertial + n  # first armature column
         nb = robot.model.njoints - 1
@@ -121,6 +122,9 @@ class Regressors:
         self._Yn_bodies = self._Yn[:, : self.p_inertial].reshape(n, nb, 10)  # a view
         assert np.shares_memory(self._Yn_bodies, self._Yn)
 
+    def _configuration(self, q: np.ndarray) -> np.ndarray:
+        return self.robot.configuration(q) if self._continuous else q
+
     def _torque_regressor(self, qp: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         return pin.computeJointTorqueRegressor(self.model, self.data, qp, v, a)
 
@@ -131,7 +135,7 @@ class Regressors:
             q: Joint coordinates [rad]. dq: ``q'`` [rad/s]. v: e.g. ``q'_r`` [rad/s].
             a: e.g. ``q''_r`` [rad/s²].
         """
-        qp = self.robot.configuration(q)
+        qp = self._configuration(q)
         Y = self._Y
         pi = self.p_inertial
         Y[:, :pi] = self._torque_regressor(qp, self._zero, a)
@@ -149,13 +153,13 @@ class Regressors:
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """``Y_g(q)`` with ``Y_g ψ = g(q)`` (friction and armature columns zero)."""
         G = self._G
-        G[:, : self.p_inertial] = self._torque_regressor(self.robot.configuration(q), self._zero, self._zero)
+        G[:, : self.p_inertial] = self._torque_regressor(self._configuration(q), self._zero, self._zero)
         return G
 
     def momentum_and_rest(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(Y_p, Y_n)``: ``Y_p ψ = M(q) q'`` and ``Y_n ψ = −C(q,q')ᵀ q' + D_q q' + g(q)``."""
         model, data = self.model, self.data
-        qp = self.robot.configuration(q)
+        qp = self._configuration(q)
         pi = self.p_inertial
         Yp, Yn = self._Yp, self._Yn
         g = self._torque_regressor(qp, self._zero, self._zero)
@@ -169,7 +173,8 @@ class Regressors:
         for j in range(1, model.njoints):
             dv_dq[j - 1], jac[j - 1] = pin.getJointVelocityDerivatives(model, data, j, pin.LOCAL)
         np.matmul(jac, dq, out=self._vel)  # body spatial velocities (linear, angular), LOCAL
-        np.multiply(self._vel[:, _H_SRC], _H_SIGN, out=self._h_values)
+        np.take(self._vel, _H_SRC, axis=1, out=self._h_values)
+        self._h_values *= _H_SIGN
         self._H_flat[:, _H_FLAT] = self._h_values  # I_b v_b = H_b π_b
         np.matmul(self._dv_dqT, self._H, out=self._blocks)  # (∂v_b/∂q)ᵀ H_b, (bodies, n, 10)
         Yn[:, :pi] = g
