@@ -1,0 +1,7 @@
+"""``python -m sea_hri``: the ``sea-hri`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,410 @@
+"""The adaptive human-robot interaction controller: Measurement in, motor torque out.
+
+One control step (:meth:`HRIController.step`), for ``n`` joints and ``m`` task coordinates:
+
+1. task kinematics ``x, J, J'`` at the measured ``q, q'``;
+2. intent and weight (9)-(10) from ``f_e`` (intent ``"force"``) or ``τ_o = K(θ − q)``
+   (intent ``"tau_o"``, (65)); then time shaping ``w_s, w_s'`` and the re-planned reference
+   ``x_ref = x_d + o`` (:mod:`sea_hri.control.engagement`);
+3. robot level (11)-(15): ``q'_r, q''_r, s_q, θ_d`` (:mod:`sea_hri.control.robot_level`);
+4. observer (49): ``θ^_d, θ^_d'``, and a well-posed ``θ^_d''`` (:mod:`sea_hri.control.observer`);
+5. motor level (51)-(53): ``τ`` (:mod:`sea_hri.control.motor_level`), saturated at the
+   torque limit ``τ_max`` of the robot's SEAs;
+6. adaptation (16), (54) (skipped while saturated), observer integration (49)-(50) with the
+   applied torque.
+
+The controller owns all its state, never imports the simulator, and is reset from a
+measurement. It knows the robot's kinematics, nominal inertial parameters (the URDF), and
+the SEA's ``K`` and ``B``; ``D_q`` and ``D_θ`` are not used (only a lower bound of ``D_q``
+given in the config, for the gain conditions).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ConfigError, GainConditionError, MeasurementError
+from ..kinematics import TaskKinematics
+from ..measurement import Measurement
+from ..regressor import Regressors, true_parameters
+from ..robot import SEARobot
+from ..trajectory import Trajectory
+from .engagement import EngagementConfig, ReferenceOffset, WeightShaper
+from .gains import GainReport, Gains, check_gains
+from .motor_level import MotorLevel
+from .observer import DERIVATIVE_MODES, DesiredInputObserver, FilteredDerivative
+from .robot_level import RobotLevel
+from .weight import WeightFactor
+
+INTENTS = ("force", "tau_o")
+W_FILTERS = ("second_order", "none")
+
+
+def _positive(name: str, value: object, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+        raise ConfigError(f"controller {name} = {value!r} must be a number")
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise ConfigError(f"controller {name} = {value!r} must be finite and {'>= 0' if allow_zero else '> 0'}")
+    return v
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Configuration of :class:`HRIController` (SI units). Defaults: the paper's V-A setup.
+
+    Attributes:
+        gains: :class:`Gains` (default: paper V-A gains).
+        control_dt_s: Control period [s] (1 kHz in the paper's simulation).
+        intent: ``"force"`` (``f_e`` from a force sensor) or ``"tau_o"`` (``τ_o = K(θ−q)``).
+        safe_reengagement: Re-planned reference and slow weight rise (see
+            :mod:`~sea_hri.control.engagement`); False runs the printed law's reference.
+        engagement: :class:`EngagementConfig`.
+        w_filter: ``"second_order"`` (shaped ``w``, exact ``w'``) or ``"none"`` (printed law:
+            ``w`` raw, ``w'`` a backward difference).
+        theta_d_ddot: ``"filtered"`` | ``"none"`` | ``"backward_difference"`` (printed, diverges).
+        theta_d_ddot_bandwidth_rad_s: ``N`` of the filtered derivative [rad/s].
+        pinv_damping: ``λ`` of the damped pseudoinverse [task unit].
+        null_space_gain_per_s: ``k_n`` of the posture term [1/s] (redundant arms only).
+        q_rest: Posture of the null-space term [rad] (default: ``q`` at reset).
+        regressor_filter_rad_s: ``λ`` of the filtered regressor (7) [rad/s].
+        composite_adaptation: Use the prediction-error term of (16).
+        robust_adaptation: Scale the tracking term of (16) by ``w`` (see robot_level).
+        leakage_per_s: ``σ`` of the leakage of ``ψ^_q`` towards ``ψ^_q(0)`` [1/s].
+        saturate: Clip ``τ`` at the robot's ``tau_max`` and freeze adaptation meanwhile.
+        D_q_lower_bound: Lower bound of the link friction [N·m·s/rad] (scalar or (n,)), used
+            by the gain conditions; the controller does not read the robot's ``D_q``.
+            Default 2.5, the shipped two_link value: set it for another robot.
+        allow_unstable_gains: Build even if (34)/(62) fail.
+        validate_measurements: Check shapes and finiteness of every measurement.
+    """
+
+    gains: Gains = field(default_factory=Gains)
+    control_dt_s: float = 1e-3
+    intent: str = "force"
+    safe_reengagement: bool = True
+    engagement: EngagementConfig = field(default_factory=EngagementConfig)
+    w_filter: str = "second_order"
+    theta_d_ddot: str = "filtered"
+    theta_d_ddot_bandwidth_rad_s: float = 5.0
+    pinv_damping: float = 1e-3
+    null_space_gain_per_s: float = 1.0
+    q_rest: tuple[float, ...] | None = None
+    regressor_filter_rad_s: float = 10.0
+    composite_adaptation: bool = True
+    robust_adaptation: bool = True
+    leakage_per_s: float = 0.0
+    saturate: bool = True
+    D_q_lower_bound: float | tuple[float, ...] = 2.5
+    allow_unstable_gains: bool = False
+    validate_measurements: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.gains, Gains):
+            raise ConfigError(f"controller gains must be a Gains, got {type(self.gains).__name__}")
+        if not isinstance(self.engagement, EngagementConfig):
+            raise ConfigError("controller engagement must be an EngagementConfig")
+        _positive("control_dt_s", self.control_dt_s)
+        if self.intent not in INTENTS:
+            raise ConfigError(f"controller intent = {self.intent!r}; known: {INTENTS}")
+        if self.w_filter not in W_FILTERS:
+            raise ConfigError(f"controller w_filter = {self.w_filter!r}; known: {W_FILTERS}")
+        if self.theta_d_ddot not in DERIVATIVE_MODES:
+            raise ConfigError(f"controller theta_d_ddot = {self.theta_d_ddot!r}; known: {DERIVATIVE_MODES}")
+        _positive("theta_d_ddot_bandwidth_rad_s", self.theta_d_ddot_bandwidth_rad_s)
+        _positive("pinv_damping", self.pinv_damping, allow_zero=True)
+        _positive("null_space_gain_per_s", self.null_space_gain_per_s, allow_zero=True)
+        _positive("regressor_filter_rad_s", self.regressor_filter_rad_s)
+        _positive("leakage_per_s", self.leakage_per_s, allow_zero=True)
+        for name in ("safe_reengagement", "composite_adaptation", "robust_adaptation", "saturate",
+                     "allow_unstable_gains", "validate_measurements"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"controller {name} = {getattr(self, name)!r} must be True or False")
+        d = np.asarray(self.D_q_lower_bound, dtype=float).reshape(-1)
+        if d.size == 0 or not np.all(np.isfinite(d)) or np.any(d < 0):
+            raise ConfigError(f"controller D_q_lower_bound = {self.D_q_lower_bound!r} must be >= 0")
+        if self.q_rest is not None:
+            qr = np.asarray(self.q_rest, dtype=float).reshape(-1)
+            if not np.all(np.isfinite(qr)):
+                raise ConfigError(f"controller q_rest = {self.q_rest!r} is not finite")
+            object.__setattr__(self, "q_rest", tuple(float(x) for x in qr))
+
+
+class HRIController:
+    """Adaptive HRI controller for SEA-driven robots (paper (9)-(16), (49)-(54), plus fixes).
+
+    Args:
+        robot: The robot (kinematics, nominal inertial parameters, SEA ``K``, ``B``, ``τ_max``).
+        trajectory: Desired task trajectory ``x_d(t)`` (dimension ``robot.m``).
+        config: :class:`ControllerConfig`.
+        psi_q0: Initial ``ψ^_q`` (p,) (default: the URDF's inertial parameters, zero friction).
+        psi_theta0: Initial ``ψ^_θ`` (n,) (default 0).
+
+    Raises:
+        GainConditionError: (34) or (62) fail for ``config.D_q_lower_bound`` and not
+            ``allow_unstable_gains``.
+        ConfigError: sizes that do not match the robot.
+    """
+
+    def __init__(self, robot: SEARobot, trajectory: Trajectory, config: ControllerConfig | None = None,
+                 psi_q0: np.ndarray | Sequence[float] | None = None,
+                 psi_theta0: np.ndarray | Sequence[float] | None = None) -> None:
+        config = ControllerConfig() if config is None else config
+        self.robot = robot
+        self.trajectory = trajectory
+        self.config = config
+        n, m = robot.n, robot.m
+        self.n, self.m = n, m
+        if getattr(trajectory, "m", None) != m:
+            raise ConfigError(f"trajectory has m = {getattr(trajectory, 'm', None)!r}, the robot's task has m = {m}")
+        g = config.gains
+        sea = robot.sea
+        self.K = np.array(sea.K, dtype=float)
+        self.B = np.array(sea.B, dtype=float)
+        self.tau_max = np.array(sea.tau_max, dtype=float)
+        self.gain_report: GainReport = check_gains(g, self.K, config.D_q_lower_bound)
+        if not self.gain_report.ok and not config.allow_unstable_gains:
+            raise GainConditionError(
+                "gains violate the stability conditions for D_q >= "
+                f"{config.D_q_lower_bound} N·m·s/rad (set allow_unstable_gains=True to run anyway):\n"
+                + "\n".join(str(c) for c in self.gain_report.failed)
+            )
+        dt = config.control_dt_s
+        self.dt = dt
+        self.kin = TaskKinematics(robot)
+        self.regressors = Regressors(robot)
+        p = self.regressors.p
+        self.p = p
+        self.psi_q0 = self._vector("psi_q0", psi_q0, p, self._nominal_parameters())
+        self.psi_theta0 = self._vector("psi_theta0", psi_theta0, n, np.zeros(n))
+        self.robot_level = RobotLevel(
+            self.regressors, self.K, g.alpha_q, g.vector("K_q", n), g.vector("L_q", p), dt,
+            config.pinv_damping, config.null_space_gain_per_s, config.regressor_filter_rad_s,
+            composite=config.composite_adaptation, leakage=config.leakage_per_s,
+        )
+        self.observer = DesiredInputObserver(self.B, g.beta, g.vector("K_e", n), g.vector("L_o", n), dt)
+        self.ddtheta = FilteredDerivative(n, config.theta_d_ddot, config.theta_d_ddot_bandwidth_rad_s, dt)
+        self.motor = MotorLevel(self.B, g.alpha_theta, g.vector("K_theta", n), g.vector("L_theta", n), dt)
+        self.weight = WeightFactor(g.R, g.kappa)
+        ec = config.engagement
+        omega_up = ec.omega_up_rad_s if config.safe_reengagement else ec.omega_down_rad_s
+        self.shaper = WeightShaper(ec.omega_down_rad_s, omega_up, dt)
+        omega_ref_down = ec.omega_reference_down_rad_s if config.safe_reengagement else ec.omega_down_rad_s
+        self.shaper_ref = WeightShaper(omega_ref_down, omega_up, dt)
+        self.offset = ReferenceOffset(m, ec, dt)
+        self.q_rest = None if config.q_rest is None else self._vector("q_rest", config.q_rest, n, None)
+        # state / signals
+        self.t = 0.0
+        self.w_raw = 1.0
+        self.w = 1.0
+        self.dw = 0.0
+        self.w_r = 1.0
+        self.dw_r = 0.0
+        self._w_prev = 1.0
+        self.saturated = False
+        self.tau = np.zeros(n)
+        self.tau_o = np.zeros(n)
+        self.tau_e = np.zeros(n)
+        self.tau_meas = np.zeros(n)
+        self.x_d = np.zeros(m)
+        self.dx_d = np.zeros(m)
+        self.x_ref = np.zeros(m)
+        self.dx_ref = np.zeros(m)
+        self.ddx_ref = np.zeros(m)
+        self.e = np.zeros(m)
+        self.de = np.zeros(m)
+        self.dx = np.zeros(m)
+        self.theta_d = np.zeros(n)
+        self._zero_m = np.zeros(m)
+        self._zero_n = np.zeros(n)
+        self.theta_hat_used = np.zeros(n)
+        #: True parameters, for logging only ("psi_q_error_norm"); never used by the law.
+        self.psi_q_true: np.ndarray | None = None
+        self._reset_done = False
+
+    # -- helpers -----------------------------------------------------------------------------
+    def _nominal_parameters(self) -> np.ndarray:
+        psi = true_parameters(self.robot).copy()
+        rl = self.regressors.p_inertial
+        psi[rl:rl + self.n] = 0.0  # friction unknown to the controller
+        return psi
+
+    @staticmethod
+    def _vector(name: str, value: object, size: int, default: np.ndarray | None) -> np.ndarray:
+        if value is None:
+            assert default is not None
+            return np.array(default, dtype=float)
+        arr = np.asarray(value, dtype=float).reshape(-1)
+        if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+            raise ConfigError(f"{name} must be {size} finite values, got shape {arr.shape}")
+        return arr
+
+    def _intent(self, meas: Measurement) -> float:
+        """Raw weight (10) from the intent measure; fills ``tau_o`` and ``tau_e``."""
+        if meas.tau_o is not None:
+            self.tau_o[:] = meas.tau_o
+        else:
+            np.subtract(meas.theta, meas.q, out=self.tau_o)
+            self.tau_o *= self.K
+        if self.config.intent == "force":
+            f = meas.f_e
+            if f is None:
+                raise MeasurementError("intent 'force' needs the measurement field 'f_e' (task force sensor)")
+            if self.robot.task.kind == "joint":
+                self.tau_e[:] = f
+            else:
+                np.dot(f, self.kin.J, out=self.tau_e)  # Jᵀ f_e
+            return self.weight(f)
+        self.tau_e[:] = 0.0  # not measured
+        return self.weight(self.tau_o)
+
+    # -- Controller protocol -----------------------------------------------------------------
+    def reset(self, measurement: Measurement) -> None:
+        """Reset every state from a measurement (estimates back to ``psi_q0``, ``psi_theta0``)."""
+        meas = measurement.validate(self.n, self.m if self.config.intent == "force" else None)
+        q, dq = meas.q, meas.dq
+        self.t = float(meas.t)
+        self.kin.update(q, dq)
+        w_raw = self._intent(meas)
+        self.w_raw = w_raw
+        self.shaper.reset(w_raw)
+        self.shaper_ref.reset(w_raw)
+        self._w_prev = w_raw
+        x_d, dx_d, _ = self.trajectory.evaluate(self.t)
+        np.dot(self.kin.J, dq, out=self.dx)
+        if self.config.safe_reengagement:
+            self.offset.reset(self.t, self.kin.x - x_d, self.dx - dx_d, human_present=w_raw < 1.0)
+        else:
+            self.offset.reset(self.t, self._zero_m, self._zero_m, human_present=False)
+        np.add(self.tau_e, self.tau_o, out=self.tau_meas)
+        self.robot_level.reset(q, dq, self.tau_meas, self.psi_q0, self.q_rest)
+        self.motor.reset(self.psi_theta0)
+        # θ^_d(0) = θ_d(0) from (15)
+        theta_d = self._theta_d(meas, w_raw, 0.0)
+        self.observer.reset(theta_d, meas.dtheta)
+        self.ddtheta.reset(self.observer.dtheta_hat)
+        self._reset_done = True
+
+    def _theta_d(self, meas: Measurement, w: float, dw: float) -> np.ndarray:
+        x_d, dx_d, ddx_d = self.trajectory.evaluate(meas.t)
+        o, do, ddo = self.offset.o, self.offset.do, self.offset.ddo
+        np.add(x_d, o, out=self.x_ref)
+        np.add(dx_d, do, out=self.dx_ref)
+        np.add(ddx_d, ddo, out=self.ddx_ref)
+        kin = self.kin
+        self.robot_level.reference(meas.q, meas.dq, kin.x, kin.J, kin.dJ, self.x_ref, self.dx_ref,
+                                   self.ddx_ref, w, dw)
+        return self.robot_level.desired_input(meas.q, meas.dq, w)
+
+    def step(self, measurement: Measurement) -> np.ndarray:
+        """One control step: the motor torque ``τ`` [N·m] (n,) to hold until the next sample."""
+        if not self._reset_done:
+            raise MeasurementError("HRIController.step() before reset(): call reset(measurement) first")
+        meas = measurement
+        if self.config.validate_measurements:
+            meas.validate(self.n, self.m if self.config.intent == "force" else None)
+        cfg = self.config
+        q, dq, theta, dtheta = meas.q, meas.dq, meas.theta, meas.dtheta
+        t = float(meas.t)
+        self.t = t
+        kin = self.kin
+        kin.update(q, dq)
+        np.dot(kin.J, dq, out=self.dx)
+        # intent and weight
+        w_raw = self._intent(meas)
+        self.w_raw = w_raw
+        if cfg.w_filter == "second_order":
+            w, dw = self.shaper.update(w_raw)
+            w_r, dw_r = self.shaper_ref.update(w_raw)
+        else:
+            w, dw = w_raw, (w_raw - self._w_prev) / self.dt
+            w_r, dw_r = w, dw
+        self._w_prev = w_raw
+        self.w, self.dw = w, dw
+        self.w_r, self.dw_r = w_r, dw_r
+        # reference
+        x_d, dx_d, ddx_d = self.trajectory.evaluate(t)
+        self.x_d[:] = x_d
+        self.dx_d[:] = dx_d
+        if cfg.safe_reengagement:
+            np.subtract(kin.x, x_d, out=self.e)
+            np.subtract(self.dx, dx_d, out=self.de)
+            o, do, ddo = self.offset.update(t, self.e, self.de, w_raw < 1.0, min(w, w_r))
+            np.add(x_d, o, out=self.x_ref)
+            np.add(dx_d, do, out=self.dx_ref)
+            np.add(ddx_d, ddo, out=self.ddx_ref)
+        else:
+            self.x_ref[:] = x_d
+            self.dx_ref[:] = dx_d
+            self.ddx_ref[:] = ddx_d
+        # robot level (11)-(15)
+        rl = self.robot_level
+        rl.reference(q, dq, kin.x, kin.J, kin.dJ, self.x_ref, self.dx_ref, self.ddx_ref, w_r, dw_r)
+        theta_d = rl.desired_input(q, dq, w)
+        # observer (49) and θ^_d''
+        obs = self.observer
+        theta_hat, dtheta_hat, _ = obs.output(theta_d)
+        ddtheta_hat = self.ddtheta.update(dtheta_hat)
+        # motor level (53)
+        tau = self.motor.torque(theta, dtheta, self.tau_o, theta_hat, dtheta_hat, ddtheta_hat)
+        self.saturated = False
+        if cfg.saturate:
+            if np.any(np.abs(tau) > self.tau_max):
+                np.clip(tau, -self.tau_max, self.tau_max, out=tau)
+                self.saturated = True
+        self.tau[:] = tau
+        # adaptation (16), (54); observer integration (49)-(50)
+        np.add(self.tau_e, self.tau_o, out=self.tau_meas)
+        c_s = w if cfg.robust_adaptation else 1.0
+        c_p = 1.0 if cfg.intent == "force" else w
+        rl.adapt(q, dq, self.tau_meas, c_s, c_p, enabled=not self.saturated)
+        if not self.saturated:
+            self.motor.adapt()
+        self.theta_hat_used[:] = theta_hat
+        obs.advance(self.tau, self.tau_o, dtheta)
+        return self.tau
+
+    @property
+    def psi_q(self) -> np.ndarray:
+        """Current ``ψ^_q`` (a copy)."""
+        return self.robot_level.psi.copy()
+
+    @property
+    def signals(self) -> Mapping[str, np.ndarray | float]:
+        """Signals of the last step (copies), SI: see the keys."""
+        rl, obs = self.robot_level, self.observer
+        out = {
+            "t": self.t,
+            "w": self.w,
+            "w_dot": self.dw,
+            "w_raw": self.w_raw,
+            "w_ref": self.w_r,
+            "w_ref_dot": self.dw_r,
+            "x": self.kin.x.copy(),
+            "x_d": self.x_d.copy(),
+            "x_ref": self.x_ref.copy(),
+            "dx_ref": self.dx_ref.copy(),
+            "offset_mode": {"capture": 0.0, "return": 1.0, "engaged": 2.0}[self.offset.mode],
+            "dq_r": rl.dq_r.copy(),
+            "ddq_r": rl.ddq_r.copy(),
+            "s_q": rl.s_q.copy(),
+            "theta_d": rl.theta_d.copy(),
+            "theta_d_hat": self.theta_hat_used.copy(),
+            "e_o": obs.e_o.copy(),
+            "s_theta": self.motor.s_theta.copy(),
+            "e_p": rl.e_p.copy(),
+            "psi_q": rl.psi.copy(),
+            "psi_theta": self.motor.psi_theta.copy(),
+            "psi_o": obs.psi_o.copy(),
+            "eta": obs.eta.copy(),
+            "tau": self.tau.copy(),
+            "tau_e": self.tau_e.copy(),
+            "saturated": float(self.saturated),
+        }
+        if self.psi_q_true is not None:
+            out["psi_q_error_norm"] = float(np.linalg.norm(rl.psi - self.psi_q_true))
+        return out

@@ -1,0 +1,242 @@
+"""Time shaping of the weight factor and safe re-engagement (beyond the paper).
+
+Two problems of the printed law (``/work/shared/design/equations.md``, last section):
+
+* **``w'`` blows up.** ``q''_r`` needs ``w'``; on the paper's 4 ms force ramp ``w`` crosses
+  its band in 0.3 ms (``w' ~ 10⁴ /s``). :class:`WeightShaper` passes the weight (10) through
+  a critically damped second-order filter
+  ``w_s'' = ω² (w − w_s) − 2ω w_s'``, integrated *exactly* over each control period (input
+  held), so its state gives ``w_s`` and an exact, bounded ``w_s'`` (``|w_s'| ≤ ω/e`` for a
+  unit step from rest). ``ω`` is ``omega_down`` when the weight falls (yielding: ``w_s``
+  below 0.01 at ``6.64/ω`` after the step, 41 ms for the default 160 rad/s) and
+  ``omega_up`` when it rises (re-engaging). The output is clamped to [0, 1] (a clamp only
+  acts after an overshoot, which a critically damped filter from rest does not have).
+* **Re-engagement is a step.** When the human lets go far from the path, ``w`` returning to
+  1 makes the reference ``q'_r`` jump by ``α_q J⁺ Δx`` (0.3–0.8 m off the path) and the
+  motor torque peaks at kN·m. :class:`ReferenceOffset` re-plans the reference:
+  ``x_ref = x_d + o`` with an offset ``o(t)`` that
+
+  - **captures** the arm while the human is present (raw ``w < 1``) or the robot is not yet
+    fully re-engaged (``w_s < return_start_w``): ``o`` tracks ``e = x − x_d`` through the
+    third-order filter ``o''' = ω_c³ (e − o) + 3 ω_c² (e' − o') − 3 ω_c o''`` (triple pole
+    at ``−ω_c``; ``e' = J q' − x_d'`` measured, fed forward, so a constant-velocity ``e`` is
+    tracked without lag and a constant acceleration with a lag ``3 e''/ω_c²``), so no error accumulates and, as ``w_s``
+    rises, the robot first only damps the arm's motion. ``o''`` is a state of the filter:
+    it is continuous when the capture starts, so ``q''_r`` and ``θ_d`` do not step;
+  - then **returns** to 0 along a quintic (minimum-jerk if it starts at rest) from the
+    current ``(o, o', o'')`` to ``(0, 0, 0)`` in ``T = max(T_min, 1.875 d / v_max,
+    √(5.77 d / a_max))``, ``d = ‖o‖``: the speed of the return relative to the path is
+    about ``v_max`` and its acceleration about ``a_max``;
+  - is **0** once the return is over (plain tracking of ``x_d``).
+
+  ``o, o', o''`` are known exactly, so ``x_ref' = x_d' + o'`` and ``x_ref'' = x_d'' + o''``
+  enter ``q''_r`` exactly. A new push during the return switches back to capture with a
+  continuous state.
+
+Why stability is kept: the analysis (20)-(62) of the paper holds for any bounded reference
+``x_ref`` with bounded ``x_ref', x_ref''`` and any ``w(t) ∈ [0, 1]`` with ``q''_r`` the exact
+time derivative of ``q'_r`` (``w`` enters ``P`` only through ``w K_q ≥ 0``): ``o`` and
+``w_s`` are such signals, smooth (C¹ in ``o'`` and C¹ in ``w_s``) and bounded.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+
+CAPTURE, RETURN, ENGAGED = "capture", "return", "engaged"
+
+
+@dataclass(frozen=True)
+class EngagementConfig:
+    """Parameters of the weight shaping and of the re-engagement (SI, task units).
+
+    Attributes:
+        omega_down_rad_s: Bandwidth of the falling weight of the feedback ``w K_q s_q``
+            (the yield) [rad/s].
+        omega_reference_down_rad_s: Bandwidth of the falling weight of the reference
+            ``q'_r`` [rad/s] (ignored, = ``omega_down_rad_s``, when safe re-engagement is off).
+        omega_up_rad_s: Bandwidth of the rising weight (re-engagement) [rad/s]; ignored
+            (= ``omega_down_rad_s``) when safe re-engagement is off.
+        omega_capture_rad_s: Bandwidth ``ω_c`` of the capture of the arm by the offset [rad/s].
+        return_start_w: ``w_s`` above which the offset starts returning to 0, in (0, 1].
+        v_return_max: Return speed bound [task unit/s] (m/s for positions).
+        a_return_max: Return acceleration bound [task unit/s²].
+        T_return_min_s: Shortest return [s].
+        at_start: Treat the start as a re-engagement (return from the initial error).
+    """
+
+    omega_down_rad_s: float = 160.0
+    omega_reference_down_rad_s: float = 20.0
+    omega_up_rad_s: float = 5.0
+    omega_capture_rad_s: float = 20.0
+    return_start_w: float = 0.95
+    v_return_max: float = 0.15
+    a_return_max: float = 0.5
+    T_return_min_s: float = 0.5
+    at_start: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("omega_down_rad_s", "omega_reference_down_rad_s", "omega_up_rad_s", "omega_capture_rad_s", "v_return_max",
+                     "a_return_max", "T_return_min_s"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.inf):
+                raise ConfigError(f"engagement {name} = {value!r} must be a finite number > 0")
+        if not (0.0 < self.return_start_w <= 1.0):
+            raise ConfigError(f"engagement return_start_w = {self.return_start_w!r} must be in (0, 1]")
+
+
+def critically_damped_step(x: float, v: float, target: float, omega: float, dt: float) -> tuple[float, float]:
+    """Exact solution over ``dt`` of ``x'' = ω²(target − x) − 2ω x'`` (target held).
+
+    With ``e = x − target``: ``e(t) = (e₀ + (v₀ + ω e₀) t) e^{−ωt}``,
+    ``e'(t) = (v₀ − ω (v₀ + ω e₀) t) e^{−ωt}``.
+    """
+    e = x - target
+    c = v + omega * e
+    decay = math.exp(-omega * dt)
+    return target + (e + c * dt) * decay, (v - omega * c * dt) * decay
+
+
+class WeightShaper:
+    """Critically damped second-order shaping of the weight factor (see the module docstring).
+
+    Args:
+        omega_down, omega_up: Bandwidths for a falling / rising weight [rad/s].
+        dt: Control period [s].
+    """
+
+    def __init__(self, omega_down: float, omega_up: float, dt: float) -> None:
+        self.omega_down = float(omega_down)
+        self.omega_up = float(omega_up)
+        self.dt = float(dt)
+        self.w = 1.0
+        self.dw = 0.0
+
+    def reset(self, w: float) -> None:
+        """Start at rest at ``w``."""
+        self.w = float(min(1.0, max(0.0, w)))
+        self.dw = 0.0
+
+    def update(self, w_raw: float) -> tuple[float, float]:
+        """Return ``(w_s, w_s')`` [1, 1/s] at the current sample, then advance one period
+        towards ``w_raw`` (so ``w_s`` responds one sample after the raw weight)."""
+        w_out, dw_out = self.w, self.dw
+        omega = self.omega_down if w_raw < self.w else self.omega_up
+        w, dw = critically_damped_step(self.w, self.dw, w_raw, omega, self.dt)
+        if w >= 1.0:
+            w, dw = 1.0, min(dw, 0.0)
+        elif w <= 0.0:
+            w, dw = 0.0, max(dw, 0.0)
+        self.w, self.dw = w, dw
+        return w_out, dw_out
+
+
+def quintic_coefficients(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, T: float) -> np.ndarray:
+    """Coefficients ``c`` (6, m) of ``p(τ) = Σ c_k τ^k`` from ``(p0, v0, a0)`` to ``(0, 0, 0)`` in ``T``."""
+    c = np.zeros((6, p0.size))
+    c[0], c[1], c[2] = p0, v0, 0.5 * a0
+    T2, T3 = T * T, T * T * T
+    c[3] = (-20.0 * p0 - 12.0 * v0 * T - 3.0 * a0 * T2) / (2.0 * T3)
+    c[4] = (30.0 * p0 + 16.0 * v0 * T + 3.0 * a0 * T2) / (2.0 * T3 * T)
+    c[5] = (-12.0 * p0 - 6.0 * v0 * T - a0 * T2) / (2.0 * T3 * T2)
+    return c
+
+
+class ReferenceOffset:
+    """The re-planned reference offset ``o(t)`` (see the module docstring).
+
+    Args:
+        m: Task dimension.
+        config: :class:`EngagementConfig`.
+        dt: Control period [s].
+    """
+
+    def __init__(self, m: int, config: EngagementConfig, dt: float) -> None:
+        self.m = m
+        self.config = config
+        self.dt = float(dt)
+        self.o = np.zeros(m)
+        self.do = np.zeros(m)
+        self.ddo = np.zeros(m)
+        self.mode = ENGAGED
+        self._coef = np.zeros((6, m))
+        self._t0 = 0.0
+        self.T = 0.0
+        self._tmp = np.zeros(m)
+        self.out_o = np.zeros(m)
+        self.out_do = np.zeros(m)
+        self.out_ddo = np.zeros(m)
+
+    def reset(self, t: float, e: np.ndarray, de: np.ndarray, human_present: bool) -> None:
+        """Start: capture ``(e, e')`` and return from there (``at_start``), or start engaged."""
+        self.ddo[:] = 0.0
+        if self.config.at_start or human_present:
+            self.o[:] = e
+            self.do[:] = de
+            if human_present:
+                self.mode = CAPTURE
+            else:
+                self._start_return(t)
+        else:
+            self.o[:] = 0.0
+            self.do[:] = 0.0
+            self.mode = ENGAGED
+
+    def _start_return(self, t: float) -> None:
+        cfg = self.config
+        d = float(np.sqrt(np.dot(self.o, self.o)))
+        T = max(cfg.T_return_min_s, 1.875 * d / cfg.v_return_max, math.sqrt(5.7735 * d / cfg.a_return_max))
+        self.T = T
+        self._t0 = t
+        self._coef = quintic_coefficients(self.o, self.do, self.ddo, T)
+        self.mode = RETURN
+
+    def update(self, t: float, e: np.ndarray, de: np.ndarray, human_present: bool,
+               w_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(o, o', o'')`` at time ``t`` (arrays owned by this object), then advance.
+
+        Args:
+            t: Time [s] of the current sample. e: ``x − x_d`` (m,). de: ``x' − x_d'`` (m,).
+            human_present: Raw weight below 1.
+            w_s: Shaped weight at this sample.
+        """
+        cfg = self.config
+        if human_present:
+            self.mode = CAPTURE
+        elif self.mode == CAPTURE and w_s >= cfg.return_start_w:
+            self._start_return(t)
+        if self.mode == RETURN and t - self._t0 >= self.T:
+            self.o[:] = 0.0
+            self.do[:] = 0.0
+            self.ddo[:] = 0.0
+            self.mode = ENGAGED
+        if self.mode == CAPTURE:
+            wc = cfg.omega_capture_rad_s
+            # jerk o''' = wc^3 (e - o) + 3 wc^2 (e' - o') - 3 wc o'' (a triple pole at -wc; o'' is a
+            # state, so it is continuous when the capture starts); semi-implicit Euler to t + dt
+            self.out_o[:] = self.o
+            self.out_do[:] = self.do
+            self.out_ddo[:] = self.ddo
+            np.subtract(e, self.o, out=self._tmp)
+            self._tmp *= wc * wc * wc
+            jerk = self._tmp
+            jerk += (3.0 * wc * wc) * (de - self.do)
+            jerk -= (3.0 * wc) * self.ddo
+            self.ddo += self.dt * jerk
+            self.do += self.dt * self.ddo
+            self.o += self.dt * self.do
+            return self.out_o, self.out_do, self.out_ddo
+        if self.mode == RETURN:
+            c = self._coef
+            tau = t - self._t0
+            t2 = tau * tau
+            t3 = t2 * tau
+            self.o[:] = c[0] + tau * c[1] + t2 * c[2] + t3 * c[3] + t2 * t2 * c[4] + t3 * t2 * c[5]
+            self.do[:] = c[1] + 2 * tau * c[2] + 3 * t2 * c[3] + 4 * t3 * c[4] + 5 * t2 * t2 * c[5]
+            self.ddo[:] = 2 * c[2] + 6 * tau * c[3] + 12 * t2 * c[4] + 20 * t3 * c[5]
+        return self.o, self.do, self.ddo

@@ -1,0 +1,80 @@
+"""Motor level (51)-(54): make the rotor ``θ`` follow the observed desired input ``θ^_d``.
+
+(51) ``s^_θ = θ' − θ^_r' = Δθ^' + α_θ Δθ^``, ``Δθ^ = θ − θ^_d``;
+(52) ``θ^_r' = θ^_d' − α_θ Δθ^``, hence ``θ^_r'' = θ^_d'' − α_θ (θ' − θ^_d')``;
+(53) ``τ = K(θ − q) − K_θ s^_θ + B θ^_r'' + Y_θ(θ^_r') ψ^_θ`` with ``Y_θ(v) = diag(v)``;
+(54) ``ψ^_θ' = −L_θ Y_θ(θ^_r') s^_θ`` (direct adaptation of ``D_θ``), explicit Euler.
+
+``θ^_d''`` comes from :class:`sea_hri.control.observer.FilteredDerivative` (see there why the
+printed one is ill-posed).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class MotorLevel:
+    """The SEA torque law (53) with the adaptation (54).
+
+    Args:
+        B: Rotor inertias [kg·m²] (n,). alpha_theta: ``α_θ`` [1/s].
+        K_theta: [N·m·s/rad] (n,). L_theta: (n,). dt: Control period [s].
+
+    Attributes:
+        psi_theta: ``ψ^_θ``, estimate of ``diag(D_θ)`` [N·m·s/rad].
+        s_theta: last ``s^_θ`` [rad/s]. dtheta_r: last ``θ^_r'`` [rad/s]. ddtheta_r: last ``θ^_r''``.
+    """
+
+    def __init__(self, B: np.ndarray, alpha_theta: float, K_theta: np.ndarray, L_theta: np.ndarray,
+                 dt: float) -> None:
+        n = B.size
+        self.B = np.asarray(B, dtype=float)
+        self.alpha = float(alpha_theta)
+        self.K_theta = np.asarray(K_theta, dtype=float)
+        self.L_theta = np.asarray(L_theta, dtype=float)
+        self.dt = float(dt)
+        self.psi_theta = np.zeros(n)
+        self.s_theta = np.zeros(n)
+        self.dtheta_r = np.zeros(n)
+        self.ddtheta_r = np.zeros(n)
+        self.tau = np.zeros(n)
+        self._tmp = np.zeros(n)
+
+    def reset(self, psi_theta: np.ndarray | None = None) -> None:
+        """Set ``ψ^_θ`` (default 0)."""
+        self.psi_theta[:] = 0.0 if psi_theta is None else psi_theta
+
+    def torque(self, theta: np.ndarray, dtheta: np.ndarray, tau_o: np.ndarray, theta_hat: np.ndarray,
+               dtheta_hat: np.ndarray, ddtheta_hat: np.ndarray) -> np.ndarray:
+        """``τ`` of (53) [N·m] (array owned by this object).
+
+        Args:
+            theta, dtheta: ``θ`` [rad], ``θ'`` [rad/s]. tau_o: ``K(θ − q)`` [N·m].
+            theta_hat, dtheta_hat, ddtheta_hat: ``θ^_d``, ``θ^_d'``, ``θ^_d''``.
+        """
+        a = self.alpha
+        # Δθ^ in tmp;  θ^_r' = θ^_d' − α Δθ^;  s^_θ = θ' − θ^_r'
+        np.subtract(theta, theta_hat, out=self._tmp)
+        np.multiply(self._tmp, -a, out=self.dtheta_r)
+        self.dtheta_r += dtheta_hat
+        np.subtract(dtheta, self.dtheta_r, out=self.s_theta)
+        # θ^_r'' = θ^_d'' − α (θ' − θ^_d')
+        np.subtract(dtheta, dtheta_hat, out=self._tmp)
+        np.multiply(self._tmp, -a, out=self.ddtheta_r)
+        self.ddtheta_r += ddtheta_hat
+        tau = self.tau
+        np.multiply(self.B, self.ddtheta_r, out=tau)
+        tau += tau_o
+        np.multiply(self.K_theta, self.s_theta, out=self._tmp)
+        tau -= self._tmp
+        np.multiply(self.dtheta_r, self.psi_theta, out=self._tmp)
+        tau += self._tmp
+        return tau
+
+    def adapt(self) -> None:
+        """One Euler step of (54) with the last ``θ^_r'`` and ``s^_θ``."""
+        np.multiply(self.dtheta_r, self.s_theta, out=self._tmp)
+        self._tmp *= self.L_theta
+        self._tmp *= -self.dt
+        self.psi_theta += self._tmp

@@ -1,0 +1,147 @@
+"""Adaptive observer of the desired motor position (49)-(50) and a well-posed ``θ^_d''``.
+
+(49) ``θ^_d' = η + β e_o``, ``η' = B⁻¹ (τ − K(θ − q) − D^_θo η + K_e e_o)``,
+``e_o = θ_d − θ^_d`` (``θ_d`` from (15), computed algebraically each step);
+(50) ``ψ^_o' = −L_o Y_θ(η) z``, ``z = θ' − η``, ``D^_θo = diag(ψ^_o)``, ``Y_θ(η) = diag(η)``.
+
+Discretization: the control value of (49)-(50) at sample ``k`` uses the states at ``k``;
+:meth:`DesiredInputObserver.advance` then integrates them over one control period with the
+applied (saturated) torque held, by explicit Euler (the observer poles, roots of
+``s² + βs + K_e/B``, must satisfy ``|p| Δt ≪ 1``: 0.096 for the paper's gains at 1 kHz).
+
+**Why not the printed ``θ^_d''``.** The exact derivative of ``θ^_d' = η + β e_o`` contains
+``η' ∝ B⁻¹ τ``, so ``B θ^_r''`` in (53) contains ``τ`` itself and the law is implicit (an
+algebraic loop that cancels ``τ`` on both sides); a raw backward difference of ``θ^_d'``
+closes that loop through one sample delay and diverges within 0.06 s at any sampling rate.
+:class:`FilteredDerivative` gives the well-posed alternative used here: the band-limited
+derivative ``N s / (s + N)`` of ``θ^_d'`` (Tustin), with ``N ≲ 20 rad/s`` (default 20):
+it equals the true derivative within ``1 − 1/√(1 + (ω/N)²)`` in gain and ``atan(ω/N)`` in
+phase at frequency ``ω`` (0.5 % and 5.7° at ``ω = N/10``). ``"none"`` drops ``B θ^_d''``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ConfigError
+
+DERIVATIVE_MODES = ("filtered", "none", "backward_difference")
+
+
+class FilteredDerivative:
+    """Discrete derivative of a vector signal, one sample per call.
+
+    Modes:
+
+    * ``"filtered"``: ``N s/(s + N)`` by the bilinear rule,
+      ``d_k = a d_{k−1} + b (u_k − u_{k−1})``, ``a = (2 − NΔt)/(2 + NΔt)``,
+      ``b = 2N/(2 + NΔt)``;
+    * ``"backward_difference"``: ``(u_k − u_{k−1}) / Δt`` (what diverges in the printed law);
+    * ``"none"``: 0.
+
+    Args:
+        size: Signal length. mode: See above. bandwidth: ``N`` [rad/s] (filtered mode).
+        dt: Sample period [s].
+    """
+
+    def __init__(self, size: int, mode: str, bandwidth: float, dt: float) -> None:
+        if mode not in DERIVATIVE_MODES:
+            raise ConfigError(f"theta_d_ddot = {mode!r}; known: {DERIVATIVE_MODES}")
+        if mode == "filtered" and not (0 < bandwidth < np.inf):
+            raise ConfigError(f"theta_d_ddot_bandwidth_rad_s = {bandwidth!r} must be > 0")
+        self.mode = mode
+        self.N = float(bandwidth)
+        self.dt = float(dt)
+        nd = self.N * self.dt
+        self._a = (2.0 - nd) / (2.0 + nd)
+        self._b = 2.0 * self.N / (2.0 + nd)
+        self.d = np.zeros(size)
+        self._u_prev = np.zeros(size)
+        self._tmp = np.zeros(size)
+
+    def reset(self, u: np.ndarray, d: np.ndarray | None = None) -> None:
+        """Start at ``u`` with derivative ``d`` (default 0)."""
+        self._u_prev[:] = u
+        self.d[:] = 0.0 if d is None else d
+
+    def update(self, u: np.ndarray) -> np.ndarray:
+        """Take sample ``u``; return the derivative estimate (array owned by this object)."""
+        if self.mode == "none":
+            return self.d
+        np.subtract(u, self._u_prev, out=self._tmp)
+        if self.mode == "filtered":
+            self.d *= self._a
+            self._tmp *= self._b
+            self.d += self._tmp
+        else:
+            np.multiply(self._tmp, 1.0 / self.dt, out=self.d)
+        self._u_prev[:] = u
+        return self.d
+
+
+class DesiredInputObserver:
+    """The adaptive observer (49)-(50) of ``θ_d``, ``θ_d'``.
+
+    Args:
+        B: Rotor inertias [kg·m²] (n,). beta: ``β`` [1/s]. K_e: [N·m/rad] (n,).
+        L_o: Adaptation gain of ``D^_θo`` (n,). dt: Control period [s].
+
+    Attributes:
+        theta_hat: ``θ^_d`` [rad]. eta: ``η`` [rad/s]. psi_o: ``ψ^_o`` = diag of ``D^_θo``
+            [N·m·s/rad]. e_o: last ``θ_d − θ^_d``. dtheta_hat: last ``θ^_d'``.
+    """
+
+    def __init__(self, B: np.ndarray, beta: float, K_e: np.ndarray, L_o: np.ndarray, dt: float) -> None:
+        n = B.size
+        self.B_inv = 1.0 / np.asarray(B, dtype=float)
+        self.beta = float(beta)
+        self.K_e = np.asarray(K_e, dtype=float)
+        self.L_o = np.asarray(L_o, dtype=float)
+        self.dt = float(dt)
+        self.theta_hat = np.zeros(n)
+        self.eta = np.zeros(n)
+        self.psi_o = np.zeros(n)
+        self.e_o = np.zeros(n)
+        self.dtheta_hat = np.zeros(n)
+        self._t1 = np.zeros(n)
+        self._t2 = np.zeros(n)
+
+    def reset(self, theta_d: np.ndarray, dtheta: np.ndarray, psi_o: np.ndarray | None = None) -> None:
+        """``θ^_d = θ_d`` (so ``e_o(0) = 0``), ``η = θ'`` (so ``z(0) = 0``), ``ψ^_o`` (default 0)."""
+        self.theta_hat[:] = theta_d
+        self.eta[:] = dtheta
+        self.psi_o[:] = 0.0 if psi_o is None else psi_o
+        self.e_o[:] = 0.0
+        self.dtheta_hat[:] = dtheta
+
+    def output(self, theta_d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(θ^_d, θ^_d', e_o)`` at the current sample for the algebraic ``θ_d`` of (15)."""
+        np.subtract(theta_d, self.theta_hat, out=self.e_o)
+        np.multiply(self.e_o, self.beta, out=self.dtheta_hat)
+        self.dtheta_hat += self.eta
+        return self.theta_hat, self.dtheta_hat, self.e_o
+
+    def advance(self, tau: np.ndarray, tau_o: np.ndarray, dtheta: np.ndarray, adapt: bool = True) -> None:
+        """Integrate (49)-(50) over one period with the applied torque ``τ`` held.
+
+        Args:
+            tau: Applied motor torque [N·m]. tau_o: ``K(θ − q)`` [N·m]. dtheta: ``θ'`` [rad/s].
+            adapt: Update ``ψ^_o`` (50).
+        """
+        dt = self.dt
+        # θ^_d ← θ^_d + Δt θ^_d'
+        self.theta_hat += dt * self.dtheta_hat
+        # ψ^_o' = −L_o η ⊙ (θ' − η)   (uses η at the current sample)
+        if adapt:
+            np.subtract(dtheta, self.eta, out=self._t2)
+            self._t2 *= self.eta
+            self._t2 *= self.L_o
+            self._t2 *= -dt
+        # η' = B⁻¹ (τ − τ_o − D^_θo η + K_e e_o)
+        np.subtract(tau, tau_o, out=self._t1)
+        self._t1 -= self.psi_o * self.eta
+        self._t1 += self.K_e * self.e_o
+        self._t1 *= self.B_inv
+        self.eta += dt * self._t1
+        if adapt:
+            self.psi_o += self._t2

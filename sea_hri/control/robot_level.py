@@ -1,0 +1,183 @@
+"""Robot level (11)-(16): the desired motor position ``θ_d`` and the composite adaptation.
+
+Reference velocity (12), extended with a null-space posture term for redundant arms and
+written for a re-planned reference ``x_ref`` (``= x_d`` in the printed law):
+
+``q'_r = w [J⁺ u + N k_n (q_rest − q)]``, ``u = x_ref' − α_q (x − x_ref)``,
+``N = I − J⁺J``, ``J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹`` (damped least squares).
+
+Its exact time derivative, with ``A = JJᵀ + λ²I`` factorized once per step (no ``q''``):
+
+``q''_r = w' [J⁺u + N k_n e_n] + w [(J⁺)'(u − J k_n e_n) + J⁺(u' − J' k_n e_n) − k_n (q' − J⁺J q')]``,
+``u' = x_ref'' − α_q (J q' − x_ref')``, ``e_n = q_rest − q``,
+``(J⁺)' v = J'ᵀ y − J⁺ (J' Jᵀ y + J J'ᵀ y)``, ``y = A⁻¹ v``.
+
+(11) ``s_q = q' − q'_r``; (15) ``θ_d = q − K⁻¹ (w K_q s_q − Y_q(q, q', q'_r, q''_r) ψ^_q)``.
+
+(16), composite adaptation, with the sign that makes (21)-(23) hold:
+``ψ^_q' = −L_q [c_s Y_qᵀ s_q + c_p W_qᵀ e_p] − σ L_q (ψ^_q − ψ^_q(0))``,
+``e_p = W_q ψ^_q − F[τ_e + K(θ − q)]`` (predicted minus measured), ``F = λ/(s + λ)``.
+The printed law has ``c_s = c_p = 1``, ``σ = 0``. Robust variant (default): ``c_s = w`` (no
+tracking-driven drift while the human is in charge, when ``Y_q`` reduces to the gravity
+regressor and ``s_q = q'`` is the human's motion), ``c_p = 1`` with a force sensor and
+``c_p = w`` when ``τ_e`` is not measured (intent ``tau_o``, where ``τ_e ≈ 0`` is only assumed
+in robot-in-charge), optional leakage ``σ`` and a projection keeping the friction
+estimates ``≥ 0``. The update is skipped while the motor torque saturates.
+
+Null space (``n > m``): the posture term pulls the self-motion towards ``q_rest`` with rate
+``k_n`` [1/s] while the robot is in charge (it is weighted by ``w`` like the rest of
+``q'_r``, so the arm stays passive in every direction when the human is in charge); the
+task motion is not disturbed since ``J N ≈ 0``. For ``n ≤ m`` it is off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..regressor import FilteredRegressor, Regressors
+
+
+class RobotLevel:
+    """Computes ``q'_r, q''_r, s_q, θ_d`` (11)-(15) and updates ``ψ^_q`` (16).
+
+    Args:
+        regressors: The robot's :class:`sea_hri.regressor.Regressors`.
+        K: SEA stiffness [N·m/rad] (n,).
+        alpha_q: ``α_q`` [1/s]. K_q: (n,) [N·m·s/rad]. L_q: (p,) adaptation gains.
+        dt: Control period [s].
+        pinv_damping: ``λ`` of ``J⁺``.
+        null_space_gain: ``k_n`` [1/s] (ignored when ``n ≤ m``).
+        filter_lambda: ``λ`` of the filtered regressor (7) [rad/s].
+        composite: Use the prediction-error term of (16).
+        tracking_weighted: ``c_s = w`` instead of 1.
+        leakage: ``σ`` [1/s] (0: none).
+        friction_columns: Indices of the ``D_q`` parameters (projected to ``≥ 0``).
+    """
+
+    def __init__(self, regressors: Regressors, K: np.ndarray, alpha_q: float, K_q: np.ndarray,
+                 L_q: np.ndarray, dt: float, pinv_damping: float, null_space_gain: float,
+                 filter_lambda: float, composite: bool = True, tracking_weighted: bool = True,
+                 leakage: float = 0.0, friction_columns: np.ndarray | None = None) -> None:
+        self.regressors = regressors
+        n, p = regressors.n, regressors.p
+        self.n, self.p = n, p
+        self.K_inv = 1.0 / np.asarray(K, dtype=float)
+        self.alpha = float(alpha_q)
+        self.K_q = np.asarray(K_q, dtype=float)
+        self.L_q = np.asarray(L_q, dtype=float)
+        self.dt = float(dt)
+        self.lam2 = float(pinv_damping) ** 2
+        self.k_n = float(null_space_gain)
+        self.composite = bool(composite) and bool(np.any(self.L_q > 0))
+        self.tracking_weighted = bool(tracking_weighted)
+        self.leakage = float(leakage)
+        self.friction_columns = (np.arange(regressors.p_inertial, regressors.p_inertial + n)
+                                 if friction_columns is None else np.asarray(friction_columns))
+        self.filtered = FilteredRegressor(regressors, filter_lambda, dt)
+        self.psi = np.zeros(p)
+        self.psi0 = np.zeros(p)
+        self.q_rest = np.zeros(n)
+        # outputs
+        self.dq_r = np.zeros(n)
+        self.ddq_r = np.zeros(n)
+        self.s_q = np.zeros(n)
+        self.theta_d = np.zeros(n)
+        self.Y = np.zeros((n, p))
+        self.e_p = np.zeros(n)
+        self.W = np.zeros((n, p))
+        self.J_pinv = np.zeros((n, 0))
+        self.w = 1.0
+        self._psi_dot = np.zeros(p)
+        self._tmp_n = np.zeros(n)
+
+    def reset(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray, psi0: np.ndarray,
+              q_rest: np.ndarray | None = None) -> None:
+        """Set ``ψ^_q = psi0``, the posture ``q_rest`` (default ``q``), start the filters at rest."""
+        self.psi[:] = psi0
+        self.psi0[:] = psi0
+        self.q_rest[:] = q if q_rest is None else q_rest
+        if self.composite:
+            self.filtered.reset(q, dq, tau_meas)
+
+    def reference(self, q: np.ndarray, dq: np.ndarray, x: np.ndarray, J: np.ndarray, dJ: np.ndarray,
+                  x_ref: np.ndarray, dx_ref: np.ndarray, ddx_ref: np.ndarray, w: float,
+                  dw: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(q'_r, q''_r)`` of (12) and its exact derivative (arrays owned by this object).
+
+        Args:
+            q, dq: ``q`` [rad], ``q'`` [rad/s]. x, J, dJ: task position, Jacobian and ``J'``.
+            x_ref, dx_ref, ddx_ref: Reference and its derivatives (m,).
+            w, dw: Weight ``w`` and ``w'`` [1/s].
+        """
+        n = self.n
+        A = J @ J.T
+        A.flat[:: A.shape[0] + 1] += self.lam2
+        A_inv = np.linalg.inv(A)
+        J_pinv = J.T @ A_inv
+        self.J_pinv = J_pinv
+        dx = J @ dq
+        u = dx_ref - self.alpha * (x - x_ref)
+        du = ddx_ref - self.alpha * (dx - dx_ref)
+        bracket = J_pinv @ u
+        v = u
+        du_total = du
+        use_null = self.k_n > 0.0 and n > J.shape[0]
+        if use_null:
+            kn_en = self.k_n * (self.q_rest - q)
+            J_kn_en = J @ kn_en
+            bracket += kn_en - J_pinv @ J_kn_en
+            v = u - J_kn_en
+            du_total = du - dJ @ kn_en
+        y = A_inv @ v
+        dpinv_v = dJ.T @ y - J_pinv @ (dJ @ (J.T @ y) + J @ (dJ.T @ y))
+        inner = dpinv_v + J_pinv @ du_total
+        if use_null:
+            inner -= self.k_n * (dq - J_pinv @ dx)
+        np.multiply(bracket, w, out=self.dq_r)
+        np.multiply(bracket, dw, out=self.ddq_r)
+        self.ddq_r += w * inner
+        self.w = w
+        return self.dq_r, self.ddq_r
+
+    def desired_input(self, q: np.ndarray, dq: np.ndarray, w: float) -> np.ndarray:
+        """``s_q`` (11) and ``θ_d`` (15) [rad] from the last :meth:`reference` (owned array)."""
+        np.subtract(dq, self.dq_r, out=self.s_q)
+        self.Y = self.regressors.slotine_li(q, dq, self.dq_r, self.ddq_r)
+        np.dot(self.Y, self.psi, out=self.theta_d)
+        np.multiply(self.K_q, self.s_q, out=self._tmp_n)
+        self._tmp_n *= w
+        self.theta_d -= self._tmp_n
+        self.theta_d *= self.K_inv
+        self.theta_d += q
+        return self.theta_d
+
+    def adapt(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray, c_s: float, c_p: float,
+              enabled: bool = True) -> None:
+        """Update the filtered regressor with ``τ_meas = τ_e + K(θ − q)`` and step (16).
+
+        Args:
+            q, dq: Current sample. tau_meas: Measured link torque [N·m].
+            c_s, c_p: Weights of the tracking and prediction-error terms.
+            enabled: False freezes ``ψ^_q`` (the filters still run).
+        """
+        psi_dot = self._psi_dot
+        if self.composite:
+            W, F_tau = self.filtered.update(q, dq, tau_meas)
+            self.W = W
+            np.dot(W, self.psi, out=self.e_p)
+            self.e_p -= F_tau
+        if not enabled:
+            return
+        np.dot(self.s_q, self.Y, out=psi_dot)  # Yᵀ s_q
+        if c_s != 1.0:
+            psi_dot *= c_s
+        if self.composite and c_p != 0.0:
+            psi_dot += c_p * (self.e_p @ self.W)
+        if self.leakage > 0.0:
+            psi_dot += self.leakage * (self.psi - self.psi0)
+        psi_dot *= self.L_q
+        psi_dot *= -self.dt
+        self.psi += psi_dot
+        fc = self.friction_columns
+        if fc.size:
+            self.psi[fc] = np.maximum(self.psi[fc], 0.0)

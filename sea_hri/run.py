@@ -1,0 +1,409 @@
+"""Run a scenario: build it, simulate it, and write ``log.npz``, ``summary.json`` and plots.
+
+:func:`run_scenario` is what ``sea-hri run`` calls. The summary's headline figures
+(:func:`summarize`), all SI (task units: m for a Cartesian task, rad for a joint task):
+
+* ``tracking_error``: ``‖x − x_d‖`` by phase of the weight factor ``w`` (logged, shaped ``w``
+  of the proposed controller, the 0/1 mode of a baseline):
+
+  - ``before_push``: from the start until ``w`` first drops below ``W_HUMAN`` (0.99), the
+    robot in charge before the human first takes over;
+  - ``human``: from then until ``w`` last returns above ``W_HUMAN``;
+  - ``after_release``: the rest;
+
+  each with ``rms``, ``max`` and ``final`` (the mean over the phase's last second), plus
+  ``converged_at_s`` (first time after which the error stays below ``report.path_tolerance``
+  until the first push) and ``back_on_path_at_s`` / ``back_on_path_after_s`` (first time after
+  the release — the last ``w`` rise or the virtual hand's last let-go, whichever is later — from
+  which the error stays below the tolerance to the end, and its delay after the release);
+* ``torque``: peak ``|τ|`` [N·m] (overall, per joint, when), peak per-step ``|τ_k − τ_{k−1}|``
+  [N·m] (the smoothness of the control), peak SEA output ``|τ_o| = |K(θ − q)|``;
+* ``observer_error``: ``max |e_o|``, ``e_o = θ_d − θ^_d`` [rad] (overall and after 1 s);
+* ``human``: peak ``‖f_e‖`` [N] and when, time spent with ``w < 0.5``, number of mode switches;
+* ``clearance`` (with obstacles): the smallest signed distance between any collision geometry of
+  the arm and any obstacle present (:class:`sea_hri.obstacles.ClearanceMonitor`) [m], when, which;
+* ``diverged`` / ``diverged_at_s``; ``gains``: conditions (34), (39), (62) with margins
+  (proposed controller); ``wall_time_s`` of the simulation.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from .errors import ConfigError
+from .scenario import Scenario, Setup, build
+
+#: ``w`` below which the human counts as (partly) in charge.
+W_HUMAN = 0.99
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_scenario` returns.
+
+    Attributes:
+        setup: The built scenario (robot, plant, controller, ...).
+        log: The :class:`sea_hri.simulation.SimulationLog`.
+        summary: The headline figures (also in ``summary.json``).
+        out_dir: Output directory (``None`` if nothing was written).
+        files: Files written, by role (``log``, ``summary``, ``plots``, ``html``, ...).
+        clearance: The :class:`sea_hri.obstacles.Clearance` (``None`` without obstacles).
+    """
+
+    setup: Setup
+    log: Any
+    summary: dict[str, Any]
+    out_dir: Path | None
+    files: dict[str, Any] = field(default_factory=dict)
+    clearance: Any = None
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the run diverged."""
+        return bool(self.summary.get("diverged"))
+
+
+def default_out_dir(scenario: Scenario) -> Path:
+    """``runs/<scenario name>`` (relative to the working directory)."""
+    return Path("runs") / scenario.name
+
+
+class _Progress:
+    """A tqdm progress bar fed from the ``simulate`` callback, in chunks (cheap per step)."""
+
+    def __init__(self, total: int, description: str, enabled: bool) -> None:
+        self.bar = None
+        self.chunk = max(1, total // 200)
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc=description, unit="step", unit_scale=True, leave=False,
+                            dynamic_ncols=True)
+
+    def __call__(self, k: int, *_: Any) -> None:
+        if self.bar is not None and (k + 1) % self.chunk == 0:
+            self.bar.update(self.chunk)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _chain(callbacks: Sequence[Callable[..., Any] | None]) -> Callable[..., Any] | None:
+    active = [c for c in callbacks if c is not None]
+    if not active:
+        return None
+    if len(active) == 1:
+        return active[0]
+
+    def call(k: int, measurement: Any, tau: np.ndarray, signals: Mapping[str, Any]) -> bool:
+        stop = False
+        for c in active:
+            stop = bool(c(k, measurement, tau, signals)) or stop
+        return stop
+
+    return call
+
+
+def _phase_stats(t: np.ndarray, err: np.ndarray, mask: np.ndarray) -> dict[str, Any] | None:
+    if not mask.any():
+        return None
+    idx = np.flatnonzero(mask)
+    te, ee = t[idx], err[idx]
+    last = ee[te >= te[-1] - 1.0]
+    return {"t0_s": float(te[0]), "t1_s": float(te[-1]), "rms": float(np.sqrt(np.mean(ee ** 2))),
+            "max": float(np.max(ee)), "final": float(np.mean(last))}
+
+
+def _stays_below(t: np.ndarray, err: np.ndarray, tol: float, start: int, stop: int) -> float | None:
+    """First time in ``[start, stop)`` after which ``err < tol`` up to ``stop``."""
+    if stop <= start:
+        return None
+    seg = err[start:stop] >= tol
+    if not seg.any():
+        return float(t[start])
+    last_bad = int(np.flatnonzero(seg)[-1]) + start
+    if last_bad + 1 >= stop:
+        return None
+    return float(t[last_bad + 1])
+
+
+def _finite(value: float | None) -> float | None:
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = None) -> dict[str, Any]:
+    """The headline figures of a run (module doc), JSON-ready (``None`` for "not applicable")."""
+    sc, robot = setup.scenario, setup.robot
+    t = np.asarray(log.t)
+    N = len(t)
+    unit = "rad" if robot.task.kind == "joint" else "m"
+    force_unit = "N·m" if robot.task.kind == "joint" else "N"
+    dt = sc.control_dt_s
+    out: dict[str, Any] = {
+        "scenario": sc.name,
+        "file": str(sc.path) if sc.path else None,
+        "description": sc.description,
+        "robot": robot.name,
+        "n_joints": robot.n,
+        "task": robot.task.kind,
+        "task_dim": robot.m,
+        "task_unit": unit,
+        "controller": sc.controller.kind,
+        "intent": sc.controller.intent,
+        "duration_s": sc.simulation.duration_s,
+        "simulated_s": float(t[-1] + dt) if N else 0.0,
+        "steps": int(N),
+        "control_rate_hz": sc.simulation.control_rate_hz,
+        "plant_dt_s": sc.simulation.plant_dt_s,
+        "integrator": sc.simulation.integrator,
+        "noise": not sc.noise.is_zero,
+        "wall_time_s": round(float(wall_time_s), 3),
+        "real_time_factor": round(float(t[-1] + dt) / wall_time_s, 3) if N and wall_time_s > 0 else None,
+        "diverged": bool(log.diverged_at_s is not None),
+        "diverged_at_s": _finite(log.diverged_at_s),
+    }
+    report = getattr(setup.controller, "gain_report", None)
+    if report is not None:
+        out["gains"] = {
+            "ok": bool(report.ok),
+            "conditions": [{"name": c.name, "lhs": float(c.lhs), "rhs": float(c.rhs), "margin": float(c.margin),
+                            "holds": bool(c.holds), "required": bool(c.required)} for c in report.conditions],
+        }
+    else:
+        out["gains"] = None
+    if N == 0:
+        return out
+    x, x_d = np.asarray(log.x), np.asarray(log.x_d)
+    err = np.linalg.norm(x - x_d, axis=1)
+    w = np.asarray(log.w).reshape(-1)
+    human = w < W_HUMAN
+    tol = sc.report.path_tolerance
+    if human.any():
+        i_push = int(np.flatnonzero(human)[0])
+        i_release = int(np.flatnonzero(human)[-1])
+    else:
+        i_push, i_release = N, N - 1
+    idx = np.arange(N)
+    phases = {
+        "before_push": _phase_stats(t, err, idx < i_push),
+        "human": _phase_stats(t, err, (idx >= i_push) & (idx <= i_release)),
+        "after_release": _phase_stats(t, err, idx > i_release),
+    }
+    release_t = float(t[i_release]) if human.any() else None
+    hand = setup.hand
+    if hand is not None and hand.release_time_s is not None and hand.release_time_s <= t[-1]:
+        release_t = max(release_t or 0.0, float(hand.release_time_s))
+    back_at = back_after = None
+    if release_t is not None and release_t <= t[-1]:
+        i0 = int(np.searchsorted(t, release_t))
+        back_at = _stays_below(t, err, tol, i0, N)
+        back_after = None if back_at is None else back_at - release_t
+    out["tracking_error"] = {
+        "unit": unit,
+        "tolerance": tol,
+        "rms": float(np.sqrt(np.mean(err ** 2))),
+        "max": float(np.max(err)),
+        "phases": phases,
+        "converged_at_s": _stays_below(t, err, tol, 0, i_push),
+        "first_push_s": float(t[i_push]) if i_push < N else None,
+        "release_s": release_t,
+        "back_on_path_at_s": back_at,
+        "back_on_path_after_s": back_after,
+    }
+    tau = np.asarray(log.tau)
+    abs_tau = np.abs(tau)
+    k_peak = int(np.argmax(abs_tau.max(axis=1)))
+    dtau = np.abs(np.diff(tau, axis=0)) if N > 1 else np.zeros((1, robot.n))
+    k_step = int(np.argmax(dtau.max(axis=1)))
+    tau_o = np.asarray(robot.sea.K) * (np.asarray(log.theta) - np.asarray(log.q))
+    out["torque"] = {
+        "peak_abs_Nm": float(abs_tau.max()),
+        "peak_abs_t_s": float(t[k_peak]),
+        "peak_abs_per_joint_Nm": [float(v) for v in abs_tau.max(axis=0)],
+        "peak_step_Nm": float(dtau.max()),
+        "peak_step_t_s": float(t[min(k_step + 1, N - 1)]),
+        "peak_step_per_joint_Nm": [float(v) for v in dtau.max(axis=0)],
+        "peak_spring_torque_Nm": float(np.abs(tau_o).max()),
+        "rms_Nm": float(np.sqrt(np.mean(tau ** 2))),
+    }
+    e_o = np.asarray(log.e_o)
+    later = t >= 1.0
+    out["observer_error"] = {
+        "max_abs_rad": float(np.abs(e_o).max()),
+        "max_abs_after_1s_rad": float(np.abs(e_o[later]).max()) if later.any() else None,
+        "rms_rad": float(np.sqrt(np.mean(e_o ** 2))),
+    }
+    f = np.linalg.norm(np.asarray(log.f_e), axis=1)
+    k_f = int(np.argmax(f))
+    mode = (w >= 0.5).astype(int)
+    out["human"] = {
+        "kind": sc.human.kind,
+        "force_unit": force_unit,
+        "peak_force": float(f[k_f]),
+        "peak_force_t_s": float(t[k_f]),
+        "time_w_below_half_s": float(np.sum(w < 0.5) * dt),
+        "mode_switches": int(np.count_nonzero(np.diff(mode))) if N > 1 else 0,
+        "min_w": float(w.min()),
+    }
+    if hand is not None:
+        out["human"]["grasp_windows_s"] = [[float(a), float(b)] for a, b in hand.windows]
+        out["human"]["max_force_limit_N"] = float(hand.config.max_force_N)
+    if clearance is not None:
+        out["clearance"] = {
+            "min_m": _finite(clearance.min_m),
+            "t_s": _finite(clearance.t_s),
+            "link": clearance.link or None,
+            "obstacle": clearance.obstacle or None,
+            "per_obstacle_m": {k: _finite(v) for k, v in clearance.per_obstacle_m.items()},
+            "collision": bool(math.isfinite(clearance.min_m) and clearance.min_m <= 0.0),
+        }
+    else:
+        out["clearance"] = None
+    return out
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by the string ``"inf"``, ``"-inf"`` or
+    ``"nan"`` (strict JSON has no such numbers)."""
+    if isinstance(value, Mapping):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    return value
+
+
+def format_summary(summary: Mapping[str, Any]) -> str:
+    """A few lines for the terminal."""
+    s = summary
+    lines = [f"{s['scenario']}: {s['robot']} ({s['n_joints']} joints, task {s['task']}), "
+             f"controller {s['controller']}, {s['simulated_s']:.3f} of {s['duration_s']:g} s simulated "
+             f"in {s['wall_time_s']:.1f} s wall ({s['steps']} steps at {s['control_rate_hz']:g} Hz, "
+             f"{s['integrator']} {s['plant_dt_s']:g} s)"]
+    if s["diverged"]:
+        lines.append(f"  DIVERGED at t = {s['diverged_at_s']} s")
+    te = s.get("tracking_error")
+    if te:
+        u = te["unit"]
+        parts = []
+        for name, ph in te["phases"].items():
+            if ph:
+                parts.append(f"{name} rms {ph['rms']:.4g} max {ph['max']:.4g} final {ph['final']:.4g}")
+        lines.append(f"  tracking error [{u}]: " + "; ".join(parts))
+        extra = []
+        if te["converged_at_s"] is not None:
+            extra.append(f"below {te['tolerance']:g} {u} from t = {te['converged_at_s']:.3f} s")
+        if te["release_s"] is not None:
+            back = te["back_on_path_after_s"]
+            extra.append(f"released at {te['release_s']:.3f} s, back on path "
+                         + (f"{back:.3f} s later" if back is not None else "never (within the run)"))
+        if extra:
+            lines.append("  " + "; ".join(extra))
+    tq = s.get("torque")
+    if tq:
+        lines.append(f"  torque: peak |tau| {tq['peak_abs_Nm']:.4g} N·m at {tq['peak_abs_t_s']:.3f} s, "
+                     f"peak step |dtau| {tq['peak_step_Nm']:.4g} N·m at {tq['peak_step_t_s']:.3f} s; "
+                     f"observer error max {s['observer_error']['max_abs_rad']:.4g} rad")
+    hu = s.get("human")
+    if hu:
+        lines.append(f"  human ({hu['kind']}): peak force {hu['peak_force']:.4g} {hu['force_unit']} at "
+                     f"{hu['peak_force_t_s']:.3f} s, w < 0.5 for {hu['time_w_below_half_s']:.3f} s, "
+                     f"{hu['mode_switches']} mode switches")
+    cl = s.get("clearance")
+    if cl:
+        if cl["min_m"] is None:
+            lines.append("  clearance: no obstacle was present during the run")
+        else:
+            lines.append(f"  clearance: min {cl['min_m']:.4g} m at {cl['t_s']:.3f} s ({cl['link']} to "
+                         f"{cl['obstacle']})" + ("  COLLISION" if cl["collision"] else ""))
+    g = s.get("gains")
+    if g is not None and not g["ok"]:
+        failed = [c["name"] for c in g["conditions"] if c["required"] and not c["holds"]]
+        lines.append(f"  gains: conditions {', '.join(failed)} FAIL (the run used allow_unstable_gains)")
+    return "\n".join(lines)
+
+
+def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, write: bool = True,
+                 plot: bool = False, progress: bool | None = None,
+                 callback: Callable[..., Any] | None = None, setup: Setup | None = None) -> RunResult:
+    """Simulate a scenario and write its results.
+
+    Args:
+        scenario: The scenario (truncate with :meth:`Scenario.with_duration`).
+        out_dir: Output directory (default ``runs/<name>``).
+        write: Write ``log.npz``, ``summary.json`` (and a copy of the scenario file).
+        plot: Also write PNG figures (:func:`sea_hri.plots.plot_run`).
+        progress: Show a tqdm progress bar (default: only when stdout is a terminal).
+        callback: Extra ``simulate`` callback (e.g. :class:`sea_hri.viz.LiveView`).
+        setup: An already built scenario (default: :func:`sea_hri.scenario.build`).
+
+    Returns:
+        The :class:`RunResult`.
+
+    Raises:
+        ConfigError: the scenario cannot be built (names the key).
+    """
+    from .obstacles import ClearanceMonitor
+    from .simulation import simulate
+
+    setup = setup if setup is not None else build(scenario)
+    if progress is None:
+        progress = sys.stdout.isatty()
+    steps = int(round(scenario.simulation.duration_s / scenario.control_dt_s))
+    bar = _Progress(steps, scenario.name, bool(progress))
+    measurement = setup.plant.reset(setup.q0)
+    start = time.perf_counter()
+    try:
+        log = simulate(setup.plant, setup.controller, setup.human, scenario.simulation.duration_s,
+                       callback=_chain([bar if bar.bar is not None else None, callback]), measurement=measurement)
+    finally:
+        bar.close()
+    wall = time.perf_counter() - start
+    clearance = None
+    if scenario.obstacles and len(log.t):
+        monitor = ClearanceMonitor(setup.robot, scenario.obstacles)
+        clearance = monitor.over_log(log.t, log.q, stride=scenario.report.clearance_stride)
+    summary = summarize(setup, log, wall_time_s=wall, clearance=clearance)
+    result = RunResult(setup=setup, log=log, summary=summary, out_dir=None, clearance=clearance)
+    if not write:
+        return result
+    out = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot create the output directory: {exc}") from exc
+    result.out_dir = out
+    log.save_npz(out / "log.npz")
+    result.files["log"] = out / "log.npz"
+    if clearance is not None:
+        np.savez_compressed(out / "clearance.npz", t=np.asarray(log.t), clearance_m=clearance.series_m)
+        result.files["clearance"] = out / "clearance.npz"
+    if scenario.path is not None and scenario.path.is_file():
+        target = out / "scenario.toml"
+        if target.resolve() != scenario.path.resolve():
+            shutil.copyfile(scenario.path, target)
+        result.files["scenario"] = target
+    if plot:
+        from .plots import plot_run
+
+        result.files["plots"] = plot_run(log, out, robot=setup.robot, summary=summary,
+                                         clearance=None if clearance is None else clearance.series_m,
+                                         obstacles_present=bool(scenario.obstacles))
+        summary["plots"] = [p.name for p in result.files["plots"]]
+    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
+    result.files["summary"] = out / "summary.json"
+    return result

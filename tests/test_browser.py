@@ -1,0 +1,175 @@
+"""The viewer in a real browser: headless Debian Chromium (SwiftShader WebGL) driven by Playwright.
+
+Skipped where /usr/bin/chromium is not installed (``apt-get install -y chromium``). Every wait
+is on the page's state (meshes under the robot's node, a node's visibility or position), then
+on two animation frames so that the canvas shows it; never a fixed sleep.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from sea_hri import TaskKinematics, load_robot
+from sea_hri.viz import Viewer, _frame_rows, export_html
+
+CHROMIUM = "/usr/bin/chromium"
+FLAGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
+]
+
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} is not installed (apt-get install chromium)"),
+]
+
+MESH_COUNT = """(path) => {
+    if (typeof viewer === 'undefined' || !viewer.scene_tree) return -1;
+    let count = 0;
+    viewer.scene_tree.find(path).object.traverse(o => { if (o.isMesh) count++; });
+    return count;
+}"""
+TWO_FRAMES = "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(() => r(true))))"
+NODE_POSITION = "(path) => viewer.scene_tree.find(path).object.position.toArray()"
+NODE_VISIBLE = "(path) => viewer.scene_tree.find(path).object.visible"
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as p:
+        context = p.chromium.launch_persistent_context(
+            str(tmp_path_factory.mktemp("chromium-profile")),  # a new, empty user data dir
+            executable_path=CHROMIUM, headless=True, args=FLAGS, viewport={"width": 640, "height": 480},
+        )
+        yield context
+        context.close()
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return load_robot("two_link")
+
+
+def screenshot(page) -> np.ndarray:
+    from PIL import Image
+
+    page.evaluate(TWO_FRAMES)
+    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB")).astype(int)
+
+
+def changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pixels whose colour differs by more than 8/255 in some channel."""
+    return np.abs(a - b).max(axis=2) > 8
+
+
+def wait_scene(page, n_meshes: int, timeout_s: float = 60.0) -> None:
+    page.wait_for_function(f"({MESH_COUNT})(['meshcat', 'robot', 'visuals']) >= {n_meshes}",
+                           timeout=1000 * timeout_s)
+
+
+def wait_position(page, path: list[str], expected: np.ndarray, timeout_s: float = 10.0) -> None:
+    page.wait_for_function(
+        f"(() => {{ const p = ({NODE_POSITION})({path!r}); const e = {list(map(float, expected))!r};"
+        " return p.every((v, i) => Math.abs(v - e[i]) < 1e-6); })()", timeout=1000 * timeout_s)
+
+
+def geometry_translation(robot, q, index: int) -> np.ndarray:
+    data, geom_data = robot.model.createData(), robot.visual_model.createData()
+    pin.forwardKinematics(robot.model, data, robot.configuration(q))
+    pin.updateGeometryPlacements(robot.model, data, robot.visual_model, geom_data)
+    return geom_data.oMg[index].translation.copy()
+
+
+def hide_robot_and_compare(page, set_visible) -> np.ndarray:
+    """Screenshot, hide the robot node, screenshot, show it again; return the changed-pixel mask."""
+    shown = screenshot(page)
+    set_visible(False)
+    page.wait_for_function(f"({NODE_VISIBLE})(['meshcat', 'robot']) === false", timeout=10000)
+    hidden = screenshot(page)
+    set_visible(True)
+    page.wait_for_function(f"({NODE_VISIBLE})(['meshcat', 'robot']) === true", timeout=10000)
+    again = screenshot(page)
+    assert not changed(shown, again).any(), "the same scene rendered twice differs: renderer not deterministic"
+    return changed(shown, hidden)
+
+
+def test_live_arm_is_drawn_and_moves(browser, two_link):
+    page = browser.new_page()
+    with Viewer(two_link, port=0) as v:
+        page.goto(v.url)
+        wait_scene(page, two_link.visual_model.ngeoms)
+        link2 = ["meshcat", "robot", "visuals", two_link.visual_model.geometryObjects[1].name]
+        q_a, q_b = np.array([0.0, 0.0]), np.array([0.9, -1.2])
+        wait_position(page, link2, geometry_translation(two_link, q_a, 1))
+        arm_a = hide_robot_and_compare(page, lambda on: v.set_visible("robot", on))
+        assert arm_a.sum() > 200, f"hiding the arm changed only {arm_a.sum()} pixels: the arm is not drawn"
+        image_a = screenshot(page)
+        v.display(q_b)
+        wait_position(page, link2, geometry_translation(two_link, q_b, 1))  # the browser got q_b
+        arm_b = hide_robot_and_compare(page, lambda on: v.set_visible("robot", on))
+        image_b = screenshot(page)
+        region = arm_a | arm_b
+        moved = changed(image_a, image_b) & region
+        assert moved.sum() > 0.5 * min(arm_a.sum(), arm_b.sum()), "the arm did not move on screen"
+        assert (arm_a & ~arm_b).sum() > 100  # pixels of the arm at q_a that it left at q_b
+    page.close()
+
+
+def test_exported_page_plays_offline(browser, two_link, tmp_path):
+    # a run: the arm swings, the human pushes (w = 0) from 0.5 s on
+    t = np.arange(1000) * 1e-3
+    q = np.c_[1.2 * t, -1.5 * t]
+    kin = TaskKinematics(two_link)
+    x = np.array([kin.position(qk) for qk in q])
+    f_e = np.where(t[:, None] >= 0.5, [15.0, 0.0], 0.0)
+    log = {"t": t, "q": q, "x": x, "x_d": x, "f_e": f_e, "w": np.where(t >= 0.5, 0.0, 1.0)}
+    out = export_html(two_link, log, tmp_path / "run.html", fps=30)
+    requests: list[str] = []
+    page = browser.new_page()
+
+    def refuse_network(route):
+        requests.append(route.request.url)
+        route.abort()
+
+    page.route("http*://**/*", refuse_network)  # offline: any http(s) fetch would be refused and seen
+    page.goto(out.as_uri())
+    wait_scene(page, two_link.visual_model.ngeoms)
+    page.wait_for_function("viewer.animator.actions.length > 0", timeout=10000)
+    _, rows = _frame_rows(t, 30.0)
+    link2 = ["meshcat", "robot", "visuals", two_link.visual_model.geometryObjects[1].name]
+    images, arms = [], []
+    for frame in (3, 27):  # 0.1 s (w = 1, no force) and 0.9 s (w = 0, pushed)
+        page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({frame / 30.0}); }}")
+        wait_position(page, link2, geometry_translation(two_link, q[rows[frame]], 1))
+        images.append(screenshot(page))
+        arms.append(hide_robot_and_compare(page, lambda on: page.evaluate(
+            f"() => {{ viewer.scene_tree.find(['meshcat', 'robot']).object.visible = {str(on).lower()};"
+            " viewer.set_dirty(); }")))
+        blue = page.evaluate(f"() => ({NODE_VISIBLE})(['meshcat', 'sea_hri', 'mode', 'level10'])")
+        orange = page.evaluate(f"() => ({NODE_VISIBLE})(['meshcat', 'sea_hri', 'mode', 'level00'])")
+        assert (blue, orange) == ((True, False) if frame == 3 else (False, True))
+    assert min(a.sum() for a in arms) > 200, "the arm is not drawn in the exported page"
+    moved = changed(images[0], images[1]) & (arms[0] | arms[1])
+    assert moved.sum() > 0.5 * min(a.sum() for a in arms), "the arm did not move between the two frames"
+    assert requests == [], f"the exported page fetched {requests}"
+    page.close()
+
+
+def test_panda_meshes_are_drawn(browser):
+    panda = load_robot("panda")
+    page = browser.new_page()
+    with Viewer(panda, port=0) as v:
+        page.goto(v.url)
+        wait_scene(page, panda.visual_model.ngeoms, timeout_s=60)  # Collada parsing takes ~5 s
+        hand = ["meshcat", "robot", "visuals", panda.visual_model.geometryObjects[8].name]
+        wait_position(page, hand, geometry_translation(panda, panda.q0, 8))
+        arm = hide_robot_and_compare(page, lambda on: v.set_visible("robot", on))
+        assert arm.sum() > 500, f"hiding Panda changed only {arm.sum()} pixels"
+    page.close()

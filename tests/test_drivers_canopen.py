@@ -1,0 +1,195 @@
+"""CANopen driver end to end against emulated CiA 402 SEA drives on python-can's virtual bus.
+
+The emulated drives are canopen LocalNodes with the shipped EDS and one plant behind them; the
+driver talks NMT, SDO, PDO and SYNC to them exactly as to hardware. Loop runs use the virtual
+clock (lock-step: Python on 2 shared cores does not keep 1 kHz with the emulator in-process;
+see benchmarks/bench_loop.py for the real-clock figures).
+"""
+
+import math
+import uuid
+
+import numpy as np
+import pytest
+
+from sea_hri import load_robot
+from sea_hri.drivers import (ArmCalibration, CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig,
+                             EmulatedArm, EStop, JointCalibration, LoopConfig, MotorPDController, RealTimeLoop,
+                             SafetyLimits, SafetySupervisor, State, StopReason)
+from sea_hri.drivers.od import build_eds
+from sea_hri.errors import DriverError
+
+T = 1e-3
+
+
+@pytest.fixture(scope="module")
+def one_joint():
+    return load_robot("one_joint")
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return load_robot("two_link")
+
+
+class JointTrajectory:
+    """q_d(t) for the stand-in PD on any robot (joint space)."""
+
+    def __init__(self, amplitude, omega, offset):
+        self.a, self.w, self.o = np.asarray(amplitude, float), omega, np.asarray(offset, float)
+        self.m = self.a.size
+
+    def evaluate(self, t):
+        return self.o + self.a * math.sin(self.w * t), self.a * self.w * math.cos(self.w * t), -self.a * self.w**2 * math.sin(self.w * t)
+
+
+def rig(robot, ids=None, q0=None, timeout=0.2):
+    ch = f"test-{uuid.uuid4().hex[:8]}"
+    ids = ids or list(range(3, 3 + robot.n))
+    cal = ArmCalibration([JointCalibration()] * robot.n)
+    arm = EmulatedArm(robot, ids, cal, channel=ch, q0=q0).start()
+    cfg = CanopenDriverConfig(CanBusConfig("virtual", ch),
+                              tuple(DriveConfig(j, i) for j, i in zip(robot.joint_names, ids)),
+                              period_s=T, tpdo_timeout_s=timeout)
+    return arm, CanopenDriver(cfg)
+
+
+def test_shipped_eds_is_what_the_builder_writes(tmp_path):
+    out = tmp_path / "x.eds"
+    import sys
+    argv, sys.argv = sys.argv, ["build_eds", str(out)]
+    try:
+        build_eds.main()
+    finally:
+        sys.argv = argv
+    assert out.read_text() == build_eds.EDS_PATH.read_text()
+
+
+def test_startup_configures_cst_pdos_and_enables(one_joint):
+    arm, drv = rig(one_joint)
+    try:
+        m = drv.open()
+        assert arm.states() == (State.OPERATION_ENABLED,)
+        d = arm.drives[0]
+        assert d.mode == 10 and d.node.nmt.state == "OPERATIONAL"
+        node = d.node
+        assert node.sdo[0x1006].raw == 1000 and node.sdo[0x605A].raw == 6 and node.sdo[0x6007].raw == 3
+        assert [v.index for v in node.tpdo[1].map] == [0x6041, 0x6064, 0x2003]
+        assert [v.index for v in node.tpdo[2].map] == [0x606C, 0x2001, 0x2002]
+        assert [v.index for v in node.rpdo[1].map] == [0x6040, 0x6071]
+        assert node.tpdo[1].trans_type == 1 and node.rpdo[1].cob_id == 0x203
+        assert m.t == 0.0 and drv.health.fresh
+        # the first sample is the plant's initial state through the sensor chain
+        t, q, dq, theta, dtheta = arm.sampled
+        assert abs(m.q[0] - q[0]) < 1e-4 and abs(m.theta[0] - theta[0]) < 1e-5
+    finally:
+        drv.close()
+        arm.stop()
+
+
+def test_startup_resets_a_faulted_drive(one_joint):
+    arm, drv = rig(one_joint)
+    arm.drives[0].sm.fault(0x5530)
+    arm.drives[0].sm.tick()
+    assert arm.states() == (State.FAULT,)
+    try:
+        drv.open()
+        assert arm.states() == (State.OPERATION_ENABLED,) and arm.drives[0].sm.error_code == 0
+    finally:
+        drv.close()
+        arm.stop()
+
+
+def test_missing_drive_is_a_clear_error(one_joint):
+    cfg = CanopenDriverConfig(CanBusConfig("virtual", f"empty-{uuid.uuid4().hex[:6]}"), (DriveConfig("joint", 9),),
+                              sdo_timeout_s=0.05)
+    with pytest.raises(DriverError, match="joint 'joint' \\(node 9\\)"):
+        CanopenDriver(cfg).open()
+
+
+def test_cyclic_measurements_follow_the_plant(two_link):
+    """Two drives, one plant: each node exposes its joint; readings match the true state within a quantum."""
+    arm, drv = rig(two_link, q0=np.array([0.4, 0.9]))
+    try:
+        drv.open()
+        for k in range(1, 300):
+            m = drv.read(k)
+            t, q, dq, theta, dtheta = arm.sampled
+            assert m.t == pytest.approx(t)
+            np.testing.assert_allclose(m.q, q, atol=math.radians(340) / 65536)
+            np.testing.assert_allclose(m.theta, theta, atol=0.04 / 4096 + 1e-12)
+            np.testing.assert_allclose(m.dtheta, dtheta, atol=0.04 / 4096)
+            np.testing.assert_allclose(m.tau_o, two_link.sea.K * (theta - q), atol=2e-3)
+            drv.write(two_link.gravity(m.q) + 5.0 * np.sin(k * T * 10))
+        assert arm.states() == (State.OPERATION_ENABLED,) * 2
+        assert abs(arm.plant.dtheta).max() > 0.01  # the torques moved the motors
+        assert drv.stats["late_frames"] == 0
+    finally:
+        drv.close()
+        arm.stop()
+    assert arm.states() == (State.QUICK_STOP_ACTIVE,) * 2  # close() leaves the drives holding
+
+
+# --- faults injected on the emulated bus: time from fault to safe state (virtual clock, 1 kHz) --------------------
+
+def run_with_fault(robot, inject, k_fault=150, cycles=300, controller=None, q0=None, linger=0.005):
+    arm, drv = rig(robot, q0=q0, timeout=0.05)
+    e = EStop()
+    sup = SafetySupervisor(SafetyLimits.for_robot(robot, margin_rad=0.1), T, e)
+    ctrl = controller or MotorPDController(robot, JointTrajectory([0.28] * robot.n, math.pi, robot.q0))
+
+    def on_cycle(k, m, out):
+        if k == k_fault - 1:
+            inject(arm, e)
+    try:
+        res = RealTimeLoop(drv, ctrl, sup, LoopConfig(T, clock="virtual", linger_after_stop_s=linger),
+                           on_cycle=on_cycle).run(cycles * T)
+    finally:
+        arm.stop()
+    assert arm.exception is None
+    return res, arm
+
+
+CAN_FAULTS = {
+    "drive fault (EMCY + statusword)": (lambda a, e: a.inject_fault("joint1", 0x2310), StopReason.DRIVE_FAULT, 1),
+    "stale measurements (joint2's TPDOs dropped)": (lambda a, e: a.drop_tpdos(10**6, "joint2"),
+                                                    StopReason.STALE_MEASUREMENT, 2),
+    "loss of the bus (wire cut)": (lambda a, e: a.cut_bus(), StopReason.BUS_LOST, 2),
+    "emergency stop": (lambda a, e: e.trigger("test"), StopReason.ESTOP, 1),
+}
+
+
+@pytest.mark.parametrize("name", list(CAN_FAULTS))
+def test_fault_to_safe_state_on_the_bus(two_link, name):
+    inject, reason, max_periods = CAN_FAULTS[name]
+    k_fault = 150
+    res, arm = run_with_fault(two_link, inject, k_fault)
+    assert res.stopped and res.reason is reason, (res.reason, res.detail)
+    held = arm.hold_since
+    assert all(h is not None for h in held), held
+    worst = max(held) - k_fault
+    print(f"{name}: fault before SYNC {k_fault}; supervisor stop in cycle {res.stop_cycle}; motors held from "
+          f"periods {held} -> {worst} period(s) = {worst * T * 1e3:.0f} ms")
+    assert 0 <= worst <= max_periods
+    assert all(s in (State.QUICK_STOP_ACTIVE, State.FAULT) for s in arm.states())
+
+
+def test_nan_command_and_position_limit_on_the_bus(one_joint):
+    class Bad:
+        def __init__(self, kind):
+            self.kind, self.k = kind, 0
+
+        def reset(self, m):
+            pass
+
+        def step(self, m):
+            self.k += 1
+            if self.kind == "nan":
+                return np.array([np.nan]) if self.k >= 100 else np.zeros(1) + one_joint.sea.K * (m.theta - m.q)
+            return np.array([25.0]) + one_joint.sea.K * (m.theta - m.q)   # drives the joint into its limit
+    res, arm = run_with_fault(one_joint, lambda a, e: None, cycles=300, controller=Bad("nan"))
+    assert res.reason is StopReason.NON_FINITE_COMMAND and arm.hold_since[0] == res.stop_cycle + 1
+    res, arm = run_with_fault(one_joint, lambda a, e: None, cycles=3000, controller=Bad("push"), linger=0.05)
+    assert res.reason in (StopReason.POSITION_LIMIT, StopReason.VELOCITY_LIMIT)
+    assert arm.hold_since[0] == res.stop_cycle + 1
+    assert abs(arm.plant.dtheta[0]) < 0.05  # 50 ms later the held motor has been braked

@@ -1,0 +1,77 @@
+"""Drive configuration TOML: shipped examples load, bad keys are named, limits resolve against the robot."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sea_hri import load_robot
+from sea_hri.drivers.config import assemble, load_drive_config, parse_drive_config
+from sea_hri.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+DRIVES = sorted((ROOT / "drives").glob("*.toml"))
+
+BASE = {"robot": "one_joint", "loop": {"period_s": 0.001}, "drives": [{"joint": "joint", "node_id": 3}],
+        "controller": {"kind": "pd", "trajectory": {"kind": "constant", "x": [0.1]}}}
+
+
+def doc(**over):
+    d = {k: (dict(v) if isinstance(v, dict) else list(v) if isinstance(v, list) else v) for k, v in BASE.items()}
+    d.update(over)
+    return d
+
+
+@pytest.mark.parametrize("path", DRIVES, ids=[p.name for p in DRIVES])
+def test_shipped_configs_load(path):
+    cfg = load_drive_config(path)
+    assert cfg.driver.drives and cfg.loop.period_s > 0
+
+
+def test_minimal_config_and_defaults():
+    cfg = parse_drive_config(doc())
+    assert cfg.driver.bus.interface == "virtual" and cfg.driver.drives[0].node_id == 3
+    robot = load_robot("one_joint")
+    lim = cfg.safety_limits(robot)
+    assert lim.q_max[0] == pytest.approx(1.5708) and lim.tau_max[0] == 40.0 and lim.dq_max[0] == 6.0
+    asm = assemble(cfg)
+    assert type(asm.controller).__name__ == "MotorPDController"
+
+
+@pytest.mark.parametrize("over,key", [
+    ({"colour": 1}, "colour"), ({"loop": {"period": 1}}, "loop.period"),
+    ({"drives": [{"joint": "joint", "node_id": 3, "calibration": {"lead": 1}}]}, "drives[0].calibration.lead"),
+    ({"drives": [{"joint": "joint", "node_id": 300}]}, "node_id"),
+    ({"drives": [{"joint": "joint", "node_id": 3}, {"joint": "j2", "node_id": 3}]}, "duplicate node_id"),
+    ({"limits": {"q_max": 1}}, "limits.q_max"), ({"drives": []}, "drives"),
+    ({"loop": {"clock": "wall"}}, "clock"), ({"controller": {}}, "controller")])
+def test_bad_keys_are_named(over, key):
+    with pytest.raises(ConfigError, match=key.replace("[", "\\[").replace("]", "\\]")):
+        parse_drive_config(doc(**over))
+
+
+def test_joint_names_must_match_the_robot():
+    cfg = parse_drive_config(doc(drives=[{"joint": "elbow", "node_id": 3}]))
+    with pytest.raises(ConfigError, match="elbow"):
+        assemble(cfg)
+
+
+def test_limit_vectors_must_match_the_robot():
+    cfg = parse_drive_config(doc(limits={"q_min_rad": [-1.0, -1.0]}))
+    with pytest.raises(ConfigError, match="q_min_rad"):
+        cfg.safety_limits(load_robot("one_joint"))
+
+
+def test_scenario_key_uses_sea_hri_scenario(tmp_path):
+    cfg_path = tmp_path / "arm.toml"
+    scen = ROOT / "scenarios" / "paper_fig6.toml"
+    cfg_path.write_text(f'scenario = "{scen}"\n[loop]\nperiod_s = 0.001\n'
+                        '[[drives]]\njoint = "joint1"\nnode_id = 3\n[[drives]]\njoint = "joint2"\nnode_id = 4\n')
+    cfg = load_drive_config(cfg_path)
+    asm = assemble(cfg)
+    assert asm.robot.name == "two_link" and type(asm.controller).__name__ == "HRIController"
+    np.testing.assert_allclose(asm.q0, asm.q0)  # q0 from the scenario's inverse kinematics
+    assert asm.human is not None
+    bad = parse_drive_config({**doc(), "scenario": str(scen), "loop": {"period_s": 0.002}}, cfg_path)
+    with pytest.raises(ConfigError, match="control period"):
+        assemble(bad)

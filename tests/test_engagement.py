@@ -1,0 +1,102 @@
+"""Weight shaping and the re-planned reference offset (safe re-engagement)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sea_hri.control.engagement import (CAPTURE, ENGAGED, RETURN, EngagementConfig, ReferenceOffset, WeightShaper,
+                                        critically_damped_step, quintic_coefficients)
+from sea_hri.errors import ConfigError
+
+DT = 1e-3
+
+
+def test_critically_damped_step_is_exact():
+    """One exact step equals many tiny Euler steps of x'' = ω²(u − x) − 2ω x'."""
+    x, v = 0.3, -2.0
+    xe, ve = x, v
+    h = 1e-7
+    for _ in range(int(DT / h)):
+        a = 50.0 ** 2 * (1.0 - xe) - 2 * 50.0 * ve
+        xe, ve = xe + h * ve, ve + h * a
+    xs, vs = critically_damped_step(x, v, 1.0, 50.0, DT)
+    assert xs == pytest.approx(xe, abs=1e-6) and vs == pytest.approx(ve, abs=1e-4)
+
+
+def test_shaper_yields_fast_and_rises_slowly_with_consistent_derivative():
+    s = WeightShaper(omega_down=160.0, omega_up=5.0, dt=DT)
+    s.reset(1.0)
+    ws, dws = [], []
+    for _ in range(100):
+        w, dw = s.update(0.0)
+        ws.append(w)
+        dws.append(dw)
+    ws, dws = np.array(ws), np.array(dws)
+    k = int(np.argmax(ws < 0.01))
+    assert 0 < k * DT <= 6.64 / 160.0 + 2 * DT  # below 1 % within 43 ms
+    assert np.all(np.diff(ws) <= 0) and ws.min() >= 0.0
+    # samples of the exact solution from rest: w = (1 + ωt) e^{−ωt}, w' = −ω² t e^{−ωt}
+    tk = DT * np.arange(100)
+    np.testing.assert_allclose(ws, (1 + 160.0 * tk) * np.exp(-160.0 * tk), atol=1e-12)
+    np.testing.assert_allclose(dws, -160.0 ** 2 * tk * np.exp(-160.0 * tk), atol=1e-9)
+    assert np.abs(dws).max() <= 160.0 / math.e * 1.001
+    # rising: monotone, no overshoot, 95 % after about 4.74/ω
+    ws = [s.update(1.0)[0] for _ in range(2000)]
+    assert np.all(np.diff(ws) >= 0) and max(ws) <= 1.0
+    assert ws[int(4.74 / 5.0 / DT) + 5] >= 0.95 > ws[int(4.74 / 5.0 / DT) - 50]
+
+
+def test_quintic_boundary_conditions():
+    p0, v0, a0, T = np.array([0.3, -0.2]), np.array([0.1, 0.4]), np.array([-1.0, 0.5]), 2.0
+    c = quintic_coefficients(p0, v0, a0, T)
+    pos = lambda t: sum(c[k] * t ** k for k in range(6))  # noqa: E731
+    vel = lambda t: sum(k * c[k] * t ** (k - 1) for k in range(1, 6))  # noqa: E731
+    acc = lambda t: sum(k * (k - 1) * c[k] * t ** (k - 2) for k in range(2, 6))  # noqa: E731
+    np.testing.assert_allclose([pos(0), vel(0), acc(0)], [p0, v0, a0])
+    np.testing.assert_allclose([pos(T), vel(T), acc(T)], np.zeros((3, 2)), atol=1e-12)
+
+
+def test_offset_capture_return_engaged_cycle():
+    cfg = EngagementConfig(v_return_max=0.1, a_return_max=1.0, T_return_min_s=0.2, return_start_w=0.95)
+    off = ReferenceOffset(2, cfg, DT)
+    off.reset(0.0, np.zeros(2), np.zeros(2), human_present=False)
+    assert off.mode == RETURN  # at_start with zero error: a trivial return
+    v = np.array([0.2, -0.1])  # the arm drifts at constant velocity while the human pushes
+    t = 0.0
+    out = []
+    for k in range(2000):
+        t = k * DT
+        e = v * t
+        o, do, ddo = off.update(t, e, v, human_present=True, w_s=0.0)
+        out.append((o.copy(), do.copy(), ddo.copy()))
+    assert off.mode == CAPTURE
+    o, do, ddo = out[-1]
+    # velocity feed-forward: a ramp is tracked without lag (error transfer s²(s + 3ωc)/(s + ωc)³)
+    np.testing.assert_allclose(e - o, 0.0, atol=1e-9)
+    np.testing.assert_allclose(do, v, atol=1e-4)
+    assert np.abs(out[0][2]).max() == 0.0  # o'' starts at 0: no step in q''_r
+    # derivative consistency of the capture filter
+    os_ = np.array([x[0] for x in out])
+    dos = np.array([x[1] for x in out])
+    np.testing.assert_allclose(np.diff(os_, axis=0) / DT, dos[1:], atol=1e-3)
+    # release with w_s high: quintic return to zero at bounded speed
+    t0 = t
+    d = np.linalg.norm(off.o)
+    rets = []
+    while off.mode != ENGAGED:
+        t += DT
+        o, do, ddo = off.update(t, np.zeros(2), np.zeros(2), human_present=False, w_s=1.0)
+        rets.append((o.copy(), do.copy()))
+    T = t - t0
+    assert T == pytest.approx(max(0.2, 1.875 * d / 0.1, math.sqrt(5.7735 * d / 1.0)), abs=3 * DT)
+    speeds = [np.linalg.norm(x[1]) for x in rets]
+    assert max(speeds) <= 0.1 * 1.1 + np.linalg.norm(v)  # started moving at v
+    np.testing.assert_allclose(off.o, 0.0)
+
+
+def test_bad_engagement_config():
+    with pytest.raises(ConfigError, match="omega_down_rad_s"):
+        EngagementConfig(omega_down_rad_s=0.0)
+    with pytest.raises(ConfigError, match="return_start_w"):
+        EngagementConfig(return_start_w=1.5)

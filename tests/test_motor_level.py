@@ -1,0 +1,47 @@
+"""Motor level (51)-(54): the formula, and the closed loop (56) on a rotor alone."""
+
+import numpy as np
+import pytest
+
+from sea_hri.control.motor_level import MotorLevel
+
+DT = 1e-3
+
+
+def test_torque_formula_53():
+    B, a, Kt = np.array([0.2, 0.3]), 4.0, np.array([20.0, 25.0])
+    ml = MotorLevel(B, a, Kt, np.array([1e-3, 1e-3]), DT)
+    ml.reset(np.array([0.5, 0.7]))
+    th, dth, tau_o = np.array([0.1, -0.2]), np.array([0.3, 0.1]), np.array([2.0, -1.0])
+    th_h, dth_h, ddth_h = np.array([0.12, -0.25]), np.array([0.2, 0.15]), np.array([1.0, -2.0])
+    tau = ml.torque(th, dth, tau_o, th_h, dth_h, ddth_h).copy()
+    dthr = dth_h - a * (th - th_h)
+    s = dth - dthr
+    ddthr = ddth_h - a * (dth - dth_h)
+    np.testing.assert_allclose(tau, tau_o - Kt * s + B * ddthr + dthr * np.array([0.5, 0.7]), atol=1e-14)
+    psi = ml.psi_theta.copy()
+    ml.adapt()
+    np.testing.assert_allclose(ml.psi_theta, psi - DT * 1e-3 * dthr * s)
+
+
+@pytest.mark.parametrize("psi0", [1.0, 0.0])
+def test_rotor_tracks_a_smooth_reference(psi0):
+    """Rotor B θ'' + D_θ θ' = τ − τ_o under (53) with exact θ^_d derivatives: Δθ^ → 0 (56)."""
+    B, D = np.array([0.2]), np.array([1.0])
+    ml = MotorLevel(B, 4.0, np.array([20.0]), np.array([0.5]), DT)
+    ml.reset(np.array([psi0]))
+    th, dth = np.array([0.2]), np.zeros(1)  # 0.2 rad off at start
+    errs = []
+    h = 1e-4
+    for k in range(5000):
+        t = k * DT
+        ref = (np.array([0.3 * np.sin(t)]), np.array([0.3 * np.cos(t)]), np.array([-0.3 * np.sin(t)]))
+        errs.append(abs(th[0] - ref[0][0]))
+        tau_o = 50.0 * th  # link held at q = 0
+        tau = ml.torque(th, dth, tau_o, *ref).copy()
+        ml.adapt()
+        for _ in range(10):  # rotor dynamics (4), Euler at 0.1 ms, τ held
+            ddth = (tau - D * dth - 50.0 * th) / B
+            th, dth = th + h * dth, dth + h * ddth
+    assert errs[0] == pytest.approx(0.2)
+    assert max(errs[3000:]) < (2e-3 if psi0 == 1.0 else 2e-2)

@@ -1,0 +1,126 @@
+"""Robot level (11)-(16): exact q''_r (finite differences), θ_d (15)/(18), composite-update sign."""
+
+import numpy as np
+import pytest
+
+from sea_hri import load_robot
+from sea_hri.control.robot_level import RobotLevel
+from sea_hri.kinematics import TaskKinematics
+from sea_hri.regressor import Regressors, true_parameters
+
+
+@pytest.fixture(scope="module", params=["two_link", "panda"])
+def robot(request):
+    return load_robot(request.param)
+
+
+def make_level(robot, k_n=1.5, damping=1e-3):
+    reg = Regressors(robot)
+    n = robot.n
+    return RobotLevel(reg, robot.sea.K, alpha_q=4.0, K_q=np.full(n, 20.0), L_q=np.full(reg.p, 1e-3), dt=1e-3,
+                      pinv_damping=damping, null_space_gain=k_n, filter_lambda=10.0)
+
+
+def smooth_motion(robot):
+    """q(t), q'(t), x_ref(t) and derivatives, w(t) and w'(t): smooth test signals."""
+    n, m = robot.n, robot.m
+    rng = np.random.default_rng(3)
+    a, om, ph = rng.uniform(0.1, 0.3, n), rng.uniform(0.5, 2.0, n), rng.uniform(0, 6, n)
+    b, nu = rng.uniform(0.01, 0.05, m), rng.uniform(0.5, 1.5, m)
+    q0 = robot.q0 if robot.n > 2 else np.array([0.7, 1.2])
+    kin = TaskKinematics(robot)
+    x0 = kin.position(q0)
+
+    def at(t):
+        q = q0 + a * np.sin(om * t + ph)
+        dq = a * om * np.cos(om * t + ph)
+        xr = x0 + b * np.sin(nu * t)
+        dxr = b * nu * np.cos(nu * t)
+        ddxr = -b * nu * nu * np.sin(nu * t)
+        w = 0.5 + 0.4 * np.sin(1.3 * t)
+        dw = 0.4 * 1.3 * np.cos(1.3 * t)
+        return q, dq, xr, dxr, ddxr, w, dw
+
+    return at, kin
+
+
+def test_ddq_r_is_the_exact_time_derivative_of_dq_r(robot):
+    """q''_r of (12) with (J⁺)', w', x_ref'', the null-space term: central differences along a motion."""
+    at, kin = smooth_motion(robot)
+    level = make_level(robot)
+    level.q_rest[:] = robot.q0 if robot.n > 2 else 0.0
+
+    def dq_r(t):
+        q, dq, xr, dxr, ddxr, w, dw = at(t)
+        kin.update(q, dq)
+        dqr, ddqr = level.reference(q, dq, kin.x, kin.J, kin.dJ, xr, dxr, ddxr, w, dw)
+        return dqr.copy(), ddqr.copy()
+
+    h = 1e-5
+    for t in (0.1, 0.8, 2.3):
+        _, ddqr = dq_r(t)
+        fd = (dq_r(t + h)[0] - dq_r(t - h)[0]) / (2 * h)
+        np.testing.assert_allclose(ddqr, fd, atol=1e-6 * max(1.0, np.abs(fd).max()))
+
+
+def test_theta_d_reduces_to_gravity_compensation_at_w_0(robot):
+    """(18): w = 0 gives q'_r = q''_r = 0 and θ_d = q + K⁻¹ g(q) with the true parameters."""
+    at, kin = smooth_motion(robot)
+    level = make_level(robot)
+    q, dq, xr, dxr, ddxr, _, _ = at(0.4)
+    level.reset(q, dq, np.zeros(robot.n), true_parameters(robot))
+    kin.update(q, dq)
+    level.reference(q, dq, kin.x, kin.J, kin.dJ, xr, dxr, ddxr, 0.0, 0.0)
+    assert not level.dq_r.any() and not level.ddq_r.any()
+    theta_d = level.desired_input(q, dq, 0.0)
+    np.testing.assert_allclose(theta_d, q + robot.gravity(q) / robot.sea.K, atol=1e-10)
+    np.testing.assert_allclose(level.s_q, dq)
+
+
+def test_theta_d_formula_15(robot):
+    at, kin = smooth_motion(robot)
+    level = make_level(robot)
+    q, dq, xr, dxr, ddxr, w, dw = at(1.1)
+    psi = true_parameters(robot) * 0.8
+    level.reset(q, dq, np.zeros(robot.n), psi)
+    kin.update(q, dq)
+    dqr, ddqr = (v.copy() for v in level.reference(q, dq, kin.x, kin.J, kin.dJ, xr, dxr, ddxr, w, dw))
+    theta_d = level.desired_input(q, dq, w)
+    Y = Regressors(robot).slotine_li(q, dq, dqr, ddqr)
+    s_q = dq - dqr
+    np.testing.assert_allclose(theta_d, q - (w * 20.0 * s_q - Y @ psi) / robot.sea.K, atol=1e-12)
+
+
+def test_null_space_term_does_not_move_the_task(robot):
+    if robot.n <= robot.m:
+        pytest.skip("no null space")
+    at, kin = smooth_motion(robot)
+    level = make_level(robot, k_n=2.0, damping=0.0)
+    q, dq, xr, dxr, ddxr, _, _ = at(0.3)
+    kin.update(q, dq)
+    with_ns = level.reference(q, dq, kin.x, kin.J, kin.dJ, xr, dxr, ddxr, 1.0, 0.0)[0].copy()
+    level.k_n = 0.0
+    without = level.reference(q, dq, kin.x, kin.J, kin.dJ, xr, dxr, ddxr, 1.0, 0.0)[0].copy()
+    assert np.linalg.norm(with_ns - without) > 1e-3  # the posture term acts ...
+    np.testing.assert_allclose(kin.J @ with_ns, kin.J @ without, atol=1e-10)  # ... in the null space only
+
+
+def test_composite_update_descends_the_prediction_error():
+    """At rest under the true gravity torque, (16) with e_p = Wψ^ − F[τ] reduces |e_p| (sign check)."""
+    robot = load_robot("two_link")
+    level = make_level(robot)
+    level.L_q[:] = 1.0
+    q = np.array([0.6, 0.9])
+    dq = np.zeros(2)
+    tau = robot.gravity(q)
+    psi_true = true_parameters(robot)
+    level.reset(q, dq, tau, 0.5 * psi_true)
+    errors = []
+    for _ in range(300):
+        level.s_q[:] = 0.0  # isolate the prediction-error term
+        level.adapt(q, dq, tau, c_s=0.0, c_p=1.0)
+        errors.append(np.linalg.norm(level.e_p))
+    assert errors[-1] < 0.05 * errors[0]
+    assert np.all(np.diff(errors) <= 1e-12)
+    # friction estimates are projected to >= 0
+    assert np.all(level.psi[level.friction_columns] >= 0.0)
