@@ -6,9 +6,13 @@ overruns and skipped periods (policy: skip to the next period, see sea_hri.drive
 
 1. bare loop (a driver and controller that do nothing) at 1 kHz, real clock;
 2. SimulatedDriver over the one-joint plant + motor PD stand-in at 1 kHz, real clock;
-3. CANopen driver + emulated CiA 402 drive (same process, python-can virtual bus) at 1 kHz and
-   at 500 Hz, real clock;
-4. the same CANopen stack on the virtual clock (lock-step, no sleeping): cycles per second it sustains.
+3. CANopen driver + emulated CiA 402 drive (same process, python-can virtual bus), real clock, at
+   1000 / 500 / 200 / 100 Hz, with the watchdog relaxed (1 s) so that the run is not stopped: the
+   figure of merit is the number of cycles whose TPDOs did not arrive within 0.6 T ("incomplete";
+   with the normal 1.5 T watchdog two in a row stop the robot);
+4. the same CANopen stack on the virtual clock (lock-step, no sleeping): cycles per second it sustains;
+5. the CANopen master at 1 kHz, real clock, with the emulated drive in its own process on python-can's
+   ``udp_multicast`` bus (needs ``msgpack``; skipped without it): the drive no longer shares the GIL.
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -63,8 +69,8 @@ class NullController:
         return np.zeros(1)
 
 
-def limits(robot):
-    return SafetyLimits.for_robot(robot, margin_rad=0.1, max_skipped_periods=10**9)
+def limits(robot, **kw):
+    return SafetyLimits.for_robot(robot, margin_rad=0.1, max_skipped_periods=10**9, **kw)
 
 
 def report(name, res):
@@ -77,19 +83,21 @@ def report(name, res):
     return s
 
 
-def canopen_stack(robot, period, clock, seconds, timeout=None):
+def canopen_stack(robot, period, clock, seconds, timeout=None, **lim):
     ch = f"bench-{next(_count)}"
     cal = ArmCalibration([JointCalibration()])
     arm = EmulatedArm(robot, [3], cal, channel=ch, period_s=period).start()
     drv = CanopenDriver(CanopenDriverConfig(CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), period_s=period,
-                                            tpdo_timeout_s=timeout))
-    ctrl = MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi))
-    loop = RealTimeLoop(drv, ctrl, SafetySupervisor(limits(robot), period), LoopConfig(period_s=period, clock=clock))
+                                            tpdo_timeout_s=timeout, bus_lost_after_cycles=10**6))
+    # motor PD stand-in; softer below 500 Hz (kp = 200 with one period of latency needs >= 500 Hz)
+    kp, kd = (200.0, 10.0) if period <= 2e-3 else (20.0, 1.0)
+    ctrl = MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi), kp=kp, kd=kd)
+    loop = RealTimeLoop(drv, ctrl, SafetySupervisor(limits(robot, **lim), period), LoopConfig(period_s=period, clock=clock))
     t = time.perf_counter()
     res = loop.run(seconds)
     wall = time.perf_counter() - t
     arm.stop()
-    return res, wall, arm
+    return res, wall, drv
 
 
 def main() -> int:
@@ -98,7 +106,10 @@ def main() -> int:
     a = ap.parse_args()
     T = 1e-3
     robot = load_robot("one_joint")
-    print(f"real-time loop, {a.seconds:.1f} s per setup, time.perf_counter, sleep + {LoopConfig().spin_s * 1e6:.0f} us spin")
+    import os
+
+    print(f"real-time loop, {a.seconds:.1f} s per setup, time.perf_counter, sleep + {LoopConfig().spin_s * 1e6:.0f} us spin; "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (other processes compete for the cores)")
     report("1. bare loop, 1 kHz", RealTimeLoop(NullDriver(T), NullController(),
                                               SafetySupervisor(limits(robot), T), LoopConfig(T)).run(a.seconds))
     plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
@@ -107,12 +118,35 @@ def main() -> int:
     report("2. SimulatedDriver + plant + PD, 1 kHz", RealTimeLoop(
         drv, MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi)), SafetySupervisor(limits(robot), T),
         LoopConfig(T)).run(a.seconds))
-    for period in (1e-3, 2e-3):
-        res, wall, arm = canopen_stack(robot, period, "real", a.seconds)
+    for period in (1e-3, 2e-3, 5e-3, 10e-3):
+        res, wall, drv = canopen_stack(robot, period, "real", a.seconds, max_age_s=1.0)
         report(f"3. CANopen + emulated CiA 402 drive + PD, {1 / period:.0f} Hz", res)
-    res, wall, arm = canopen_stack(robot, T, "virtual", a.seconds, timeout=0.05)
+        print(f"   incomplete cycles (TPDOs later than 0.6 T) {drv.stats['incomplete']} of {drv.stats['cycles']}, "
+              f"late frames discarded {drv.stats['late_frames']}")
+    res, wall, drv = canopen_stack(robot, T, "virtual", a.seconds, timeout=0.05)
     print(f"4. CANopen + emulated drive, virtual clock (lock-step): {res.stats.cycles} cycles in {wall:.2f} s wall "
           f"= {res.stats.cycles / wall:.0f} cycles/s sustained ({res.stats.cycles / wall * T:.2f} x real time at 1 kHz)")
+    try:
+        import msgpack  # noqa: F401
+    except ImportError:
+        print("5. skipped: python-can's udp_multicast interface needs msgpack (pip install msgpack)")
+        return 0
+    group = "239.74.163.7"
+    emu = subprocess.Popen([sys.executable, "-W", "ignore::RuntimeWarning", "-m", "sea_hri.drivers.emulated_drive", "--robot", "one_joint",
+                            "--nodes", "3", "--interface", "udp_multicast", "--channel", group],
+                           stdout=subprocess.PIPE, text=True)
+    try:
+        assert emu.stdout.readline().strip() == "ready"
+        drv = CanopenDriver(CanopenDriverConfig(CanBusConfig("udp_multicast", group), (DriveConfig("joint", 3),),
+                                                period_s=T, bus_lost_after_cycles=10**6))
+        ctrl = MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi))
+        res = RealTimeLoop(drv, ctrl, SafetySupervisor(limits(robot, max_age_s=1.0), T), LoopConfig(T)).run(a.seconds)
+        report("5. CANopen master 1 kHz, emulated drive in another process (UDP)", res)
+        print(f"   incomplete cycles {drv.stats['incomplete']} of {drv.stats['cycles']}, "
+              f"late frames discarded {drv.stats['late_frames']}")
+    finally:
+        emu.terminate()
+        emu.wait(10)
     return 0
 
 

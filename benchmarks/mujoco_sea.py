@@ -17,12 +17,18 @@ model's kinematic tree and inertias, without geometry (no contacts):
   task row on a site at the task frame with a world-fixed ``refsite``: MuJoCo recomputes its
   moment arm (``Jᵀ`` of the site, world axes) at every RK4 stage, as our plant does.
 
-Usage::
+Usage (from ``benchmarks/``)::
 
-    model = build_model(robot, timestep=1e-4)
+    from mujoco_sea import MujocoSEA, build_mjcf
+    xml = build_mjcf(robot, timestep=1e-4)       # the MJCF text
     sim = MujocoSEA(robot, timestep=1e-4)
-    sim.reset(q0, theta0)
-    sim.step(tau, f_e, control_dt=1e-3)
+    sim.reset(q0, robot.static_equilibrium_theta(q0))
+    sim.step(tau, f_e, nstep=10)                 # τ, f_e held over 10 steps = 1 ms
+    sim.q, sim.theta                             # link and motor angles [rad]
+
+Checked by ``bench_plant.py``: at the same RK4 step (1.6e-5 s), MuJoCo and
+``ElasticJointPlant`` agree to 8e-12 - 1e-11 rad over 3 s on two_link, ur5 and panda, and at
+every coarser step their errors against the converged run are equal to 2-3 digits.
 """
 
 from __future__ import annotations

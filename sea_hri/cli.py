@@ -98,17 +98,26 @@ def _cmd_run(args: argparse.Namespace) -> int:
             from .viz import export_html
 
             result.files["html"] = export_html(setup.robot, result.log, args.html, obstacles=scenario.obstacles)
-    finally:
         if viewer is not None:
             if callback is not None and hasattr(callback, "flush"):
                 callback.flush()
+            if sys.stdin.isatty() and sys.stdout.isatty():
+                print(f"{format_summary(result.summary)}\nthe viewer stays open at {viewer.url}; Ctrl-C to quit",
+                      flush=True)
+                try:
+                    while True:
+                        time.sleep(0.5)
+                except KeyboardInterrupt:
+                    pass
+    finally:
+        if viewer is not None:
             viewer.close()
     summary = result.summary
     if args.json:
         print(json.dumps(json_safe(summary), indent=2))
     elif not args.quiet:
         print(format_summary(summary))
-        written = ", ".join(str(p.name) for key, p in result.files.items() if key != "plots")
+        written = ", ".join(str(p.name) for key, p in result.files.items() if key not in ("plots", "html"))
         plots = result.files.get("plots", [])
         print(f"  wrote {out}/: {written}" + (f", {', '.join(p.name for p in plots)}" if plots else "")
               + (f"; html {result.files['html']}" if "html" in result.files else ""))
@@ -293,6 +302,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         _err("interrupted")
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # stdout closed early (e.g. piped into head): the work is done
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except SeaHriError as exc:
         _err(f"{type(exc).__name__}: {exc}")
         return EXIT_RUNTIME

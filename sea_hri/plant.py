@@ -22,15 +22,33 @@ Jacobian that match the task, as :class:`sea_hri.kinematics.TaskKinematics`); wi
 force (``None`` or all zeros) the Jacobian is skipped. Pinocchio sees ``q`` through
 ``robot.configuration`` (continuous joints); the state keeps joint coordinates.
 
-Integrators and their measured error (``benchmarks/bench_plant.py``; 3 s open loop at
-1 kHz control, largest joint-angle error against a converged RK4 run, benchmark SEA
-parameters K = 2000 N·m/rad, B = 0.5 kg·m², D_θ = 2, D_q = 1 N·m·s/rad):
+Integrators and their measured error (``benchmarks/bench_plant.py``): largest link-angle
+error [rad] over a 3 s open-loop run at 1 kHz control (sinusoidal τ around the gravity-holding
+torque plus a 5 N task force, arms swinging 4-6 rad), against a converged RK4 run at
+dt = 1.6e-5 s (itself converged to < 1e-11 rad), benchmark SEA parameters K = 2000 N·m/rad,
+B = 0.5 kg·m², D_θ = 2, D_q = 1 N·m·s/rad on every joint:
 
-* ``"rk4"`` (default): order 4 (observed ratio ≈ 16 per halving), 4 ABA calls per step.
-  See the benchmark table in the report / README for the error at each ``dt_s``.
-* ``"heun"``: order 2 (observed ratio ≈ 4), 2 ABA calls per step.
-* ``"symplectic_euler"``: order 1 (observed ratio ≈ 2), 1 ABA call per step; bounded
-  energy error on the undamped system.
+==================== ========= ========= ========= =========  ================
+integrator           dt_s [s]  two_link  ur5       panda      ABA calls / step
+==================== ========= ========= ========= =========  ================
+``rk4`` (default)    1e-3      9.1e-9    5.4e-8    8.3e-8     4
+``rk4``              5e-4      5.7e-10   3.3e-9    5.2e-9     4
+``rk4``              2.5e-4    3.6e-11   2.1e-10   3.2e-10    4
+``rk4``              1e-4      3.0e-12   5.2e-12   8.3e-12    4
+``heun``             2.5e-4    9.2e-7    1.3e-6    1.6e-6     2
+``heun``             1e-4      1.5e-7    2.1e-7    2.6e-7     2
+``heun``             5e-5      3.7e-8    5.2e-8    6.4e-8     2
+``symplectic_euler`` 1e-4      9.3e-4    6.5e-4    8.1e-4     1
+``symplectic_euler`` 1e-5      9.3e-5    6.5e-5    8.1e-5     1
+==================== ========= ========= ========= =========  ================
+
+Observed orders (error ratio per halving of dt_s, ``tests/test_plant.py``): RK4 16.0, Heun 4.0,
+symplectic Euler 2.0. Of the configurations measured, RK4 at dt_s = control_dt_s = 1 ms makes
+the fewest ABA calls per simulated second (4000) and is still more accurate than every Heun
+or symplectic-Euler row; the cheap methods only pay off where a coarse answer is enough.
+Symplectic Euler keeps a bounded (not drifting) energy error on an undamped system (shown on
+a linear elastic joint in ``tests/test_integrators.py``). With ``D_q = D_θ = 0`` and no input, RK4 at dt_s = 1e-4 s conserves the
+energy over 10 s to a relative 1.7e-11 (two_link), 1.9e-11 (ur5), 1.7e-9 (panda).
 
 Example::
 
@@ -42,7 +60,7 @@ Example::
     plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=1e-3, dt_s=1e-4, integrator="rk4",
                                                  noise=NoiseConfig(q_rad=1e-4, seed=1)))
     meas = plant.reset(np.array([0.3, 0.5]))        # θ at static equilibrium, at rest
-    tau_hold = robot.gravity(meas.q)               # τ = g(q) holds the arm still
+    tau_hold = robot.gravity(plant.q)              # τ = g(q) holds the arm still
     for k in range(1000):                          # 1 s
         meas = plant.step(tau_hold, f_e=np.array([1.0, 0.0]))   # push 1 N along x
     print(meas.t, meas.q, plant.energy())
@@ -220,6 +238,8 @@ class ElasticJointPlant:
         self._K, self._B, self._Dth, self._Dq = sea.K, sea.B, sea.D_theta, sea.D_q
         self._tau_max = sea.tau_max
         self._substeps = config.substeps
+        self._control_dt = config.control_dt_s
+        self._saturate = config.saturate_torque
         self._maps: StepMaps = compile_step(config.integrator, config.dt_s, sea.K, sea.B, sea.D_theta, sea.D_q)
         L = self._maps.layout
         self._Z = Z = self._maps.new_work_vector()
@@ -270,7 +290,7 @@ class ElasticJointPlant:
     @property
     def t(self) -> float:
         """Simulated time [s] (``t0 + k · control_dt_s``, no accumulated rounding)."""
-        return self._t0 + self._k * self.config.control_dt_s
+        return self._t0 + self._k * self._control_dt
 
     @property
     def control_dt_s(self) -> float:
@@ -323,7 +343,9 @@ class ElasticJointPlant:
             ``θ`` and ``q``.
 
         Raises:
-            MeasurementError: ``tau`` or ``f_e`` of the wrong shape or not finite.
+            MeasurementError: ``tau`` or ``f_e`` of the wrong shape or not finite; the state is
+                then left unchanged. (A state that diverges numerically is returned as it is,
+                non-finite, for the caller to detect: ``Measurement.validate`` rejects it.)
         """
         self._set_inputs(tau, f_e)
         self._integrate(self._substeps)
@@ -444,8 +466,11 @@ class ElasticJointPlant:
         return f_e, s2 > 0.0
 
     def _set_inputs(self, tau: np.ndarray, f_e: np.ndarray | None) -> None:
+        """Validate both inputs, then hold them (ZOH) for the coming control period."""
         tau = self._tau_arg(tau)
-        if self.config.saturate_torque:
+        if f_e is not None:
+            f_e, nonzero = self._force_arg(f_e)
+        if self._saturate:
             np.clip(tau, -self._tau_max, self._tau_max, out=self._tau)
         else:
             self._tau[:] = tau
@@ -456,7 +481,6 @@ class ElasticJointPlant:
                 self._fe_applied[:] = 0.0
             self._fe_active = False
             return
-        f_e, nonzero = self._force_arg(f_e)
         self._fe_applied[:] = f_e
         if self._joint_task:
             self._tau_e_joint[:] = f_e   # enters the linear maps directly, no Jacobian
@@ -511,5 +535,5 @@ class ElasticJointPlant:
             f += self._fe_applied
             return Measurement(self.t, q, dq, th, dth, f, self._K * (th - q))
         s = self._meas_dot(self._Z)
-        return Measurement(self._t0 + self._k * self.config.control_dt_s, s[:n], s[n:2 * n], s[2 * n:3 * n],
+        return Measurement(self._t0 + self._k * self._control_dt, s[:n], s[n:2 * n], s[2 * n:3 * n],
                            s[3 * n:4 * n], self._fe_applied.copy(), s[4 * n:])

@@ -1,7 +1,7 @@
 """Figures of a run in the layout of the paper, as PNG files (matplotlib, Agg canvas, no pyplot).
 
 * :func:`plot_task_space`: Fig. 6 (a)–(d) for a Cartesian task: (a) the path ``x`` and the
-  desired path ``x_d`` in the plane of the two task coordinates that move most, (b) the tracking
+  desired path ``x_d`` (in the task plane, or in 3-D for a ``position`` task), (b) the tracking
   error ``x − x_d`` per coordinate and its norm [m], (c) the interaction force ``f_e`` [N] and the
   weight factor ``w``, (d) the observation error ``e_o = θ_d − θ^_d`` per joint [rad].
 * :func:`plot_joint_space`: the panels of Figs. 11–14 for a joint task (one-joint arm):
@@ -72,9 +72,18 @@ def plot_task_space(log: Any, path: str | Path, *, task_kind: str = "position", 
     labels = _labels(task_kind, m)
     fig, ax = _figure(2, 2, (11.0, 8.0))
     a, b, c, d = ax[0, 0], ax[0, 1], ax[1, 0], ax[1, 1]
-    if m >= 2:
-        span = np.ptp(np.vstack([x, x_d]), axis=0)
-        i, j = (0, 1) if m == 2 else tuple(sorted(np.argsort(span)[-2:]))
+    if m == 3:  # a 3-D path: a 3-D axes in place of the planar one
+        a.remove()
+        a = fig.add_subplot(2, 2, 1, projection="3d")
+        a.plot(x_d[:, 0], x_d[:, 1], x_d[:, 2], "--", color="tab:green", label="desired $x_d$")
+        a.plot(x[:, 0], x[:, 1], x[:, 2], color="tab:blue", lw=1.2, label="actual $x$")
+        a.plot(x[:1, 0], x[:1, 1], x[:1, 2], "o", color="tab:blue", label="start")
+        a.set_xlabel("x [m]")
+        a.set_ylabel("y [m]")
+        a.set_zlabel("z [m]")
+        a.set_box_aspect(np.maximum(np.ptp(np.vstack([x, x_d]), axis=0), 1e-3))
+    elif m == 2:
+        i, j = 0, 1
         a.plot(x_d[:, i], x_d[:, j], "--", color="tab:green", label="desired $x_d$")
         a.plot(x[:, i], x[:, j], color="tab:blue", lw=1.2, label="actual $x$")
         a.plot(x[:1, i], x[:1, j], "o", color="tab:blue", label="start")
@@ -102,8 +111,10 @@ def plot_task_space(log: Any, path: str | Path, *, task_kind: str = "position", 
     cw = c.twinx()
     cw.plot(t, w, color="tab:red", lw=1.2, label="w")
     cw.set_ylim(-0.05, 1.05)
-    cw.set_ylabel("w", color="tab:red")
-    c.legend(fontsize=8, loc="upper left")
+    cw.set_ylabel("weight factor w", color="tab:red")
+    handles = c.get_legend_handles_labels()
+    extra = cw.get_legend_handles_labels()
+    cw.legend(handles[0] + extra[0], handles[1] + extra[1], fontsize=8, loc="lower left", framealpha=0.8)
     for k in range(e_o.shape[1]):
         d.plot(t, e_o[:, k], lw=1.0, label=f"$e_{{o,{k + 1}}}$")
     d.set_title("(d) observation error $e_o = \\theta_d - \\hat\\theta_d$ [rad]")

@@ -13,9 +13,10 @@
 
   each with ``rms``, ``max`` and ``final`` (the mean over the phase's last second), plus
   ``converged_at_s`` (first time after which the error stays below ``report.path_tolerance``
-  until the first push) and ``back_on_path_at_s`` / ``back_on_path_after_s`` (first time after
-  the release — the last ``w`` rise or the virtual hand's last let-go, whichever is later — from
-  which the error stays below the tolerance to the end, and its delay after the release);
+  until the first push), ``release_s`` (the end of the human phase: ``w`` back above
+  ``W_HUMAN``, the robot in charge again), ``back_on_path_at_s`` / ``back_on_path_after_s``
+  (first time after the release from which the error stays below the tolerance to the end, and
+  its delay after the release) and ``hand_release_s`` (when the virtual hand last let go);
 * ``torque``: peak ``|τ|`` [N·m] (overall, per joint, when), peak per-step ``|τ_k − τ_{k−1}|``
   [N·m] (the smoothness of the control), peak SEA output ``|τ_o| = |K(θ − q)|``;
 * ``observer_error``: ``max |e_o|``, ``e_o = θ_d − θ^_d`` [rad] (overall and after 1 s);
@@ -204,8 +205,9 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
     }
     release_t = float(t[i_release]) if human.any() else None
     hand = setup.hand
+    hand_release = None
     if hand is not None and hand.release_time_s is not None and hand.release_time_s <= t[-1]:
-        release_t = max(release_t or 0.0, float(hand.release_time_s))
+        hand_release = float(hand.release_time_s)
     back_at = back_after = None
     if release_t is not None and release_t <= t[-1]:
         i0 = int(np.searchsorted(t, release_t))
@@ -222,6 +224,7 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
         "release_s": release_t,
         "back_on_path_at_s": back_at,
         "back_on_path_after_s": back_after,
+        "hand_release_s": hand_release,
     }
     tau = np.asarray(log.tau)
     abs_tau = np.abs(tau)
@@ -309,8 +312,10 @@ def format_summary(summary: Mapping[str, Any]) -> str:
             extra.append(f"below {te['tolerance']:g} {u} from t = {te['converged_at_s']:.3f} s")
         if te["release_s"] is not None:
             back = te["back_on_path_after_s"]
-            extra.append(f"released at {te['release_s']:.3f} s, back on path "
+            extra.append(f"robot in charge again at {te['release_s']:.3f} s, back on path "
                          + (f"{back:.3f} s later" if back is not None else "never (within the run)"))
+        if te.get("hand_release_s") is not None:
+            extra.append(f"hand let go at {te['hand_release_s']:.3f} s")
         if extra:
             lines.append("  " + "; ".join(extra))
     tq = s.get("torque")

@@ -3,7 +3,8 @@
 What is drawn (meshcat paths under ``/meshcat``):
 
 * ``robot``: the arm from its URDF visual geometry (Pinocchio's ``MeshcatVisualizer``; meshes
-  or primitives), placed at joint coordinates ``q`` [rad];
+  or primitives; the collision geometry if the URDF has no visuals), placed at joint
+  coordinates ``q`` [rad];
 * ``sea_hri/desired_path`` (green polyline) and ``sea_hri/travelled_path`` (grey polyline) [m],
   world frame;
 * ``sea_hri/obstacles/NAME``: spheres, boxes, cylinders and capsules (:meth:`Viewer.draw_obstacle`);
@@ -32,21 +33,19 @@ from __future__ import annotations
 
 import contextlib
 import math
-import struct
 import time
 import warnings
 import webbrowser
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
-import umsgpack
 
 from .errors import ConfigError
 from .robot import TASK_KINDS, SEARobot
-from .viz_server import LoopbackServer, ViewerError, pack_batch
+from .viz_server import LoopbackServer, LoopbackWindow, ViewerError, pack_set_transform
 
 __all__ = [
     "BLUE",
@@ -54,6 +53,7 @@ __all__ = [
     "LiveView",
     "ORANGE",
     "OBSTACLE_KINDS",
+    "ROBOT_NODE",
     "Viewer",
     "ViewerConfig",
     "ViewerError",
@@ -163,154 +163,6 @@ def _arrow_poses(origin: np.ndarray, vector: np.ndarray, head_length: float
     head[:3, :3] = R
     head[:3, 3] = origin + vector + 0.5 * head_length * u
     return shaft, np.array([1.0, length, 1.0]), head
-
-
-_TRANSFORM_FLOATS = struct.Struct(">" + "Bd" * 16)
-
-
-def pack_set_transform(path: str, matrix: np.ndarray) -> bytes:
-    """msgpack bytes of meshcat's ``set_transform`` command (what ``umsgpack.packb`` gives for
-    ``SetTransform(matrix, path).lower()``, ~20× faster): a map ``{type, path, matrix}`` with the
-    4×4 matrix in column-major order as 16 float64."""
-    p = path.encode("utf-8")
-    if len(p) < 32:
-        head = bytes([0xA0 | len(p)])
-    elif len(p) < 256:
-        head = bytes([0xD9, len(p)])
-    else:
-        head = b"\xda" + struct.pack(">H", len(p))
-    m = np.asarray(matrix, dtype=float).T.reshape(-1)
-    values = [0xCB] * 32
-    values[1::2] = m.tolist()
-    return b"".join((b"\x83\xa4type\xadset_transform\xa4path", head, p, b"\xa6matrix\xdc\x00\x10",
-                     _TRANSFORM_FLOATS.pack(*values)))
-
-
-class _Window:
-    """The client side of a :class:`LoopbackServer`: what ``meshcat.Visualizer`` calls ``window``.
-
-    Unlike meshcat's ``ViewerWindow`` it never waits forever (a reply that does not come in
-    ``timeout_s`` raises :class:`ViewerError`), and it can batch: inside :meth:`batch`, commands
-    are queued and sent as one message; with ``wait=False`` the acknowledgement is collected
-    before the next message instead of now, so the server works while the caller goes on.
-    """
-
-    def __init__(self, server: LoopbackServer, timeout_s: float = 10.0) -> None:
-        import zmq
-
-        self._zmq = zmq
-        self.server = server
-        self.zmq_url = server.zmq_url
-        self.web_url = server.web_url
-        self._timeout_ms = int(1000 * timeout_s)
-        self._context = zmq.Context.instance()
-        self._batch: list[tuple[bytes, bytes, bytes]] | None = None
-        self._pending = False
-        self._socket = None
-        self._connect()
-
-    def _connect(self) -> None:
-        zmq = self._zmq
-        socket = self._context.socket(zmq.REQ)
-        socket.setsockopt(zmq.RCVTIMEO, self._timeout_ms)
-        socket.setsockopt(zmq.SNDTIMEO, self._timeout_ms)
-        socket.setsockopt(zmq.LINGER, 0)
-        socket.connect(self.zmq_url)
-        self._socket = socket
-        self._pending = False
-
-    def _request(self, frames: list[bytes], wait: bool = True) -> bytes | None:
-        """Send one message (after collecting a pending reply); return the reply, or None if not waited."""
-        try:
-            self._collect()
-            self._socket.send_multipart(frames)
-            if not wait:
-                self._pending = True
-                return None
-            return self._socket.recv()
-        except self._zmq.error.Again as exc:
-            state = "running" if self.server.alive() else f"dead (exit code {self.server.process.returncode})"
-            self._socket.close(linger=0)
-            self._connect()
-            raise ViewerError(f"the meshcat server at {self.web_url} did not answer (server {state})") from exc
-
-    def _collect(self) -> None:
-        if self._pending:
-            self._pending = False
-            reply = self._socket.recv()
-            if reply != b"ok":
-                raise ViewerError(f"the meshcat server refused a command: {reply[:200]!r}")
-
-    def flush(self) -> None:
-        """Wait for the acknowledgement of the last message, if it is pending."""
-        try:
-            self._collect()
-        except self._zmq.error.Again as exc:
-            self._socket.close(linger=0)
-            self._connect()
-            raise ViewerError(f"the meshcat server at {self.web_url} did not answer") from exc
-
-    @staticmethod
-    def _frames(command: Any) -> tuple[bytes, bytes, bytes]:
-        from meshcat.commands import SetTransform
-
-        if isinstance(command, SetTransform):
-            path = command.path.lower()
-            return b"set_transform", path.encode("utf-8"), pack_set_transform(path, command.matrix)
-        data = command.lower()
-        return data["type"].encode("utf-8"), data["path"].encode("utf-8"), umsgpack.packb(data)
-
-    def send(self, command: Any) -> None:
-        """Send one meshcat command (queued inside :meth:`batch`) and check the acknowledgement."""
-        self.send_raw(*self._frames(command))
-
-    def send_raw(self, kind: bytes, path: bytes, data: bytes) -> None:
-        """Send one packed command ``(type, path, msgpack data)`` (queued inside :meth:`batch`)."""
-        if self._batch is not None:
-            self._batch.append((kind, path, data))
-            return
-        reply = self._request([kind, path, data])
-        if reply != b"ok":
-            raise ViewerError(f"the meshcat server refused {kind.decode()} {path.decode()}: {reply!r}")
-
-    @contextlib.contextmanager
-    def batch(self, wait: bool = True) -> Iterator[None]:
-        """Queue the commands sent inside the block and send them as one message (one round trip).
-
-        With ``wait=False`` the acknowledgement is checked at the next message (or :meth:`flush`).
-        """
-        if self._batch is not None:  # nested: the outer block sends
-            yield
-            return
-        self._batch = []
-        try:
-            yield
-        finally:
-            commands, self._batch = self._batch, None
-            if commands:
-                reply = self._request([pack_batch(commands)], wait=wait)
-                if wait and reply != b"ok":
-                    raise ViewerError(f"the meshcat server refused a batch: {reply[:200]!r}")
-
-    def get_scene(self) -> str:
-        """The self-contained HTML of the current scene (and animation)."""
-        return self._request([b"get_scene"]).decode("utf-8")
-
-    def request_web_url(self) -> str:
-        return self.web_url
-
-    def open(self) -> None:
-        webbrowser.open(self.web_url, new=2)
-
-    def close(self) -> None:
-        """Collect a pending acknowledgement (so the last frame is not dropped) and close."""
-        if self._socket is not None:
-            try:
-                self.flush()
-            except ViewerError:
-                pass
-            self._socket.close(linger=0)
-            self._socket = None
 
 
 def _log_value(log: Any, key: str) -> Any:
@@ -441,7 +293,7 @@ class Viewer:
         self.config = config or ViewerConfig()
         self.server = LoopbackServer.start(port)
         try:
-            self._window = _Window(self.server, _positive(timeout_s, "timeout_s"))
+            self._window = LoopbackWindow(self.server, _positive(timeout_s, "timeout_s"))
             self.meshcat = meshcat.Visualizer(window=self._window)
             visual = robot.visual_model
             if visual.ngeoms == 0:  # a URDF without <visual>: show the collision shapes instead
@@ -491,7 +343,7 @@ class Viewer:
         self.close()
 
     def close(self) -> None:
-        """Stop the server (the page goes blank); idempotent."""
+        """Stop the server (an open page keeps its last picture, no longer updated); idempotent."""
         if getattr(self, "_closed", True):
             return
         self._closed = True
@@ -961,9 +813,10 @@ def replay(viewer: Viewer, log: Any, *, fps: float = 30.0, play: bool = True, re
     """Load a recorded run into the viewer as a meshcat animation (the browser plays and scrubs it).
 
     Draws the whole desired and travelled paths, the obstacles, and records per frame (at ``fps``
-    frames per second of log time, sample-and-hold of the log rows) the placement of every visual
-    geometry of the arm at ``q``, the mode sphere's colour from ``w``, the force arrow from
-    ``f_e``, and the visibility of obstacles with ``appears_at_s``/``disappears_at_s``.
+    frames per second of log time, sample-and-hold of the log rows) the placement of every
+    geometry of the arm at ``q`` (visual, and collision if shown), the mode sphere's colour from
+    ``w``, the force arrow from ``f_e``, and the visibility of obstacles with
+    ``appears_at_s``/``disappears_at_s``. Before it plays, the scene shows the first frame.
 
     Args:
         viewer: The viewer (of the robot that made the log).
@@ -1007,18 +860,25 @@ def replay(viewer: Viewer, log: Any, *, fps: float = 30.0, play: bool = True, re
         obstacle_windows.append((name, window))
 
     anim = Animation(default_framerate=fps)
-    nodes = [viewer.pinocchio.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in geom_model.geometryObjects]
+    pv = viewer.pinocchio
+    groups = [(geom_model, geom_data, [pv.getViewerNodeName(g, pin.GeometryType.VISUAL)
+                                       for g in geom_model.geometryObjects])]
+    if viewer.config.show_collisions:
+        groups.append((pv.collision_model, pv.collision_model.createData(),
+                       [pv.getViewerNodeName(g, pin.GeometryType.COLLISION)
+                        for g in pv.collision_model.geometryObjects]))
     levels = viewer.config.mode_levels
     hidden_scale = [1e-6, 1e-6, 1e-6]
-    last_level, last_force, last_present = None, None, {}
+    last_level, last_present = None, {}
     for i, k in enumerate(rows):
         qp = robot.configuration(data["q"][k])
         pin.forwardKinematics(model, pdata, qp)
-        pin.updateGeometryPlacements(model, pdata, geom_model, geom_data)
         pin.updateFramePlacement(model, pdata, fid)
         frame = anim.at_frame(root, i)
-        for g, node in enumerate(nodes):
-            frame[node].set_transform(geom_data.oMg[g].homogeneous)
+        for gm, gd, nodes in groups:  # rigid placements; a mesh scale stays from display()
+            pin.updateGeometryPlacements(model, pdata, gm, gd)
+            for g, node in enumerate(nodes):
+                frame[node].set_transform(gd.oMg[g].homogeneous)
         p = pdata.oMf[fid].translation.copy()
         T = np.eye(4)
         T[:3, 3] = p
@@ -1029,17 +889,18 @@ def replay(viewer: Viewer, log: Any, *, fps: float = 30.0, play: bool = True, re
                 if last_level is None or j in (level, last_level):
                     frame[f"{_OWN}/mode/level{j:02d}"].set_property("visible", "boolean", j == level)
             last_level = level
+        # the arrow: keys at every frame (tracks interpolate linearly between keys), hidden by
+        # shrinking it to 1e-6 at the end effector
         arrow = viewer._arrow(p, viewer.task_force(data["f_e"][k], data["q"][k]))
         if arrow is not None:
             shaft, scale, head = arrow
-            frame[f"{_OWN}/force/shaft"].set_transform(shaft)
-            frame[f"{_OWN}/force/shaft"].set_property("scale", "vector3", list(scale))
-            frame[f"{_OWN}/force/head"].set_transform(head)
-            frame[f"{_OWN}/force/head"].set_property("scale", "vector3", [1.0, 1.0, 1.0])
-        elif last_force is not False:  # hide by shrinking (kept until the next visible frame)
-            frame[f"{_OWN}/force/shaft"].set_property("scale", "vector3", hidden_scale)
-            frame[f"{_OWN}/force/head"].set_property("scale", "vector3", hidden_scale)
-        last_force = arrow is not None
+            head_scale = [1.0, 1.0, 1.0]
+        else:
+            shaft, scale, head, head_scale = T, hidden_scale, T, hidden_scale
+        frame[f"{_OWN}/force/shaft"].set_transform(shaft)
+        frame[f"{_OWN}/force/shaft"].set_property("scale", "vector3", list(scale))
+        frame[f"{_OWN}/force/head"].set_transform(head)
+        frame[f"{_OWN}/force/head"].set_property("scale", "vector3", head_scale)
         for name, (t_on, t_off) in obstacle_windows:
             present = t_on <= float(times[i]) < t_off
             if last_present.get(name) != present:
@@ -1050,6 +911,8 @@ def replay(viewer: Viewer, log: Any, *, fps: float = 30.0, play: bool = True, re
     viewer.update_markers(data["q"][rows[0]], data["f_e"][rows[0]], float(data["w"][rows[0]]))
     viewer.meshcat[f"{_OWN}/force"].set_property("visible", True)  # the animation hides it by scale
     viewer._force_visible = True
+    for name, (t_on, t_off) in obstacle_windows:
+        viewer.set_visible(f"{_OWN}/obstacles/{name}", t_on <= float(times[0]) < t_off)
     root.set_animation(anim, play=bool(play), repetitions=int(repetitions))
     return anim
 

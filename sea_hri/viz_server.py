@@ -7,20 +7,23 @@ ZMQ-to-websocket bridge with
 
 * the HTTP/websocket server bound to ``127.0.0.1`` (IPv4 loopback) only,
 * the ZMQ command socket bound to ``tcp://127.0.0.1`` only,
-* requests refused unless their ``Host`` header names the loopback address (a guard
-  against DNS rebinding: a web page served elsewhere cannot talk to the viewer),
+* requests refused (403) unless their ``Host`` header is ``127.0.0.1:PORT`` or
+  ``localhost:PORT`` (against DNS rebinding; tornado's own origin check already refuses
+  websockets opened by pages of other origins),
 * no output after the two start-up lines, and exit when the parent process dies,
 * one extra ZMQ command, ``sea_hri_batch`` (:func:`pack_batch`): many meshcat commands in
-  one message and one acknowledgement (a frame of a Panda arm is ~15 commands; each round trip costs ~0.3 ms).
+  one message and one acknowledgement (a Panda frame is ~15 commands; a round trip ~0.3 ms).
 
 It runs in a child process (:class:`LoopbackServer`), so the tornado event loop never
-competes with the simulation for the interpreter lock. Run it by hand with
+competes with the simulation for the interpreter lock; :class:`LoopbackWindow` is the client
+(what ``meshcat.Visualizer`` calls its window), with reply timeouts and batching. Run it by hand with
 ``python -m sea_hri.viz_server [--port 7000]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import select
 import socket
@@ -29,7 +32,12 @@ import subprocess
 import sys
 import tempfile
 import time
+import webbrowser
 from dataclasses import dataclass
+from typing import Any, Iterator
+
+import numpy as np
+import umsgpack
 
 from .errors import SeaHriError
 
@@ -86,7 +94,6 @@ def _make_bridge_class():  # imported lazily: tornado and zmq are only needed in
     import tornado.ioloop
     import tornado.netutil
     import tornado.web
-    import umsgpack
     import zmq
     from meshcat.servers import zmqserver
     from meshcat.servers.tree import SceneTree
@@ -240,7 +247,7 @@ def main(argv: list[str] | None = None) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# client side
+# client side: start the child, talk to it
 # ---------------------------------------------------------------------------------------------
 @dataclass
 class LoopbackServer:
@@ -274,10 +281,13 @@ class LoopbackServer:
         if port is not None:
             args += ["--port", str(int(port))]
         errors = tempfile.TemporaryFile()
+        env = dict(os.environ)  # the child imports this package even from an uninstalled checkout
+        package_parent = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (package_parent, env.get("PYTHONPATH")) if p)
         # own session: a Ctrl-C in the terminal reaches the simulation, which then closes the
         # viewer, instead of killing the server under a client that would wait for replies
         proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=errors, stdin=subprocess.DEVNULL,
-                                start_new_session=True)
+                                start_new_session=True, env=env)
         urls: dict[str, str] = {}
         deadline = time.monotonic() + timeout_s
         assert proc.stdout is not None
@@ -298,8 +308,8 @@ class LoopbackServer:
                 proc.wait()
                 errors.seek(0)
                 detail = errors.read().decode("utf-8", "replace").strip()[-2000:]
-                raise ViewerError(f"the loopback meshcat server did not start within {timeout_s} s "
-                                  f"(exit code {proc.returncode}): {detail or 'no output'}")
+                raise ViewerError(f"the loopback meshcat server did not start (exit code {proc.returncode}, "
+                                  f"waited up to {timeout_s} s): {detail or 'no output'}")
         proc.stdout.close()
         errors.close()
         return cls(process=proc, zmq_url=urls["zmq_url"], web_url=urls["web_url"])
@@ -317,6 +327,155 @@ class LoopbackServer:
             except subprocess.TimeoutExpired:  # pragma: no cover - tornado exits on SIGTERM
                 self.process.kill()
                 self.process.wait()
+
+
+_TRANSFORM_FLOATS = struct.Struct(">" + "Bd" * 16)
+
+
+def pack_set_transform(path: str, matrix: np.ndarray) -> bytes:
+    """msgpack bytes of meshcat's ``set_transform`` command (what ``umsgpack.packb`` gives for
+    ``SetTransform(matrix, path).lower()``, ~20× faster): a map ``{type, path, matrix}`` with the
+    4×4 matrix in column-major order as 16 float64."""
+    p = path.encode("utf-8")
+    if len(p) < 32:
+        head = bytes([0xA0 | len(p)])
+    elif len(p) < 256:
+        head = bytes([0xD9, len(p)])
+    else:
+        head = b"\xda" + struct.pack(">H", len(p))
+    m = np.asarray(matrix, dtype=float).T.reshape(-1)
+    values = [0xCB] * 32
+    values[1::2] = m.tolist()
+    return b"".join((b"\x83\xa4type\xadset_transform\xa4path", head, p, b"\xa6matrix\xdc\x00\x10",
+                     _TRANSFORM_FLOATS.pack(*values)))
+
+
+class LoopbackWindow:
+    """The client side of a :class:`LoopbackServer`: what ``meshcat.Visualizer`` calls ``window``
+    (``meshcat.Visualizer(window=LoopbackWindow(server))``).
+
+    Unlike meshcat's ``ViewerWindow`` it never waits forever (a reply that does not come in
+    ``timeout_s`` raises :class:`ViewerError`), and it can batch: inside :meth:`batch`, commands
+    are queued and sent as one message; with ``wait=False`` the acknowledgement is collected
+    before the next message instead of now, so the server works while the caller goes on.
+    """
+
+    def __init__(self, server: LoopbackServer, timeout_s: float = 10.0) -> None:
+        import zmq
+
+        self._zmq = zmq
+        self.server = server
+        self.zmq_url = server.zmq_url
+        self.web_url = server.web_url
+        self._timeout_ms = int(1000 * timeout_s)
+        self._context = zmq.Context.instance()
+        self._batch: list[tuple[bytes, bytes, bytes]] | None = None
+        self._pending = False
+        self._socket = None
+        self._connect()
+
+    def _connect(self) -> None:
+        zmq = self._zmq
+        socket = self._context.socket(zmq.REQ)
+        socket.setsockopt(zmq.RCVTIMEO, self._timeout_ms)
+        socket.setsockopt(zmq.SNDTIMEO, self._timeout_ms)
+        socket.setsockopt(zmq.LINGER, 0)
+        socket.connect(self.zmq_url)
+        self._socket = socket
+        self._pending = False
+
+    def _request(self, frames: list[bytes], wait: bool = True) -> bytes | None:
+        """Send one message (after collecting a pending reply); return the reply, or None if not waited."""
+        try:
+            self._collect()
+            self._socket.send_multipart(frames)
+            if not wait:
+                self._pending = True
+                return None
+            return self._socket.recv()
+        except self._zmq.error.Again as exc:
+            state = "running" if self.server.alive() else f"dead (exit code {self.server.process.returncode})"
+            self._socket.close(linger=0)
+            self._connect()
+            raise ViewerError(f"the meshcat server at {self.web_url} did not answer (server {state})") from exc
+
+    def _collect(self) -> None:
+        if self._pending:
+            self._pending = False
+            reply = self._socket.recv()
+            if reply != b"ok":
+                raise ViewerError(f"the meshcat server refused a command: {reply[:200]!r}")
+
+    def flush(self) -> None:
+        """Wait for the acknowledgement of the last message, if it is pending."""
+        try:
+            self._collect()
+        except self._zmq.error.Again as exc:
+            self._socket.close(linger=0)
+            self._connect()
+            raise ViewerError(f"the meshcat server at {self.web_url} did not answer") from exc
+
+    @staticmethod
+    def _frames(command: Any) -> tuple[bytes, bytes, bytes]:
+        from meshcat.commands import SetTransform
+
+        if isinstance(command, SetTransform):
+            path = command.path.lower()
+            return b"set_transform", path.encode("utf-8"), pack_set_transform(path, command.matrix)
+        data = command.lower()
+        return data["type"].encode("utf-8"), data["path"].encode("utf-8"), umsgpack.packb(data)
+
+    def send(self, command: Any) -> None:
+        """Send one meshcat command (queued inside :meth:`batch`) and check the acknowledgement."""
+        self.send_raw(*self._frames(command))
+
+    def send_raw(self, kind: bytes, path: bytes, data: bytes) -> None:
+        """Send one packed command ``(type, path, msgpack data)`` (queued inside :meth:`batch`)."""
+        if self._batch is not None:
+            self._batch.append((kind, path, data))
+            return
+        reply = self._request([kind, path, data])
+        if reply != b"ok":
+            raise ViewerError(f"the meshcat server refused {kind.decode()} {path.decode()}: {reply!r}")
+
+    @contextlib.contextmanager
+    def batch(self, wait: bool = True) -> Iterator[None]:
+        """Queue the commands sent inside the block and send them as one message (one round trip).
+
+        With ``wait=False`` the acknowledgement is checked at the next message (or :meth:`flush`).
+        """
+        if self._batch is not None:  # nested: the outer block sends
+            yield
+            return
+        self._batch = []
+        try:
+            yield
+        finally:
+            commands, self._batch = self._batch, None
+            if commands:
+                reply = self._request([pack_batch(commands)], wait=wait)
+                if wait and reply != b"ok":
+                    raise ViewerError(f"the meshcat server refused a batch: {reply[:200]!r}")
+
+    def get_scene(self) -> str:
+        """The self-contained HTML of the current scene (and animation)."""
+        return self._request([b"get_scene"]).decode("utf-8")
+
+    def request_web_url(self) -> str:
+        return self.web_url
+
+    def open(self) -> None:
+        webbrowser.open(self.web_url, new=2)
+
+    def close(self) -> None:
+        """Collect a pending acknowledgement (so the last frame is not dropped) and close."""
+        if self._socket is not None:
+            try:
+                self.flush()
+            except ViewerError:
+                pass
+            self._socket.close(linger=0)
+            self._socket = None
 
 
 if __name__ == "__main__":

@@ -155,6 +155,10 @@ def test_exported_page_plays_offline(browser, two_link, tmp_path):
         blue = page.evaluate(f"() => ({NODE_VISIBLE})(['meshcat', 'sea_hri', 'mode', 'level10'])")
         orange = page.evaluate(f"() => ({NODE_VISIBLE})(['meshcat', 'sea_hri', 'mode', 'level00'])")
         assert (blue, orange) == ((True, False) if frame == 3 else (False, True))
+        shaft_scale = page.evaluate(
+            "() => viewer.scene_tree.find(['meshcat', 'sea_hri', 'force', 'shaft']).object.scale.toArray()")
+        expected = [1e-6] * 3 if frame == 3 else [1.0, 15.0 * 0.01, 1.0]  # 15 N at 0.01 m/N
+        np.testing.assert_allclose(shaft_scale, expected, rtol=1e-6)
     assert min(a.sum() for a in arms) > 200, "the arm is not drawn in the exported page"
     moved = changed(images[0], images[1]) & (arms[0] | arms[1])
     assert moved.sum() > 0.5 * min(a.sum() for a in arms), "the arm did not move between the two frames"

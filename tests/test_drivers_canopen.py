@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sea_hri import load_robot
-from sea_hri.drivers import (ArmCalibration, CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig,
+from sea_hri.drivers import (ArmCalibration, CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig, Driver,
                              EmulatedArm, EStop, JointCalibration, LoopConfig, MotorPDController, RealTimeLoop,
                              SafetyLimits, SafetySupervisor, State, StopReason)
 from sea_hri.drivers.od import build_eds
@@ -43,14 +43,14 @@ class JointTrajectory:
         return self.o + self.a * math.sin(self.w * t), self.a * self.w * math.cos(self.w * t), -self.a * self.w**2 * math.sin(self.w * t)
 
 
-def rig(robot, ids=None, q0=None, timeout=0.2):
+def rig(robot, ids=None, q0=None, timeout=0.2, period=T):
     ch = f"test-{uuid.uuid4().hex[:8]}"
     ids = ids or list(range(3, 3 + robot.n))
     cal = ArmCalibration([JointCalibration()] * robot.n)
     arm = EmulatedArm(robot, ids, cal, channel=ch, q0=q0).start()
     cfg = CanopenDriverConfig(CanBusConfig("virtual", ch),
                               tuple(DriveConfig(j, i) for j, i in zip(robot.joint_names, ids)),
-                              period_s=T, tpdo_timeout_s=timeout)
+                              period_s=period, tpdo_timeout_s=timeout)
     return arm, CanopenDriver(cfg)
 
 
@@ -74,6 +74,7 @@ def test_startup_configures_cst_pdos_and_enables(one_joint):
         assert d.mode == 10 and d.node.nmt.state == "OPERATIONAL"
         node = d.node
         assert node.sdo[0x1006].raw == 1000 and node.sdo[0x605A].raw == 6 and node.sdo[0x6007].raw == 3
+        assert node.sdo[0x6072].raw == 3000 and d.max_torque == 3000
         assert [v.index for v in node.tpdo[1].map] == [0x6041, 0x6064, 0x2003]
         assert [v.index for v in node.tpdo[2].map] == [0x606C, 0x2001, 0x2002]
         assert [v.index for v in node.rpdo[1].map] == [0x6040, 0x6071]
@@ -97,6 +98,18 @@ def test_startup_resets_a_faulted_drive(one_joint):
         assert arm.states() == (State.OPERATION_ENABLED,) and arm.drives[0].sm.error_code == 0
     finally:
         drv.close()
+        arm.stop()
+
+
+def test_rated_torque_mismatch_is_refused(one_joint):
+    ch = f"test-{uuid.uuid4().hex[:8]}"
+    arm = EmulatedArm(one_joint, [3], ArmCalibration([JointCalibration()]), channel=ch).start()
+    cfg = CanopenDriverConfig(CanBusConfig("virtual", ch),
+                              (DriveConfig("joint", 3, JointCalibration(motor_rated_torque_Nm=0.2)),))
+    try:
+        with pytest.raises(DriverError, match="0x6076"):
+            CanopenDriver(cfg).open()
+    finally:
         arm.stop()
 
 
@@ -193,3 +206,63 @@ def test_nan_command_and_position_limit_on_the_bus(one_joint):
     assert res.reason in (StopReason.POSITION_LIMIT, StopReason.VELOCITY_LIMIT)
     assert arm.hold_since[0] == res.stop_cycle + 1
     assert abs(arm.plant.dtheta[0]) < 0.05  # 50 ms later the held motor has been braked
+
+
+def test_real_clock_protocol_run_at_100_hz(one_joint):
+    """Real clock, default TPDO timeout (0.6 T): the emulated stack in Python keeps 100 Hz on 2 shared
+    cores (1 kHz it does not, reliably: see benchmarks/bench_loop.py). The drive's cycle follows 0x1006."""
+    P = 0.01
+    arm, drv = rig(one_joint, timeout=None, period=P)
+    sup = SafetySupervisor(SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=3), P)
+    ctrl = MotorPDController(one_joint, JointTrajectory([0.28], math.pi, [0.0]), kp=20.0, kd=1.0)  # soft at 100 Hz
+    try:
+        res = RealTimeLoop(drv, ctrl, sup, LoopConfig(P)).run(0.5)
+    finally:
+        arm.stop()
+    st = res.stats
+    s = st.summary()
+    print(f"real clock 100 Hz CANopen: {st.cycles} cycles, late p99 {s['late']['p99_us']:.0f} us, "
+          f"compute p50/p99 {s['compute']['p50_us']:.0f}/{s['compute']['p99_us']:.0f} us, overruns {st.overruns}")
+    assert not res.stopped, (res.reason, res.detail)
+    assert st.cycles + st.skipped_periods == 51
+    assert arm.period_s == P          # 0x1006 written by the master set the drive cycle
+    assert arm.k >= 50                # physics clocked by the SYNC counter, skipped periods included
+
+
+def test_skipped_periods_still_run_the_physics(one_joint):
+    """A loop that skips periods sends no SYNC for them: the drive reads the gap from the SYNC counter and
+    holds its last torque over it, so physics time = loop time."""
+    arm, drv = rig(one_joint, q0=np.array([0.3]))
+    try:
+        drv.open()
+        drv.read(1)
+        drv.write(np.zeros(1))
+        m = drv.read(5)              # periods 2, 3, 4 skipped
+        assert arm.k == 5 and arm.sampled[0] == pytest.approx(5 * T) and m.t == pytest.approx(5 * T)
+        m = drv.read(245)            # counter wraps (1..240)
+        assert arm.k == 245 and arm.sampled[0] == pytest.approx(245 * T)
+        assert isinstance(drv, Driver)
+    finally:
+        drv.close()
+        arm.stop()
+
+
+def test_velocity_estimate_from_the_joint_pot(one_joint):
+    arm, drv = rig(one_joint)
+    try:
+        drv.open()
+        errs = []
+        for k in range(1, 1500):
+            m = drv.read(k)
+            if k > 500:
+                errs.append(m.dq[0] - arm.sampled[2][0])
+            q_d = 0.3 * math.sin(2.0 * k * T)
+            drv.write(one_joint.gravity(np.array([q_d])) + 200 * (q_d + one_joint.gravity(np.array([q_d])) / 50
+                                                                 - m.theta) - 10 * m.dtheta)
+        errs = np.array(errs)
+        print(f"q' estimate error: max {np.abs(errs).max():.4f} rad/s, mean {errs.mean():.5f} rad/s")
+        # 30 Hz filtered difference of a 16-bit pot: lag ~5 ms on a 0.6 rad/s motion, no bias
+        assert np.abs(errs).max() < 0.03 and abs(errs.mean()) < 0.01
+    finally:
+        drv.close()
+        arm.stop()

@@ -2,10 +2,8 @@
 
 import argparse
 import json
-import shutil
 from pathlib import Path
 
-import pytest
 
 from sea_hri.drivers import read_blackbox
 from sea_hri.drivers.cli import main, register
@@ -50,3 +48,40 @@ def test_no_drives_on_the_bus_exit_code_2(tmp_path, capsys):
                  '[controller]\nkind = "pd"\ntrajectory = { kind = "constant", x = [0.0] }\n')
     assert main(["drive", str(p), "--duration", "0.1", "--out", str(tmp_path / "o")]) == 2
     assert "node 3" in capsys.readouterr().err
+
+
+def test_scenario_dry_run_needs_a_force_sensor_for_force_intent(tmp_path, capsys):
+    """paper_fig6 uses intent "force": the SEA drives measure τ_o, not f_e, so the controller refuses to
+    start and the supervisor stops cleanly (exit 1), with the reason in the summary."""
+    p = tmp_path / "fig6.toml"
+    p.write_text(f'scenario = "{ROOT / "scenarios" / "paper_fig6.toml"}"\n[loop]\nperiod_s = 0.001\n'
+                 '[[drives]]\njoint = "joint1"\nnode_id = 3\n[[drives]]\njoint = "joint2"\nnode_id = 4\n')
+    out = tmp_path / "o"
+    assert main(["drive", str(p), "--dry-run", "--duration", "0.2", "--out", str(out)]) == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reason"] == "CONTROLLER_ERROR" and "f_e" in summary["detail"]
+
+
+def test_sigterm_is_the_emergency_stop(tmp_path):
+    """SIGTERM (or SIGINT) presses the e-stop: the joints go to motor hold, the run ends with exit code 1."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "sea_hri.drivers.cli", "drive",
+                             str(ROOT / "drives" / "one_joint_pd_emulated.toml"), "--dry-run", "--duration", "60",
+                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    bb = out / "blackbox.bin"
+    t_end = time.monotonic() + 60
+    while time.monotonic() < t_end and (not bb.exists() or bb.stat().st_size < 200 * 17 * 8):  # ~200 cycles
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 1, stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reason"] == "ESTOP" and "SIGTERM" in summary["detail"]
+    log = read_blackbox(bb)
+    stop = int(summary["stop_cycle"])
+    assert log["stopped"][stop, 0] == 1 and log["stopped"][stop - 1, 0] == 0

@@ -26,6 +26,8 @@ def doc(**over):
 def test_shipped_configs_load(path):
     cfg = load_drive_config(path)
     assert cfg.driver.drives and cfg.loop.period_s > 0
+    asm = assemble(cfg)  # robot, joint order and controller (gains pass the conditions) all build
+    assert tuple(d.joint for d in cfg.driver.drives) == tuple(asm.robot.joint_names)
 
 
 def test_minimal_config_and_defaults():

@@ -135,3 +135,16 @@ def test_loop_config_validation():
         LoopConfig(clock="wall")
     with pytest.raises(ConfigError, match="period_s"):
         LoopConfig(period_s=0)
+
+
+def test_driver_exception_is_a_stop_not_a_crash():
+    class Broken(FakeDriver):
+        def read(self, k):
+            if k == 5:
+                raise OSError("adapter unplugged")
+            return super().read(k)
+    T = 1e-3
+    drv = Broken(T)
+    res = RealTimeLoop(drv, Zero(), sup(T), LoopConfig(T, clock="virtual")).run(0.05)
+    assert res.reason is StopReason.DRIVER_ERROR and "unplugged" in res.detail and res.stop_cycle == 5
+    assert drv.stopped > 0

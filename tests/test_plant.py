@@ -14,6 +14,7 @@ Measured tolerances (RK4, dt_s = 1e-4 s unless said; ``python -m pytest tests/te
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -73,8 +74,8 @@ def test_config_substeps_and_frozen():
     cfg = PlantConfig(control_dt_s=1e-3, dt_s=1e-4)
     assert cfg.substeps == 10
     assert PlantConfig(control_dt_s=1e-3, dt_s=1e-3).substeps == 1
-    with pytest.raises(Exception):
-        cfg.dt_s = 1e-5  # frozen
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.dt_s = 1e-5
 
 
 def test_plant_protocol_and_defaults(robots):

@@ -28,10 +28,9 @@ from sea_hri.viz import (
     load_log,
     mode_color,
     open_viewer,
-    pack_set_transform,
     replay,
 )
-from sea_hri.viz_server import LoopbackServer, pack_batch, unpack_batch
+from sea_hri.viz_server import LoopbackServer, pack_batch, pack_set_transform, unpack_batch
 
 
 # ---------------------------------------------------------------------------------------------
@@ -123,7 +122,7 @@ def synthetic_log(robot, duration=1.0, dt=1e-3):
 
 
 # ---------------------------------------------------------------------------------------------
-# loopback server
+# loopback server and its client (sea_hri.viz_server)
 # ---------------------------------------------------------------------------------------------
 def test_server_listens_on_loopback_only():
     server = LoopbackServer.start(0)
@@ -156,9 +155,15 @@ def test_server_refuses_foreign_host_header():
         server.stop()
 
 
-def test_server_bad_port():
+def test_server_bad_or_busy_port():
     with pytest.raises(ViewerError, match="port"):
         LoopbackServer.start(70000)
+    first = LoopbackServer.start(0)
+    try:
+        with pytest.raises(ViewerError, match="Address already in use"):
+            LoopbackServer.start(first.web_port)
+    finally:
+        first.stop()
 
 
 def test_batch_roundtrip_and_truncation():
@@ -470,10 +475,13 @@ def test_replay_records_the_motion(viewer, two_link_robot):
     orange = clips["/meshcat/sea_hri/mode/level00"].tracks["visible"]
     assert blue.frames == [0, 10] and blue.values == [True, False]
     assert orange.frames == [0, 10] and orange.values == [False, True]
-    # force: hidden (tiny) before 0.5 s, 10 N long after
+    # force: hidden (tiny) before 0.5 s, 10 N long after; a key at every frame, so that the
+    # linear interpolation of the tracks never shows a half-grown arrow between two keys
     scale = clips["/meshcat/sea_hri/force/shaft"].tracks["scale"]
-    assert scale.values[0] == [1e-6] * 3
-    assert scale.values[-1][1] == pytest.approx(10.0 * viewer.config.force_scale_m_per_N)
+    assert scale.frames == list(range(20))
+    assert all(v == [1e-6] * 3 for v in scale.values[:10])
+    assert all(v[1] == pytest.approx(10.0 * viewer.config.force_scale_m_per_N) for v in scale.values[10:])
+    assert clips["/meshcat/sea_hri/force/head"].tracks["scale"].frames == list(range(20))
 
 
 def test_replay_obstacle_visibility(viewer, two_link_robot):
@@ -521,3 +529,38 @@ def test_live_view_shows_obstacles_when_present(two_link_robot):
         assert toggles == [False, True, False]  # hidden at t = 0, shown at 0.25 s, removed at 0.5 s
     finally:
         v.close()
+
+
+def test_server_exits_with_its_parent():
+    import subprocess
+    import sys
+    import time
+
+    code = ("import os, sys; from sea_hri.viz_server import LoopbackServer; s = LoopbackServer.start(0); "
+            "print(s.process.pid, flush=True); os._exit(0)")  # no cleanup: the parent just dies
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    pid = int(out.stdout.split()[0])
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        try:
+            with open(f"/proc/{pid}/stat") as fh:
+                if fh.read().rsplit(")", 1)[1].split()[0] == "Z":
+                    break  # exited, not yet reaped
+        except FileNotFoundError:
+            break
+        time.sleep(0.1)
+    else:
+        import os
+        import signal
+        os.kill(pid, signal.SIGTERM)
+        pytest.fail("the server outlived its parent by 10 s")
+
+
+def test_trail_thins_when_full():
+    from sea_hri.viz import _Trail
+
+    trail = _Trail(4)
+    for i in range(10):
+        trail.append(np.array([i, 0.0, 0.0]))
+    # capacity 4: 0 1 2 3 -> thin to 0 2, stride 2 -> 0 2 4 6 -> thin to 0 4, stride 4 -> 0 4 8
+    np.testing.assert_array_equal(trail.points[:, 0], [0, 4, 8])

@@ -3,7 +3,9 @@
 (51) ``s^_θ = θ' − θ^_r' = Δθ^' + α_θ Δθ^``, ``Δθ^ = θ − θ^_d``;
 (52) ``θ^_r' = θ^_d' − α_θ Δθ^``, hence ``θ^_r'' = θ^_d'' − α_θ (θ' − θ^_d')``;
 (53) ``τ = K(θ − q) − K_θ s^_θ + B θ^_r'' + Y_θ(θ^_r') ψ^_θ`` with ``Y_θ(v) = diag(v)``;
-(54) ``ψ^_θ' = −L_θ Y_θ(θ^_r') s^_θ`` (direct adaptation of ``D_θ``), explicit Euler.
+(54) ``ψ^_θ' = −L_θ Y_θ(θ^_r') s^_θ`` (direct adaptation of ``D_θ``), explicit Euler, projected
+on ``ψ^_θ ≥ 0`` (a friction is not negative; the projection only removes a non-physical part of
+the update, so the Lyapunov argument is kept).
 
 ``θ^_d''`` comes from :class:`sea_hri.control.observer.FilteredDerivative` (see there why the
 printed one is ill-posed).
@@ -78,3 +80,4 @@ class MotorLevel:
         self._tmp *= self.L_theta
         self._tmp *= -self.dt
         self.psi_theta += self._tmp
+        np.maximum(self.psi_theta, 0.0, out=self.psi_theta)  # projection: D_θ ≥ 0

@@ -2,7 +2,8 @@
 
 (49) ``θ^_d' = η + β e_o``, ``η' = B⁻¹ (τ − K(θ − q) − D^_θo η + K_e e_o)``,
 ``e_o = θ_d − θ^_d`` (``θ_d`` from (15), computed algebraically each step);
-(50) ``ψ^_o' = −L_o Y_θ(η) z``, ``z = θ' − η``, ``D^_θo = diag(ψ^_o)``, ``Y_θ(η) = diag(η)``.
+(50) ``ψ^_o' = −L_o Y_θ(η) z``, ``z = θ' − η``, ``D^_θo = diag(ψ^_o)``, ``Y_θ(η) = diag(η)``,
+projected on ``ψ^_o ≥ 0``.
 
 Discretization: the control value of (49)-(50) at sample ``k`` uses the states at ``k``;
 :meth:`DesiredInputObserver.advance` then integrates them over one control period with the
@@ -15,8 +16,16 @@ algebraic loop that cancels ``τ`` on both sides); a raw backward difference of 
 closes that loop through one sample delay and diverges within 0.06 s at any sampling rate.
 :class:`FilteredDerivative` gives the well-posed alternative used here: the band-limited
 derivative ``N s / (s + N)`` of ``θ^_d'`` (Tustin), with ``N ≲ 20 rad/s`` (default 20):
-it equals the true derivative within ``1 − 1/√(1 + (ω/N)²)`` in gain and ``atan(ω/N)`` in
-phase at frequency ``ω`` (0.5 % and 5.7° at ``ω = N/10``). ``"none"`` drops ``B θ^_d''``.
+its error at frequency ``ω`` is ``|N/(jω + N) − 1| = ω/√(ω² + N²)`` of the true derivative
+(10 % at ``ω = N/10``: 0.5 % in gain, 5.7° in phase). ``"none"`` drops ``B θ^_d''``.
+
+Why the bandwidth must be low: since ``B θ^_d''`` contains ``B η' = τ − …``, the feed-forward
+``B θ^_d''`` filtered by ``N/(s + N)`` closes a loop ``τ → B θ^_d'' → τ`` of gain ``N/(s + N)``
+(about 1 below ``N``): the torque law acquires an integrator of bandwidth ``N``. It stays
+benign only well below the SEA resonance ``√(K/B)`` (15.8 rad/s on the two-link arm).
+Measured on the two-link scenario (release with ``D_q = 0.5``): ``N = 20`` oscillates already
+at the start, ``N = 10`` oscillates at the release (peak ``|τ|`` 105 N·m), ``N = 5`` (the
+default) and ``"none"`` give 15 N·m.
 """
 
 from __future__ import annotations
@@ -145,3 +154,4 @@ class DesiredInputObserver:
         self.eta += dt * self._t1
         if adapt:
             self.psi_o += self._t2
+            np.maximum(self.psi_o, 0.0, out=self.psi_o)  # projection: D^_θo ≥ 0

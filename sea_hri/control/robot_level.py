@@ -85,7 +85,13 @@ class RobotLevel:
         self.Y = np.zeros((n, p))
         self.e_p = np.zeros(n)
         self.W = np.zeros((n, p))
-        self.J_pinv = np.zeros((n, 0))
+        m = regressors.robot.m
+        self.J_pinv = np.zeros((n, m))
+        self._A = np.zeros((m, m))
+        self._u, self._du, self._r = np.zeros(m), np.zeros(m), np.zeros(m)
+        self._dx, self._y, self._JTy_m, self._tmp_m = np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m)
+        self._JTy, self._dJTy = np.zeros(n), np.zeros(n)
+        self._bracket, self._inner, self._kn_en = np.zeros(n), np.zeros(n), np.zeros(n)
         self.w = 1.0
         self._psi_dot = np.zeros(p)
         self._tmp_n = np.zeros(n)
@@ -109,33 +115,47 @@ class RobotLevel:
             x_ref, dx_ref, ddx_ref: Reference and its derivatives (m,).
             w, dw: Weight ``w`` and ``w'`` [1/s].
         """
-        n = self.n
-        A = J @ J.T
+        # A = J Jᵀ + λ² I, factorized once (explicit inverse of an m×m matrix)
+        A = np.dot(J, J.T, out=self._A)
         A.flat[:: A.shape[0] + 1] += self.lam2
         A_inv = np.linalg.inv(A)
-        J_pinv = J.T @ A_inv
-        self.J_pinv = J_pinv
-        dx = J @ dq
-        u = dx_ref - self.alpha * (x - x_ref)
-        du = ddx_ref - self.alpha * (dx - dx_ref)
-        bracket = J_pinv @ u
-        v = u
-        du_total = du
-        use_null = self.k_n > 0.0 and n > J.shape[0]
-        if use_null:
-            kn_en = self.k_n * (self.q_rest - q)
-            J_kn_en = J @ kn_en
-            bracket += kn_en - J_pinv @ J_kn_en
-            v = u - J_kn_en
-            du_total = du - dJ @ kn_en
-        y = A_inv @ v
-        dpinv_v = dJ.T @ y - J_pinv @ (dJ @ (J.T @ y) + J @ (dJ.T @ y))
-        inner = dpinv_v + J_pinv @ du_total
-        if use_null:
-            inner -= self.k_n * (dq - J_pinv @ dx)
+        J_pinv = np.dot(J.T, A_inv, out=self.J_pinv)
+        a = self.alpha
+        u, du, r = self._u, self._du, self._r
+        dx = np.dot(J, dq, out=self._dx)                 # x' = J q'
+        np.subtract(x_ref, x, out=u)
+        u *= a
+        u += dx_ref                                      # u = x_ref' − α (x − x_ref)
+        np.subtract(dx_ref, dx, out=du)
+        du *= a
+        du += ddx_ref                                    # u' = x_ref'' − α (x' − x_ref')
+        bracket = self._bracket
+        if self.k_n > 0.0 and self.n > J.shape[0]:
+            kn_en = np.subtract(self.q_rest, q, out=self._kn_en)
+            kn_en *= self.k_n                            # k_n e_n
+            u -= np.dot(J, kn_en, out=self._tmp_m)       # v = u − J k_n e_n
+            du -= np.dot(dJ, kn_en, out=self._tmp_m)     # u' − J' k_n e_n
+            du += self.k_n * dx                          # + k_n J q' (from −k_n (q' − J⁺J q'))
+            np.dot(J_pinv, u, out=bracket)
+            bracket += kn_en                             # J⁺u + N k_n e_n = J⁺v + k_n e_n
+            null = True
+        else:
+            np.dot(J_pinv, u, out=bracket)
+            null = False
+        # (J⁺)' v = J'ᵀy − J⁺ (J' Jᵀy + J J'ᵀy), y = A⁻¹ v
+        y = np.dot(A_inv, u, out=self._y)
+        JTy = np.dot(y, J, out=self._JTy)
+        dJTy = np.dot(y, dJ, out=self._dJTy)
+        du -= np.dot(dJ, JTy, out=self._tmp_m)
+        du -= np.dot(J, dJTy, out=self._tmp_m)
+        inner = np.dot(J_pinv, du, out=self._inner)
+        inner += dJTy
+        if null:
+            inner -= self.k_n * dq
         np.multiply(bracket, w, out=self.dq_r)
         np.multiply(bracket, dw, out=self.ddq_r)
-        self.ddq_r += w * inner
+        inner *= w
+        self.ddq_r += inner
         self.w = w
         return self.dq_r, self.ddq_r
 

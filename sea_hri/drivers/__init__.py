@@ -6,7 +6,7 @@ Modules: :mod:`~.base` (protocol), :mod:`~.simulated`, :mod:`~.canopen_driver`, 
 :mod:`~.safe_state`, :mod:`~.blackbox`, :mod:`~.config`, :mod:`~.cli`, :mod:`~.standin`.
 """
 
-from .base import BusLostError, DriveFaultError, Driver, DriverHealth, DriverInfo
+from .base import Driver, DriverHealth, DriverInfo
 from .blackbox import BlackBox, BlackBoxLog, read_blackbox
 from .calibration import ArmCalibration, JointCalibration
 from .canopen_driver import CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig
@@ -20,8 +20,8 @@ from .standin import MotorPDController
 from .supervisor import EStop, SafetyLimits, SafetySupervisor, StopReason
 
 __all__ = [
-    "ArmCalibration", "BlackBox", "BlackBoxLog", "BusLostError", "CanBusConfig", "CanopenDriver",
-    "CanopenDriverConfig", "DriveConfig", "DriveFaultError", "DriveStateMachine", "DriveSystemConfig", "Driver",
+    "ArmCalibration", "BlackBox", "BlackBoxLog", "CanBusConfig", "CanopenDriver",
+    "CanopenDriverConfig", "DriveConfig", "DriveStateMachine", "DriveSystemConfig", "Driver",
     "DriverHealth", "DriverInfo", "EStop", "EmulatedArm", "JointCalibration", "LoopConfig", "LoopResult",
     "LoopStats", "MotorHold", "MotorPDController", "RealTimeLoop", "SafetyLimits", "SafetySupervisor",
     "SimulatedDriver", "SimulatedDriverConfig", "State", "StopReason", "blackbox_fields", "decode_state",

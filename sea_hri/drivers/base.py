@@ -21,21 +21,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..errors import DriverError
 from ..measurement import Measurement
-
-
-class BusLostError(DriverError):
-    """The field bus stopped answering (no frames within the timeout)."""
-
-
-class DriveFaultError(DriverError):
-    """A drive reports a fault (CiA 402 state FAULT, statusword bit 3); ``joint`` and ``code`` say which."""
-
-    def __init__(self, joint: str, code: int, message: str = "") -> None:
-        super().__init__(message or f"drive of joint {joint!r} in FAULT, error code 0x{code:04X}")
-        self.joint = joint
-        self.code = code
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,8 @@ Built on ``canopen`` (NMT, SDO, PDO configuration) and ``python-can`` (the bus).
    must list CST);
 2. SDO configuration: 0x6060 = 10 (CST), 0x1006 = period [µs], 0x60C2 = period [ms, index −3],
    0x605A = 6 (quick stop then stay in QUICK STOP ACTIVE: motor hold), 0x6007 = 3 (quick stop when
-   the master is lost), 0x6076 (rated torque, mN·m) and 0x6072 (max torque, per mille) from the
-   calibration;
+   the master is lost), 0x6072 (max torque, per mille) from the calibration; 0x6076 (motor rated
+   torque, mN·m, the unit of every torque object) is read and must match the calibration;
 3. PDO mapping for the cyclic exchange, all synchronous (transmission type 1):
    RPDO1 (0x200 + id) = controlword 0x6040 (U16) + target torque 0x6071 (I16);
    TPDO1 (0x180 + id) = statusword 0x6041 (U16) + position actual 0x6064 (I32, motor encoder) +
@@ -23,10 +23,15 @@ for both TPDOs of every drive (``tpdo_timeout_s``), convert with the
 filtered difference, θ and θ' from the motor encoder, τ_o from the spring potentiometer), then
 send one RPDO per drive. TPDOs are paired with their SYNC by the counter echo in TPDO1 (and
 TPDO2 by following the accepted TPDO1 of the same node, CAN keeps a sender's frame order): a
-frame that answers an older SYNC (late) is discarded and counted, never taken for fresh data. Drive faults are read from the statusword and EMCY (0x80 + id);
-a drive that leaves OPERATION ENABLED on its own is reported as a fault (code 0xFF00). A cycle
-with no frame at all for ``bus_lost_after_cycles`` cycles, or a send error, means the bus is
-lost.
+frame that answers an older SYNC (late) is discarded and counted, never taken for fresh data.
+Drive faults are read from the statusword and EMCY (0x80 + id); a drive that leaves OPERATION
+ENABLED on its own is reported as a fault (code 0xFF00). No frame at all for
+``bus_lost_after_cycles`` consecutive cycles, or a send error, means the bus is lost; missing
+frames of some drives only make the sample stale (the supervisor's watchdog decides).
+
+Units at the interface: ``write(tau)`` takes motor torques reflected to the joint [N·m]; the
+measurement is SI (rad, rad/s, N·m) with ``t = k T`` [s]. No force sensor: ``f_e`` is ``None``
+(a controller with a force intent needs another sensor driver).
 """
 
 from __future__ import annotations
@@ -176,7 +181,7 @@ class CanopenDriver:
         cfg = self.config
         net = canopen.Network()
         kwargs = {"interface": cfg.bus.interface, "channel": cfg.bus.channel}
-        if cfg.bus.interface == "virtual":
+        if cfg.bus.interface in ("virtual", "udp_multicast"):  # software buses: no bit rate
             kwargs["receive_own_messages"] = False
         else:
             kwargs["bitrate"] = cfg.bus.bitrate
@@ -233,7 +238,10 @@ class CanopenDriver:
         node.sdo[0x60C2][2].raw = -3
         node.sdo[0x605A].raw = 6
         node.sdo[0x6007].raw = 3
-        node.sdo[0x6076].raw = int(round(d.calibration.motor_rated_torque_Nm * 1e3))
+        rated = node.sdo[0x6076].raw * 1e-3
+        if abs(rated - d.calibration.motor_rated_torque_Nm) > 5e-3 * d.calibration.motor_rated_torque_Nm:
+            raise DriverError(f"{where}: motor rated torque 0x6076 = {rated:.6g} N·m but the calibration says "
+                              f"motor_rated_torque_Nm = {d.calibration.motor_rated_torque_Nm:.6g}")
         node.sdo[0x6072].raw = int(d.calibration.max_torque_per_mille)
         node.rpdo.read(from_od=True)
         node.tpdo.read(from_od=True)

@@ -136,9 +136,12 @@ class DriveStateMachine:
         self.error_code = code
 
     def tick(self) -> None:
-        """One drive cycle: a finished fault reaction ends in FAULT."""
+        """One drive cycle: a finished fault reaction ends in FAULT; with quick stop option 1-4 a
+        finished quick stop ends in SWITCH ON DISABLED (transition 12)."""
         if self.state is State.FAULT_REACTION_ACTIVE:
             self.state = State.FAULT
+        elif self.state is State.QUICK_STOP_ACTIVE and self.quick_stop_option < 5:
+            self.state = State.SWITCH_ON_DISABLED
 
     def quick_stop(self) -> None:
         """Local quick stop (communication watchdog): OPERATION ENABLED -> QUICK STOP ACTIVE."""

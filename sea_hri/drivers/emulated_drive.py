@@ -32,7 +32,6 @@ import threading
 from pathlib import Path
 from typing import Callable, Sequence
 
-import can
 import canopen
 import numpy as np
 
@@ -71,6 +70,7 @@ class _Drive:
         self.rx_fresh = False
         self.missed = 0
         self.target_raw = 0
+        self.max_torque = 32767                # 0x6072 [per mille], written by the master
         self.tpdos: list[tuple[int, struct.Struct, list[int]]] = []
         self.rpdos: dict[int, tuple[struct.Struct, list[int]]] = {}
         self.values: dict[int, int] = {}     # sampled raw objects for TPDO / SDO reads
@@ -235,6 +235,8 @@ class EmulatedArm:
                     d.mode = value
                 elif index == 0x605A:
                     d.sm.quick_stop_option = value
+                elif index == 0x6072:
+                    d.max_torque = value
                 elif index == 0x1006 and value > 0:
                     self._set_period(value * 1e-6)
         return cb
@@ -349,7 +351,7 @@ class EmulatedArm:
 
     def _step(self) -> None:
         p = self.plant
-        raw = np.array([d.target_raw for d in self.drives], dtype=float)
+        raw = np.array([max(-d.max_torque, min(d.max_torque, d.target_raw)) for d in self.drives], dtype=float)
         tau = self.cal.torque_from_raw(raw)
         if self._holding.any():
             theta, dtheta = p.theta, p.dtheta
@@ -385,3 +387,41 @@ class EmulatedArm:
         s = tuple(d.sm.state.value for d in self.drives)
         if not self.state_log or self.state_log[-1][1] != s:
             self.state_log.append((self.sync_count, s))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run emulated drives in their own process until SIGTERM / SIGINT (or ``--duration``).
+
+    ``python -m sea_hri.drivers.emulated_drive --robot one_joint --nodes 3 --interface udp_multicast
+    --channel 239.74.163.2`` puts the drives on a bus other processes can reach (python-can's
+    ``udp_multicast`` needs ``msgpack``); prints ``ready`` once the nodes answer.
+    """
+    import argparse
+    import signal
+
+    from ..robot import load_robot
+    from .calibration import JointCalibration
+
+    ap = argparse.ArgumentParser(prog="python -m sea_hri.drivers.emulated_drive")
+    ap.add_argument("--robot", default="one_joint")
+    ap.add_argument("--nodes", type=int, nargs="+", default=None, help="node id per joint (default 3, 4, ...)")
+    ap.add_argument("--interface", default="udp_multicast")
+    ap.add_argument("--channel", default="239.74.163.2")
+    ap.add_argument("--duration", type=float, default=None, help="exit after this many seconds")
+    a = ap.parse_args(argv)
+    robot = load_robot(a.robot)
+    nodes = a.nodes or list(range(3, 3 + robot.n))
+    arm = EmulatedArm(robot, nodes, ArmCalibration([JointCalibration()] * robot.n), channel=a.channel,
+                      interface=a.interface).start()
+    done = threading.Event()
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, lambda *_: done.set())
+    print("ready", flush=True)
+    done.wait(a.duration)
+    arm.stop()
+    print(f"emulated {arm.sync_count} SYNCs, states {[s.value for s in arm.states()]}", flush=True)
+    return 0 if arm.exception is None else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

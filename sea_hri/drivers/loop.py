@@ -7,8 +7,10 @@ wake-up lateness (jitter: actual start − scheduled start) and its compute time
 write + log).
 
 Late-cycle policy ("skip"): a cycle whose work ends after the start of the next period is an
-**overrun**. The loop never starts a cycle late to catch up: it resynchronises to the next period
-boundary still in the future and counts the periods in between as **skipped** (on CANopen no SYNC
+**overrun**, and so is a wake-up after the start of the following period (the process was
+preempted). The loop never runs a cycle late to catch up: it resynchronises to the next period
+boundary still in the future (or, after a late wake-up, to the period it woke in) and counts the
+periods in between as **skipped** (on CANopen no SYNC
 is sent for them; the drives hold their last torque over the gap and the emulated physics runs
 through it). Overruns and skipped periods are counted and reported; more than
 ``SafetyLimits.max_skipped_periods`` skipped in a row stops the robot (``LOOP_OVERRUN``).
@@ -177,11 +179,25 @@ class RealTimeLoop:
                     while clock() < deadline:
                         pass
                     wake = clock()
+                    if wake - deadline >= T:  # woken after the next period began (preempted): skip to it
+                        k_now = int(math.floor((wake - t0) / T))
+                        stats.overruns += 1
+                        stats.skipped_periods += k_now - k
+                        skipped += k_now - k
+                        stats.max_consecutive_skipped = max(stats.max_consecutive_skipped, skipped)
+                        k = k_now
+                        deadline = t0 + k * T
+                        if k > n_cycles:
+                            break
                     late[i] = wake - deadline
                 else:
                     wake = deadline
                 t = k * T
-                m = m0 if k == 0 else drv.read(k)
+                try:
+                    m = m0 if k == 0 else drv.read(k)
+                except Exception as exc:  # noqa: BLE001 - a driver that cannot read is a stop, not a crash
+                    m = None
+                    sup.stop(StopReason.DRIVER_ERROR, f"driver read failed: {exc!r}", k, t)
                 ok = sup.check(k, t, m, drv.health, skipped)
                 tau = None
                 if ok:
@@ -190,11 +206,14 @@ class RealTimeLoop:
                     except Exception as exc:  # noqa: BLE001 - any controller failure stops the robot
                         sup.stop(StopReason.CONTROLLER_ERROR, f"controller step failed: {exc!r}", k, t)
                 out = sup.filter(k, t, tau if ok else None)
-                if out is None:
-                    drv.safe_stop()
-                else:
-                    drv.write(out)
-                    last_tau[:] = out
+                try:
+                    if out is None:
+                        drv.safe_stop()
+                    else:
+                        drv.write(out)
+                        last_tau[:] = out
+                except Exception as exc:  # noqa: BLE001
+                    sup.stop(StopReason.DRIVER_ERROR, f"driver write failed: {exc!r}", k, t)
                 if bb is not None:
                     s = sup.state
                     bb.set("k", k); bb.set("t", t); bb.set("wall", wake - t0); bb.set("late", late[i])

@@ -110,6 +110,7 @@ class SimulatedDriver:
         self.hold_since_cycle: int | None = None  #: first period [t_k, t_k+1) run in motor hold
         self._theta_hold = np.zeros(self.n)
         self._drops_left = 0
+        self._last_sample_k = 0
         self._nan_next = False
         self._bus_lost = False
         self._faults: dict[str, int] = {}
@@ -146,7 +147,9 @@ class SimulatedDriver:
         self._last_rx_cycle = 0
         m = self._sample(0)
         self._dq_filter.reset(m.q)
-        return self._sample(0)
+        self._last_sample_k = 0
+        dq = np.array(self.plant.dq, dtype=float) if self.config.dq_source == "plant" else np.zeros(self.n)
+        return Measurement(m.t, m.q, dq, m.theta, m.dtheta, None, m.tau_o)
 
     def _enter_hold(self) -> None:
         if not self._holding:
@@ -218,7 +221,7 @@ class SimulatedDriver:
         if self.config.dq_source == "plant":
             dq = np.array(self.plant.dq, dtype=float)
         else:
-            dq = self._dq_filter.update(m.q, steps=max(1, k - getattr(self, "_last_sample_k", k - 1))).copy()
+            dq = self._dq_filter.update(m.q, steps=max(1, k - self._last_sample_k)).copy()
         self._last_sample_k = k
         h.fresh, h.detail = True, ""
         return Measurement(m.t, m.q, dq, m.theta, m.dtheta, None, m.tau_o)

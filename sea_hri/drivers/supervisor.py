@@ -49,6 +49,7 @@ class StopReason(enum.IntEnum):
     VELOCITY_LIMIT = 8
     LOOP_OVERRUN = 9
     CONTROLLER_ERROR = 10
+    DRIVER_ERROR = 11
 
 
 @dataclass(frozen=True)
@@ -168,6 +169,11 @@ class SafetySupervisor:
         self.n = limits.n
         self._prev = np.zeros(self.n)
         self._out = np.zeros(self.n)
+        self._lo = np.zeros(self.n)
+        self._hi = np.zeros(self.n)
+        self._absdq = np.zeros(self.n)
+        self._neg_tau_max = -limits.tau_max
+        self._step = limits.dtau_max * period_s
         self._last_fresh_t = 0.0
 
     def reset(self, measurement: Measurement, tau0: np.ndarray | None = None) -> None:
@@ -196,22 +202,26 @@ class SafetySupervisor:
         if skipped_periods > self.limits.max_skipped_periods:
             self.stop(StopReason.LOOP_OVERRUN, f"loop skipped {skipped_periods} periods", k, t)
         if m is not None:
-            bad = [name for name in ("q", "dq", "theta", "dtheta")
-                   if not np.all(np.isfinite(getattr(m, name)))]
-            if m.tau_o is not None and not np.all(np.isfinite(m.tau_o)):
-                bad.append("tau_o")
-            if bad:
-                self.stop(StopReason.NON_FINITE_MEASUREMENT, f"non-finite {', '.join(bad)}", k, t)
-                m = None
-            else:
+            # one scalar test on the hot path: NaN / inf propagate through the sums
+            total = m.q.sum() + m.dq.sum() + m.theta.sum() + m.dtheta.sum()
+            if m.tau_o is not None:
+                total += m.tau_o.sum()
+            if not math.isfinite(total):
+                bad = [name for name in ("q", "dq", "theta", "dtheta", "tau_o")
+                       if getattr(m, name) is not None and not np.isfinite(getattr(m, name)).all()]
+                if bad:
+                    self.stop(StopReason.NON_FINITE_MEASUREMENT, f"non-finite {', '.join(bad)}", k, t)
+                    m = None
+            if m is not None:
                 self._last_fresh_t = m.t
                 lim = self.limits
-                out = np.flatnonzero((m.q < lim.q_min) | (m.q > lim.q_max))
-                if out.size:
-                    self.stop(StopReason.POSITION_LIMIT, f"joint {int(out[0])} at q = {m.q[out[0]]:.4f} rad", k, t)
-                fast = np.flatnonzero(np.abs(m.dq) > lim.dq_max)
-                if fast.size:
-                    self.stop(StopReason.VELOCITY_LIMIT, f"joint {int(fast[0])} at q' = {m.dq[fast[0]]:.3f} rad/s", k, t)
+                if (m.q < lim.q_min).any() or (m.q > lim.q_max).any():
+                    j = int(np.flatnonzero((m.q < lim.q_min) | (m.q > lim.q_max))[0])
+                    self.stop(StopReason.POSITION_LIMIT, f"joint {j} at q = {m.q[j]:.4f} rad", k, t)
+                np.abs(m.dq, out=self._absdq)
+                if (self._absdq > lim.dq_max).any():
+                    j = int(np.flatnonzero(self._absdq > lim.dq_max)[0])
+                    self.stop(StopReason.VELOCITY_LIMIT, f"joint {j} at q' = {m.dq[j]:.3f} rad/s", k, t)
         age = t - self._last_fresh_t
         if m is None and age > self.max_age_s + 1e-12:
             self.stop(StopReason.STALE_MEASUREMENT, f"last fresh measurement {age * 1e3:.2f} ms old", k, t)
@@ -230,19 +240,20 @@ class SafetySupervisor:
             return None
         if tau is None:
             return self._prev
-        if not np.all(np.isfinite(tau)):
+        tau = np.asarray(tau, dtype=float)
+        if not math.isfinite(tau.sum()):
             self.stop(StopReason.NON_FINITE_COMMAND, f"controller returned {tau!r}", k, t)
             return None
         lim = self.limits
         out = self._out
-        np.clip(tau, -lim.tau_max, lim.tau_max, out=out)
-        if np.any(out != tau):
+        np.clip(tau, self._neg_tau_max, lim.tau_max, out=out)
+        if (out != tau).any():
             s.flags |= 1
-        step = lim.dtau_max * self.period_s
-        lo, hi = self._prev - step, self._prev + step
-        if np.any(out < lo) or np.any(out > hi):
+        np.subtract(self._prev, self._step, out=self._lo)
+        np.add(self._prev, self._step, out=self._hi)
+        if (out < self._lo).any() or (out > self._hi).any():
             s.flags |= 2
-            np.clip(out, lo, hi, out=out)
+            np.clip(out, self._lo, self._hi, out=out)
         if s.flags & 3:
             s.saturated += 1
         self._prev[:] = out

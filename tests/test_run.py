@@ -1,0 +1,149 @@
+"""Short runs of each kind of scenario: log.npz keys and shapes, summary.json figures."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sea_hri.run import json_safe, run_scenario, summarize
+from sea_hri.scenario import load_scenario, parse_scenario
+
+LOG_KEYS = ("t", "q", "dq", "theta", "dtheta", "theta_d", "tau", "e_o", "x", "x_d", "f_e", "w")
+
+# the two-link arm with a fast circle, a ball on it and the virtual hand: the hand acts within 1.5 s
+HAND_DOC = {
+    "name": "two_link_hand",
+    "robot": {"source": "two_link"},
+    "initial": {"x0_m": [0.2, 0.6], "ik_seed_q_rad": [0.8, 1.2]},
+    "trajectory": {"kind": "circle", "center_m": [0.2, 0.4], "radius_m": 0.2, "omega_rad_s": 1.5},
+    "controller": {"kind": "proposed", "intent": {"measure": "force", "R_N": 2.0, "kappa": 0.7}},
+    "human": {"kind": "virtual_hand", "max_force_N": 30.0, "reaction_time_s": 0.1, "margin_m": 0.03,
+              "zone_factor": 1.5, "detour_direction": [1.0, 0.0]},
+    "obstacles": [{"name": "ball", "shape": "sphere", "radius_m": 0.03, "position_m": [0.4, 0.0, 0.4],
+                   "appears_at_s": 0.1}],
+    "simulation": {"duration_s": 2.0, "control_rate_hz": 1000.0, "plant_dt_s": 1e-3},
+}
+
+
+def check_log(path: Path, n: int, m: int, steps: int) -> dict[str, np.ndarray]:
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    assert set(LOG_KEYS) <= set(arrays)
+    assert arrays["t"].shape == (steps,) and arrays["w"].shape == (steps,)
+    for key in ("q", "dq", "theta", "dtheta", "theta_d", "tau", "e_o"):
+        assert arrays[key].shape == (steps, n), key
+    for key in ("x", "x_d", "f_e"):
+        assert arrays[key].shape == (steps, m), key
+    np.testing.assert_allclose(np.diff(arrays["t"]), arrays["t"][1] - arrays["t"][0], rtol=1e-9)
+    return arrays
+
+
+def check_summary(path: Path) -> dict:
+    summary = json.loads(path.read_text())
+    for key in ("scenario", "robot", "controller", "diverged", "diverged_at_s", "wall_time_s", "steps",
+                "tracking_error", "torque", "observer_error", "human", "clearance"):
+        assert key in summary, key
+    phases = summary["tracking_error"]["phases"]
+    assert set(phases) == {"before_push", "human", "after_release"}
+    for key in ("peak_abs_Nm", "peak_step_Nm", "peak_abs_per_joint_Nm", "peak_step_per_joint_Nm"):
+        assert key in summary["torque"]
+    return summary
+
+
+@pytest.mark.parametrize("name, duration, n, m", [
+    ("paper_fig6", 0.3, 2, 2),
+    ("paper_fig9", 0.3, 2, 2),
+    ("paper_fig14", 0.3, 1, 1),
+    ("paper_exp3", 0.3, 1, 1),
+])
+def test_short_run_of_each_kind(tmp_path: Path, name: str, duration: float, n: int, m: int) -> None:
+    scenario = load_scenario(name).with_duration(duration)
+    result = run_scenario(scenario, tmp_path / name)
+    steps = int(round(duration * scenario.simulation.control_rate_hz))
+    arrays = check_log(tmp_path / name / "log.npz", n, m, steps)
+    summary = check_summary(tmp_path / name / "summary.json")
+    assert summary["steps"] == steps and summary["diverged"] is False
+    assert (tmp_path / name / "scenario.toml").read_text() == scenario.path.read_text()
+    # figures recomputed from the log
+    err = np.linalg.norm(arrays["x"] - arrays["x_d"], axis=1)
+    assert summary["tracking_error"]["max"] == pytest.approx(err.max())
+    assert summary["torque"]["peak_abs_Nm"] == pytest.approx(np.abs(arrays["tau"]).max())
+    assert summary["torque"]["peak_step_Nm"] == pytest.approx(np.abs(np.diff(arrays["tau"], axis=0)).max())
+    assert summary["observer_error"]["max_abs_rad"] == pytest.approx(np.abs(arrays["e_o"]).max())
+    assert summary["clearance"] is None
+    assert result.summary["controller"] == scenario.controller.kind
+
+
+def test_phases_of_the_paper_push(tmp_path: Path) -> None:
+    """Fig. 6 truncated after the push: the three phases and the return to the path."""
+    scenario = parse_scenario({
+        "robot": {"source": "two_link"},
+        "initial": {"x0_m": [0.2, 0.6], "ik_seed_q_rad": [0.8, 1.2]},
+        "trajectory": {"kind": "circle", "center_m": [0.2, 0.4], "radius_m": 0.2, "omega_rad_s": 0.5},
+        "human": {"kind": "ramp_hold", "t1_s": 0.5, "t2_s": 1.0, "ramp_s": 0.004, "magnitude_N": [5.0, 5.0]},
+        "simulation": {"duration_s": 4.0, "control_rate_hz": 1000.0, "plant_dt_s": 1e-3},
+        "report": {"path_tolerance_m": 0.01},
+    }, name="push")
+    result = run_scenario(scenario, write=False)
+    te = result.summary["tracking_error"]
+    log = result.log
+    human = log.w < 0.99
+    assert te["first_push_s"] == pytest.approx(log.t[np.flatnonzero(human)[0]])
+    assert 0.5 <= te["first_push_s"] < 0.52
+    assert te["phases"]["before_push"]["t1_s"] < te["first_push_s"] <= te["phases"]["human"]["t0_s"]
+    assert te["phases"]["human"]["max"] > 0.05  # pushed off the path
+    assert te["release_s"] is not None and te["release_s"] > 1.0
+    if te["back_on_path_at_s"] is not None:
+        err = np.linalg.norm(log.x - log.x_d, axis=1)
+        assert np.all(err[log.t >= te["back_on_path_at_s"]] < 0.01)
+        assert np.any(err[(log.t >= te["release_s"]) & (log.t < te["back_on_path_at_s"])] >= 0.01) or \
+            te["back_on_path_after_s"] == 0.0
+
+
+def test_virtual_hand_run_reports_clearance_and_force(tmp_path: Path) -> None:
+    scenario = parse_scenario(HAND_DOC)
+    result = run_scenario(scenario, tmp_path / "hand", plot=True)
+    summary = check_summary(tmp_path / "hand" / "summary.json")
+    check_log(tmp_path / "hand" / "log.npz", 2, 2, 2000)
+    assert summary["human"]["grasp_windows_s"], "the hand grasped"
+    assert 0.0 < summary["human"]["peak_force"] <= 30.0 + 1e-9
+    cl = summary["clearance"]
+    assert cl["link"] in ("link1_0", "link2_0") and cl["obstacle"] == "ball"
+    with np.load(tmp_path / "hand" / "clearance.npz") as data:
+        series = data["clearance_m"]
+        assert series.shape == (2000,)
+        assert np.isinf(series[:100]).all()  # before the ball appears
+        assert cl["min_m"] == pytest.approx(np.min(series))
+    assert (tmp_path / "hand" / "clearance.png").stat().st_size > 0
+    assert result.clearance is not None
+
+
+def test_divergence_is_reported(tmp_path: Path) -> None:
+    scenario = load_scenario("paper_fig14").with_duration(0.5)
+    doc_gains = dict(scenario.controller.gains)
+    doc_gains["K_theta"] = 120.0  # K_theta T / B = 2.4: the sampled rotor loop of the baseline is unstable
+    import dataclasses
+
+    scenario = dataclasses.replace(scenario, controller=dataclasses.replace(scenario.controller,
+                                                                            gains=tuple(doc_gains.items())))
+    result = run_scenario(scenario, tmp_path / "div")
+    summary = json.loads((tmp_path / "div" / "summary.json").read_text())
+    assert summary["diverged"] is True and 0.0 < summary["diverged_at_s"] < 0.5
+    assert result.diverged
+
+
+def test_json_safe() -> None:
+    assert json_safe({"a": [math.inf, -math.inf, math.nan, 1.0]}) == {"a": ["inf", "-inf", "nan", 1.0]}
+    assert summarize is not None
+
+
+def test_progress_bar_when_asked(capsys: pytest.CaptureFixture[str]) -> None:
+    scenario = load_scenario("paper_fig14").with_duration(0.2)
+    run_scenario(scenario, write=False, progress=True)
+    assert "step" in capsys.readouterr().err  # tqdm writes to stderr
+    run_scenario(scenario, write=False, progress=None)  # not a terminal under pytest: no bar
+    assert capsys.readouterr().err == ""

@@ -1,0 +1,219 @@
+"""Scenario files: schema, validation (errors name the dotted key), shipped files, building."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sea_hri.errors import ConfigError
+from sea_hri.kinematics import TaskKinematics
+from sea_hri.scenario import (
+    Scenario,
+    build,
+    build_robot,
+    initial_configuration,
+    list_shipped_scenarios,
+    load_scenario,
+    parse_scenario,
+    shipped_scenarios_dir,
+    solve_ik,
+)
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+REQUIRED = {
+    "paper_fig6", "paper_fig7_very_small", "paper_fig7_small", "paper_fig7_well_tuned", "paper_fig7_too_large",
+    "paper_fig8", "paper_fig9", "paper_exp1", "paper_exp2", "paper_exp3", "paper_fig14", "panda_obstacle",
+    "ur5_obstacle",
+}
+
+MINIMAL = {
+    "robot": {"source": "two_link"},
+    "trajectory": {"kind": "circle", "center_m": [0.2, 0.4], "radius_m": 0.2, "omega_rad_s": 0.5},
+    "simulation": {"duration_s": 1.0},
+}
+
+
+def doc(**changes: object) -> dict:
+    """MINIMAL with dotted-path changes, e.g. doc(**{"simulation.duration_s": 2.0})."""
+    out = copy.deepcopy(MINIMAL)
+    for path, value in changes.items():
+        keys = path.split(".")
+        table = out
+        for key in keys[:-1]:
+            table = table.setdefault(key, {})
+        table[keys[-1]] = value
+    return out
+
+
+def error_of(document: dict) -> str:
+    with pytest.raises(ConfigError) as info:
+        parse_scenario(document)
+    return str(info.value)
+
+
+# -- shipped files ------------------------------------------------------------------------------
+def test_required_scenarios_are_shipped() -> None:
+    assert shipped_scenarios_dir() == SCENARIOS
+    assert REQUIRED <= set(list_shipped_scenarios())
+
+
+@pytest.mark.parametrize("name", sorted(REQUIRED))
+def test_shipped_scenario_loads_validates_and_builds(name: str) -> None:
+    path = SCENARIOS / f"{name}.toml"
+    text = path.read_text()
+    assert text.startswith("#"), "each file says in comments what it reproduces"
+    scenario = load_scenario(path)
+    assert scenario.name == name
+    assert scenario.description
+    setup = build(scenario)
+    assert setup.q0.shape == (setup.robot.n,)
+    assert setup.trajectory.m == setup.robot.m
+    assert callable(setup.controller.step) and callable(setup.controller.reset)
+
+
+def test_shipped_paper_numbers() -> None:
+    fig6 = load_scenario("paper_fig6")
+    assert fig6.simulation.control_rate_hz == 1000.0 and fig6.simulation.plant_dt_s == 1e-4
+    assert fig6.simulation.integrator == "rk4"
+    push = fig6.human.pushes[0]
+    assert (push.t1_s, push.t2_s, push.ramp_s, push.magnitude) == (8.5, 11.6, 0.004, (5.0, 5.0))
+    assert fig6.initial.x0 == (0.19, 0.7)
+    exp = {n: load_scenario(n).controller for n in ("paper_exp1", "paper_exp2", "paper_exp3")}
+    assert [exp[n].R for n in sorted(exp)] == [14.3, 1e-6, 1.17]
+    assert exp["paper_exp3"].kappa == 0.67 and all(c.intent == "tau_o" for c in exp.values())
+    assert load_scenario("paper_fig9").controller.kind == "impedance_switch"
+    assert load_scenario("paper_fig14").controller.kind == "hard_switch"
+    assert load_scenario("panda_obstacle").human.kind == "virtual_hand"
+
+
+def test_initial_task_space_start_is_solved_by_ik() -> None:
+    scenario = load_scenario("paper_fig6")
+    robot = build_robot(scenario)
+    q0 = initial_configuration(scenario, robot)
+    np.testing.assert_allclose(TaskKinematics(robot).position(q0), [0.19, 0.7], atol=1e-8)
+
+
+def test_ik_out_of_reach_names_the_key() -> None:
+    robot = build_robot(parse_scenario(MINIMAL))
+    with pytest.raises(ConfigError, match=r"initial\.x0_m"):
+        solve_ik(robot, [2.0, 0.0], robot.q0)
+
+
+# -- schema errors name keys ----------------------------------------------------------------------
+@pytest.mark.parametrize("changes, key", [
+    ({"bogus": 1}, "bogus"),
+    ({"simulation.bogus_s": 1.0}, "simulation.bogus_s"),
+    ({"simulation.duration_s": -1.0}, "simulation.duration_s"),
+    ({"simulation.duration_s": "long"}, "simulation.duration_s"),
+    ({"simulation.plant_dt_s": 3e-4}, "simulation.plant_dt_s"),
+    ({"simulation.integrator": "euler"}, "simulation.integrator"),
+    ({"noise.q_rad": -0.1}, "noise.q_rad"),
+    ({"noise.seed": 1.5}, "noise.seed"),
+    ({"robot.task": "xyz"}, "robot.task"),
+    ({"robot.sea.defaults.stiffness": 3.0}, "robot.sea.defaults.stiffness"),
+    ({"trajectory.radius_m": 0.0}, "trajectory.radius_m"),
+    ({"trajectory.kind": "spiral"}, "trajectory.kind"),
+    ({"trajectory.center_m": [0.2, 0.4, 0.1]}, "trajectory.center_m"),
+    ({"controller.kind": "pid"}, "controller.kind"),
+    ({"controller.gains.K_q": 20.0}, "controller.gains.K_q"),
+    ({"controller.gains.alpha_q_per_s": -4.0}, "controller.gains.alpha_q_per_s"),
+    ({"controller.intent.R_Nm": 1.0}, "controller.intent.R_Nm"),
+    ({"controller.intent.kappa": 1.5}, "controller.intent.kappa"),
+    ({"controller.hard_switch": {"proxy_force_limit_N": 1.0}}, "controller.hard_switch"),
+    ({"human.kind": "ramp_hold", "human.t2_s": 3.0, "human.magnitude_N": [1.0, 0.0]}, "human.t1_s"),
+    ({"human.kind": "ramp_hold", "human.t1_s": 3.0, "human.t2_s": 1.0, "human.magnitude_N": [1.0, 0.0]},
+     "human.t2_s"),
+    ({"human.kind": "sinusoid", "human.amplitude_N": [1.0, 0.0, 2.0], "human.omega_rad_s": 1.0},
+     "human.amplitude_N"),
+    ({"human.kind": "sinusoid", "human.amplitude_Nm": [1.0], "human.omega_rad_s": 1.0}, "human.amplitude_Nm"),
+    ({"initial.q0_rad": [0.0, 1.0], "initial.x0_m": [0.2, 0.6]}, "initial.x0_m"),
+    ({"report.path_tolerance_m": 0.0}, "report.path_tolerance_m"),
+])
+def test_errors_name_the_dotted_key(changes: dict, key: str) -> None:
+    assert key in error_of(doc(**changes))
+
+
+def test_obstacle_errors_name_the_indexed_key() -> None:
+    base = doc(**{"robot.source": "panda"})
+    base["trajectory"] = {"kind": "constant", "x_m": [0.4, 0.0, 0.4]}
+    base["obstacles"] = [{"name": "a", "shape": "sphere", "radius_m": 0.05, "position_m": [0, 0, 0]},
+                         {"name": "b", "shape": "sphere", "radius_m": -0.05, "position_m": [0, 0, 0]}]
+    assert "obstacles[1].radius_m" in error_of(base)
+    base["obstacles"][1] = {"name": "b", "shape": "box", "radius_m": 0.05, "position_m": [0, 0, 0]}
+    assert "obstacles[1].radius_m" in error_of(base)
+    base["obstacles"][1] = {"name": "b", "shape": "sphere", "radius_m": 0.05, "position_m": [0, 0]}
+    assert "obstacles[1].position_m" in error_of(base)
+    base["obstacles"][1] = {"name": "a", "shape": "sphere", "radius_m": 0.05, "position_m": [0, 0, 0]}
+    assert "unique" in error_of(base)
+
+
+def test_joint_task_uses_joint_units() -> None:
+    one = {"robot": {"source": "one_joint"}, "simulation": {"duration_s": 1.0},
+           "trajectory": {"kind": "sinusoid", "offset_m": [0.0], "amplitude_rad": [0.28], "omega_rad_s": 3.14}}
+    message = error_of(one)
+    assert "trajectory.offset_m" in message and "trajectory.offset_rad" in message
+    one["trajectory"]["offset_rad"] = one["trajectory"].pop("offset_m")
+    scenario = parse_scenario(one)
+    assert scenario.robot.task_kind == "joint"
+    one["controller"] = {"kind": "hard_switch", "hard_switch": {"proxy_stiffness_N_per_m": 10.0}}
+    assert "controller.hard_switch.proxy_stiffness_N_per_m" in error_of(one)
+    one["controller"] = {"kind": "hard_switch", "hard_switch": {"proxy_stiffness_Nm_per_rad": 10.0}}
+    assert parse_scenario(one).controller.hard.proxy_stiffness_N_per_m == 10.0
+
+
+def test_controller_config_passthrough_is_validated() -> None:
+    scenario = parse_scenario(doc(**{"controller.config": {"bogus_flag": True}}))
+    with pytest.raises(ConfigError, match=r"controller\.config\.bogus_flag"):
+        build(scenario)
+    scenario = parse_scenario(doc(**{"controller.config": {"engagement": {"bogus_s": 1.0}}}))
+    with pytest.raises(ConfigError, match=r"controller\.config\.engagement\.bogus_s"):
+        build(scenario)
+    scenario = parse_scenario(doc(**{"controller.config": {"engagement": {"omega_up_rad_s": 7.0}},
+                                     "initial.q0_rad": [0.5, 1.0]}))
+    assert build(scenario).controller.config.engagement.omega_up_rad_s == 7.0
+
+
+def test_virtual_hand_needs_an_obstacle_and_a_cartesian_task() -> None:
+    hand = doc(**{"human.kind": "virtual_hand", "human.max_force_N": 30.0})
+    assert "obstacles" in error_of(hand)
+    hand["obstacles"] = [{"name": "ball", "shape": "sphere", "radius_m": 0.03, "position_m": [0.4, 0, 0.4]}]
+    hand["human"]["max_force_N"] = -3.0
+    assert "human.max_force_N" in error_of(hand)
+    hand["human"]["max_force_N"] = 30.0
+    hand["human"]["obstacle"] = "cube"
+    assert "human.obstacle" in error_of(hand)
+
+
+def test_bad_files() -> None:
+    with pytest.raises(ConfigError, match="not found"):
+        load_scenario("no_such_scenario")
+
+
+def test_invalid_toml_names_the_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[robot\nsource = 1\n")
+    with pytest.raises(ConfigError, match="bad.toml"):
+        load_scenario(bad)
+
+
+def test_frozen_and_with_duration() -> None:
+    scenario = load_scenario("paper_fig6")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        scenario.name = "x"  # type: ignore[misc]
+    short = scenario.with_duration(0.5)
+    assert short.simulation.duration_s == 0.5 and scenario.simulation.duration_s == 20.0
+    assert isinstance(short, Scenario)
+
+
+def test_initial_estimates_are_fractions_of_the_truth() -> None:
+    from sea_hri.regressor import true_parameters
+
+    scenario = parse_scenario(doc(**{"estimates.psi_q_fraction": 0.5, "estimates.psi_theta_fraction": 0.25,
+                                     "initial.q0_rad": [0.5, 1.0]}))
+    setup = build(scenario)
+    np.testing.assert_allclose(setup.controller.psi_q0, 0.5 * true_parameters(setup.robot))
+    np.testing.assert_allclose(setup.controller.psi_theta0, 0.25 * np.asarray(setup.robot.sea.D_theta))
