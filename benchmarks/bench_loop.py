@@ -4,6 +4,7 @@ Run: ``python benchmarks/bench_loop.py [--seconds S]``. Prints, for each setup, 
 lateness (jitter = actual − scheduled cycle start) p50 / p99 / max, the compute time per cycle,
 overruns and skipped periods (policy: skip to the next period, see sea_hri.drivers.loop):
 
+0. the machine's floor: a plain ``time.sleep``-until-deadline loop doing nothing, 1 kHz;
 1. bare loop (a driver and controller that do nothing) at 1 kHz, real clock;
 2. SimulatedDriver over the one-joint plant + motor PD stand-in at 1 kHz, real clock;
 3. CANopen driver + emulated CiA 402 drive (same process, python-can virtual bus), real clock, at
@@ -103,13 +104,31 @@ def canopen_stack(robot, period, clock, seconds, timeout=None, **lim):
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--fifo", type=int, default=None, metavar="PRIO",
+                    help="run the whole process (every thread) under SCHED_FIFO PRIO (needs CAP_SYS_NICE)")
     a = ap.parse_args()
+    if a.fifo is not None:
+        import os
+
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(a.fifo))  # threads created later inherit it
     T = 1e-3
     robot = load_robot("one_joint")
     import os
 
     print(f"real-time loop, {a.seconds:.1f} s per setup, time.perf_counter, sleep + {LoopConfig().spin_s * 1e6:.0f} us spin; "
-          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (other processes compete for the cores)")
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (other processes compete for the cores); "
+          f"scheduling {'SCHED_FIFO ' + str(a.fifo) if a.fifo is not None else 'SCHED_OTHER'}")
+    late = []
+    t0 = time.perf_counter()
+    for k in range(1, int(a.seconds / T) + 1):
+        d = t0 + k * T
+        r = d - time.perf_counter()
+        if r > 0:
+            time.sleep(r)
+        late.append(time.perf_counter() - d)
+    late = np.array(late) * 1e6
+    print(f"{'0. plain sleep-until-deadline loop, no work, 1 kHz':58s} late p50/p99/max {np.percentile(late, 50):6.1f}/"
+          f"{np.percentile(late, 99):7.1f}/{late.max():8.1f} us")
     report("1. bare loop, 1 kHz", RealTimeLoop(NullDriver(T), NullController(),
                                               SafetySupervisor(limits(robot), T), LoopConfig(T)).run(a.seconds))
     plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))

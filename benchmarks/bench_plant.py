@@ -6,7 +6,7 @@ joint: K = 2000 N·m/rad, B = 0.5 kg·m², D_θ = 2 N·m·s/rad, D_q = 1 N·m·s
 
 (a) Cost of one plant step beside the raw Pinocchio calls it makes, timed in the same run:
     an RK4 substep makes 4 ``aba`` calls (+ 4 ``computeFrameJacobian`` with a force); the
-    substep cost is ``(t(step of 10 substeps) − t(step of 1 substep)) / 9``, public API only.
+    substep cost is ``t(step of 100 substeps) / 100`` (public API only; an upper bound).
 (b) A 3 s open-loop run at 1 kHz control (τ, f_e held per period): τ = g(q0) + 5 sin(2π t + i)
     N·m, f_e = 5 sin(π t + j) N; wall time per simulated second, and the largest link-angle
     error over the run against a converged reference (our RK4 at dt = 1e-3/64 s; its own
@@ -87,12 +87,15 @@ def step_costs(robot) -> dict[str, float]:
         theta = q + tau / robot.sea.K
         p1 = ElasticJointPlant(robot, PlantConfig(control_dt_s=1e-4, dt_s=1e-4))
         p10 = ElasticJointPlant(robot, PlantConfig(control_dt_s=1e-3, dt_s=1e-4))
-        p1.reset(q, theta=theta)
-        p10.reset(q, theta=theta)
+        p100 = ElasticJointPlant(robot, PlantConfig(control_dt_s=1e-2, dt_s=1e-4))
+        for p in (p1, p10, p100):
+            p.reset(q, theta=theta)
         out[f"step1_{label}"] = best(lambda: p1.step(tau, force), N // 4)
         out[f"step10_{label}"] = best(lambda: p10.step(tau, force), N // 20)
-        out[f"sub_{label}"] = (out[f"step10_{label}"] - out[f"step1_{label}"]) / 9.0
-        drift = max(np.abs(p1.q - q).max(), np.abs(p10.q - q).max())
+        # one substep: a step of 100 substeps / 100 (an upper bound: it carries 1 % of the
+        # per-step validation and Measurement cost)
+        out[f"sub_{label}"] = best(lambda: p100.step(tau, force), N // 200) / 100.0
+        drift = max(np.abs(p.q - q).max() for p in (p1, p10, p100))
         assert drift < 1e-6, f"{robot.name}: the timing state drifted by {drift} rad"
     return out
 
@@ -231,19 +234,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--robots", nargs="+", default=["two_link", "ur5", "panda"],
                         help="robot names (default: two_link ur5 panda)")
+    parser.add_argument("--part", choices=["a", "bc", "all"], default="all", help="which sections to run")
     args = parser.parse_args()
     names = args.robots
     print(f"benchmark SEA parameters on every joint: {BENCH_SEA}; control {1 / CONTROL_DT:.0f} Hz, "
           f"{DURATION} s open loop; times are CPU times (time.process_time), best of {REPEATS}; "
           f"load average at start {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     verdicts = []
-    print("\n(a) one plant step vs the raw Pinocchio calls it makes")
     robots = {name: bench_robot(name) for name in names}
-    for name in names:
-        verdicts += print_costs(name, step_costs(robots[name]))
-    print("\n(b)+(c) 3 s open loop: accuracy and wall time, ours vs MuJoCo RK4 at equal accuracy")
-    for name in names:
-        verdicts += accuracy_and_speed(name, robots[name])
+    if args.part in ("a", "all"):
+        print("\n(a) one plant step vs the raw Pinocchio calls it makes")
+        for name in names:
+            verdicts += print_costs(name, step_costs(robots[name]))
+    if args.part in ("bc", "all"):
+        print("\n(b)+(c) 3 s open loop: accuracy and wall time, ours vs MuJoCo RK4 at equal accuracy")
+        for name in names:
+            verdicts += accuracy_and_speed(name, robots[name])
     print("\ntargets:")
     for v in verdicts:
         print("  " + v)

@@ -34,7 +34,7 @@ _EPILOG = """\
 examples:
   sea-hri run scenarios/paper_fig6.toml --out runs/paper_fig6      # section V-A, headless
   sea-hri run scenarios/paper_fig6.toml --plot                      # + Fig. 6 style PNGs
-  sea-hri run paper_exp3 --duration 4 --plot                        # a shipped scenario, by name
+  sea-hri run paper_fig9 --duration 8 --plot                        # a shipped scenario, by name
   sea-hri run scenarios/panda_obstacle.toml --view                  # live meshcat viewer (URL printed)
   sea-hri run scenarios/ur5_obstacle.toml --html runs/ur5.html      # offline HTML replay
   sea-hri check-gains scenarios/paper_fig7_very_small.toml          # conditions (34), (39), (62)
@@ -133,7 +133,7 @@ def _cmd_check_gains(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     robot = build_robot(scenario)
-    gains = build_gains(scenario)
+    gains = build_gains(scenario, robot)
     cfg = dict(scenario.controller.config)
     bound = cfg.get("D_q_lower_bound", tuple(float(v) for v in robot.sea.D_q))
     report = check_gains(gains, robot.sea.K, bound)

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ConfigError
-from .robot import SEARobot
+from .robot import TASK_KINDS, SEARobot
 
 #: Shapes and the size keys each needs.
 SHAPES: dict[str, tuple[str, ...]] = {
@@ -163,6 +163,12 @@ class Clearance:
 class ClearanceMonitor:
     """Signed distances between every collision geometry of a robot and a set of obstacles.
 
+    Exact distances use the robot's collision geometry as it is (meshes as coal BVH models).
+    For runs, :meth:`over_log` finds the exact smallest distance without evaluating every mesh
+    at every sample: the convex hull of a mesh contains it, so the hull distance (coal GJK, a few
+    µs) is a lower bound of the mesh distance; samples and pairs whose lower bound is not below
+    the best exact distance found so far cannot hold the minimum and are skipped.
+
     Args:
         robot: The robot; its ``collision_model`` must have at least one geometry.
         obstacles: The obstacles (unique names).
@@ -179,24 +185,30 @@ class ClearanceMonitor:
             raise ConfigError(f"robot {robot.name!r} has no collision geometry: clearance cannot be computed")
         self.robot = robot
         self.obstacles = tuple(obstacles)
+        self.link_names = tuple(obj.name for obj in robot.collision_model.geometryObjects)
         self.geometry_model = pin.GeometryModel()
+        self._hull_model = pin.GeometryModel()
         for obj in robot.collision_model.geometryObjects:
             self.geometry_model.addGeometryObject(obj)
+            self._hull_model.addGeometryObject(
+                pin.GeometryObject(obj.name, obj.parentJoint, obj.parentFrame, obj.placement, _hull(obj.geometry)))
         n_links = robot.collision_model.ngeoms
-        self.link_names = tuple(obj.name for obj in robot.collision_model.geometryObjects)
-        self._pair_link: list[int] = []
-        self._pair_obstacle: list[int] = []
+        pair_link: list[int] = []
+        pair_obstacle: list[int] = []
         for j, obstacle in enumerate(self.obstacles):
             gid = self.geometry_model.addGeometryObject(obstacle.geometry_object())
+            self._hull_model.addGeometryObject(obstacle.geometry_object())
             for i in range(n_links):
                 self.geometry_model.addCollisionPair(pin.CollisionPair(i, gid))
-                self._pair_link.append(i)
-                self._pair_obstacle.append(j)
-        self._pair_link_arr = np.array(self._pair_link, dtype=int)
-        self._pair_obstacle_arr = np.array(self._pair_obstacle, dtype=int)
+                self._hull_model.addCollisionPair(pin.CollisionPair(i, gid))
+                pair_link.append(i)
+                pair_obstacle.append(j)
+        self._pair_link = np.array(pair_link, dtype=int)
+        self._pair_obstacle = np.array(pair_obstacle, dtype=int)
         self.geometry_data = pin.GeometryData(self.geometry_model)
+        self._hull_data = pin.GeometryData(self._hull_model)
         self._data = robot.model.createData()
-        self._distances = np.empty(len(self._pair_link))
+        self._distances = np.empty(len(pair_link))
 
     @property
     def n_pairs(self) -> int:
@@ -204,13 +216,20 @@ class ClearanceMonitor:
         return len(self._pair_link)
 
     def distances(self, q: np.ndarray) -> np.ndarray:
-        """Signed distances [m] of every pair at joint coordinates ``q`` [rad], shape ``(n_pairs,)``.
+        """Exact signed distances [m] of every pair at joint coordinates ``q`` [rad], shape ``(n_pairs,)``.
 
         The returned array is reused by the next call; copy it to keep it.
         """
-        pin.computeDistances(self.robot.model, self._data, self.geometry_model, self.geometry_data,
+        return self._all(self.geometry_model, self.geometry_data, q)
+
+    def lower_bounds(self, q: np.ndarray) -> np.ndarray:
+        """Lower bounds [m] of :meth:`distances` (convex hulls of the meshes), ``(n_pairs,)`` (reused)."""
+        return self._all(self._hull_model, self._hull_data, q)
+
+    def _all(self, model: pin.GeometryModel, data: pin.GeometryData, q: np.ndarray) -> np.ndarray:
+        pin.computeDistances(self.robot.model, self._data, model, data,
                              self.robot.configuration(np.asarray(q, dtype=float)))
-        results = self.geometry_data.distanceResults
+        results = data.distanceResults
         for k in range(len(self._distances)):
             self._distances[k] = results[k].min_distance
         return self._distances
@@ -232,16 +251,17 @@ class ClearanceMonitor:
         if t is None:
             return np.ones(self.n_pairs, dtype=bool)
         present = np.array([o.present(t) for o in self.obstacles], dtype=bool)
-        return present[self._pair_obstacle_arr] if self.n_pairs else np.zeros(0, dtype=bool)
+        return present[self._pair_obstacle] if self.n_pairs else np.zeros(0, dtype=bool)
 
     def over_log(self, t: np.ndarray, q: np.ndarray, stride: int = 1) -> Clearance:
-        """Smallest clearance over a logged run.
+        """Smallest clearance over a logged run (exact, whatever ``stride``).
 
         Args:
             t: Sample times [s], shape ``(N,)``.
             q: Joint coordinates [rad], shape ``(N, n)``.
-            stride: Evaluate every ``stride``-th sample (1: all of them; the last sample is always
-                evaluated).
+            stride: The exact per-sample series ``series_m`` is evaluated every ``stride``-th
+                sample (and at the last one); the minimum and the per-obstacle minima are exact
+                over *all* samples (lower-bound pruning, class doc).
 
         Returns:
             The :class:`Clearance`; ``series_m`` is ``inf`` at samples not evaluated or without
@@ -249,29 +269,66 @@ class ClearanceMonitor:
         """
         if stride < 1:
             raise ConfigError(f"clearance stride must be >= 1, got {stride}")
-        N = len(t)
+        t = np.asarray(t, dtype=float)
+        q = np.asarray(q, dtype=float)
+        N, P = len(t), self.n_pairs
         series = np.full(N, np.inf)
         per_obstacle = {o.name: math.inf for o in self.obstacles}
-        best = (math.inf, math.nan, "", "")
-        indices = list(range(0, N, stride))
-        if N and indices[-1] != N - 1:
-            indices.append(N - 1)
-        for i in indices:
-            mask = self._present_mask(float(t[i]))
-            if not mask.any():
-                continue
-            d = np.where(mask, self.distances(q[i]), np.inf)
-            k = int(np.argmin(d))
-            series[i] = d[k]
-            for j, obstacle in enumerate(self.obstacles):
-                sel = self._pair_obstacle_arr == j
-                if sel.any():
-                    per_obstacle[obstacle.name] = min(per_obstacle[obstacle.name], float(d[sel].min()))
-            if d[k] < best[0]:
-                best = (float(d[k]), float(t[i]), self.link_names[self._pair_link[k]],
-                        self.obstacles[self._pair_obstacle[k]].name)
-        return Clearance(min_m=best[0], t_s=best[1], link=best[2], obstacle=best[3],
+        if N == 0 or P == 0:
+            return Clearance(math.inf, math.nan, "", "", per_obstacle, series)
+        present = np.array([[o.present(float(ti)) for o in self.obstacles] for ti in t], dtype=bool)  # (N, n_obs)
+        pair_present = present[:, self._pair_obstacle]  # (N, P)
+        exact = np.full((N, P), np.nan)  # exact distances computed so far
+        # exact series at the stride
+        rows = list(range(0, N, stride))
+        if rows[-1] != N - 1:
+            rows.append(N - 1)
+        for i in rows:
+            if pair_present[i].any():
+                exact[i] = self.distances(q[i])
+                series[i] = np.min(np.where(pair_present[i], exact[i], np.inf))
+        # lower bounds everywhere, then exact minimum per obstacle by pruning
+        lower = np.full((N, P), np.inf)
+        for i in np.flatnonzero(pair_present.any(axis=1)):
+            lower[i] = np.where(pair_present[i], self.lower_bounds(q[i]), np.inf)
+        best_pair: dict[int, tuple[float, int, int]] = {}
+        for j, obstacle in enumerate(self.obstacles):
+            cols = np.flatnonzero(self._pair_obstacle == j)
+            known = np.where(np.isnan(exact[:, cols]) | ~pair_present[:, cols], np.inf, exact[:, cols])
+            flat = int(np.argmin(known))
+            best = (float(known.flat[flat]), flat // len(cols), int(cols[flat % len(cols)]))
+            lb = lower[:, cols]
+            order = np.argsort(lb.min(axis=1), kind="stable")
+            for i in order:
+                if not lb[i].min() < best[0]:
+                    break
+                todo = [c for c, col in enumerate(cols) if lb[i, c] < best[0] and np.isnan(exact[i, col])]
+                if not todo:
+                    continue
+                pin.updateGeometryPlacements(self.robot.model, self._data, self.geometry_model, self.geometry_data,
+                                             self.robot.configuration(q[i]))
+                for c in todo:
+                    col = int(cols[c])
+                    exact[i, col] = pin.computeDistance(self.geometry_model, self.geometry_data, col).min_distance
+                    if exact[i, col] < best[0]:
+                        best = (float(exact[i, col]), int(i), col)
+            per_obstacle[obstacle.name] = best[0]
+            best_pair[j] = best
+        j_min = min(best_pair, key=lambda j: best_pair[j][0])
+        d_min, i_min, col_min = best_pair[j_min]
+        if not math.isfinite(d_min):
+            return Clearance(math.inf, math.nan, "", "", per_obstacle, series)
+        return Clearance(min_m=d_min, t_s=float(t[i_min]), link=self.link_names[self._pair_link[col_min]],
+                         obstacle=self.obstacles[self._pair_obstacle[col_min]].name,
                          per_obstacle_m=per_obstacle, series_m=series)
+
+
+def _hull(geometry: coal.CollisionGeometry) -> coal.CollisionGeometry:
+    """The convex hull of a mesh (coal ``Convex``, contains the mesh), or a primitive as it is."""
+    if isinstance(geometry, coal.BVHModelBase):
+        geometry.buildConvexHull(True, "Qt")
+        return geometry.convex
+    return geometry
 
 
 def task_point(robot: SEARobot, position_m: np.ndarray) -> np.ndarray:
@@ -280,8 +337,6 @@ def task_point(robot: SEARobot, position_m: np.ndarray) -> np.ndarray:
     Raises:
         ConfigError: for a ``joint`` task, which has no Cartesian coordinates.
     """
-    from .robot import TASK_KINDS
-
     rows = TASK_KINDS[robot.task.kind]
     if rows is None:
         raise ConfigError(f"robot {robot.name!r} has a joint-space task: obstacles need a Cartesian task")

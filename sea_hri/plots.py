@@ -178,8 +178,12 @@ def plot_clearance(t: np.ndarray, clearance_m: np.ndarray, path: str | Path, *, 
     t = np.asarray(t, dtype=float)
     c = np.asarray(clearance_m, dtype=float)
     fig, ax = _figure(1, 1, (8.0, 3.5))
-    shown = np.where(np.isfinite(c), c, np.nan)
-    ax[0, 0].plot(t, shown, color="tab:purple", lw=1.2)
+    keep = np.isfinite(c)  # evaluated samples (every k-th step) while an obstacle is present
+    ts, cs = t[keep], c[keep]
+    if len(ts) > 2:  # break the line where obstacles are absent (gaps longer than the sampling)
+        gaps = np.flatnonzero(np.diff(ts) > 1.5 * np.median(np.diff(ts))) + 1
+        ts, cs = np.insert(ts, gaps, np.nan), np.insert(cs, gaps, np.nan)
+    ax[0, 0].plot(ts, cs, color="tab:purple", lw=1.2)
     ax[0, 0].axhline(0.0, color="tab:red", lw=0.8, ls="--")
     ax[0, 0].set_title("smallest clearance arm–obstacle [m]")
     ax[0, 0].set_xlabel("t [s]")

@@ -395,7 +395,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, write
     log.save_npz(out / "log.npz")
     result.files["log"] = out / "log.npz"
     if clearance is not None:
-        np.savez_compressed(out / "clearance.npz", t=np.asarray(log.t), clearance_m=clearance.series_m)
+        # clearance_m: smallest arm-obstacle distance [m] every `stride` steps (inf: not evaluated / no obstacle)
+        np.savez_compressed(out / "clearance.npz", t=np.asarray(log.t), clearance_m=clearance.series_m,
+                            stride=np.array(scenario.report.clearance_stride))
         result.files["clearance"] = out / "clearance.npz"
     if scenario.path is not None and scenario.path.is_file():
         target = out / "scenario.toml"

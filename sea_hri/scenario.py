@@ -48,12 +48,15 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
     measure = "force"              # force (R_N) | tau_o (R_Nm, SEA output torque, eq. 65)
     R_N = 2.0                      # radius of the region (9); inf: always robot-in-charge
     kappa = 0.7                    # (10)
-    [controller.config]            # optional: other fields of ControllerConfig, by name
+    [controller.config]            # optional: other fields of ControllerConfig, by name (nested
+                                   # tables for nested configs, e.g. [controller.config.engagement]);
+                                   # D_q_lower_bound defaults to the robot's link damping D_q
     [controller.impedance_switch]  # kind = impedance_switch (Fig. 9)
     stiffness_high_N_per_m, damping_high_Ns_per_m, stiffness_low_N_per_m, damping_low_Ns_per_m
     [controller.hard_switch]       # kind = hard_switch (Fig. 14)
     proxy_stiffness_N_per_m, proxy_integral_N_per_ms, proxy_damping_Ns_per_m,
     proxy_time_constant_s, proxy_force_limit_N, damping_Ns_per_m
+    # joint task: ..._Nm_per_rad, ..._Nm_per_rads, ..._Nms_per_rad, ..._Nm (same for the impedances)
 
     [human]
     kind = "ramp_hold"             # none | ramp_hold | sinusoid | pushes | virtual_hand
@@ -85,7 +88,7 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
 
     [report]                       # optional
     path_tolerance_m = 0.01        # "on the path" / converged threshold (_rad for joint tasks)
-    clearance_stride = 1           # evaluate the clearance every k-th control step
+    clearance_stride = 10          # clearance series every k-th step (the minimum is exact over all)
 """
 
 from __future__ import annotations
@@ -266,6 +269,11 @@ def _thaw(value: Any) -> Any:
 # ---------------------------------------------------------------------------------------------
 # sections
 # ---------------------------------------------------------------------------------------------
+def _is_number(value: Any) -> bool:
+    """A real number (not a bool), finite or not."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 @dataclass(frozen=True)
 class RobotSection:
     """``[robot]``: which robot and task.
@@ -528,7 +536,7 @@ class SimulationSection:
     def __post_init__(self) -> None:
         for key in ("duration_s", "control_rate_hz", "plant_dt_s"):
             value = getattr(self, key)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if not (_is_number(value) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"simulation.{key} must be a finite number > 0, got {value!r}")
         ratio = self.control_dt_s / self.plant_dt_s
         if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
@@ -559,9 +567,9 @@ class NoiseSection:
     def __post_init__(self) -> None:
         for key in ("q_rad", "dq_rad_s", "theta_rad", "dtheta_rad_s", "force_N"):
             value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0):
+            if not (_is_number(value) and math.isfinite(value) and value >= 0):
                 raise ConfigError(f"noise.{key} must be a finite standard deviation >= 0, got {value!r}")
-        if self.seed < 0:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"noise.seed must be an integer >= 0, got {self.seed!r}")
 
     @property
@@ -585,7 +593,7 @@ class EstimatesSection:
     def __post_init__(self) -> None:
         for key in ("psi_q_fraction", "psi_theta_fraction"):
             value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0):
+            if not (_is_number(value) and math.isfinite(value) and value >= 0):
                 raise ConfigError(f"estimates.{key} must be a finite number >= 0, got {value!r}")
 
 
@@ -596,16 +604,19 @@ class ReportSection:
     Attributes:
         path_tolerance: Tracking-error norm below which the arm is "on the path" (task units:
             m, or rad for a joint task), > 0.
-        clearance_stride: Evaluate the clearance every ``k``-th control step, ≥ 1.
+        clearance_stride: The clearance series (``clearance.npz``, plot) is evaluated every
+            ``k``-th control step, ≥ 1; the smallest clearance is exact over every step anyway
+            (:meth:`sea_hri.obstacles.ClearanceMonitor.over_log`).
     """
 
     path_tolerance: float = 0.01
-    clearance_stride: int = 1
+    clearance_stride: int = 10
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.path_tolerance) and self.path_tolerance > 0):
+        if not (_is_number(self.path_tolerance) and math.isfinite(self.path_tolerance) and self.path_tolerance > 0):
             raise ConfigError(f"report.path_tolerance must be > 0, got {self.path_tolerance!r}")
-        if self.clearance_stride < 1:
+        if isinstance(self.clearance_stride, bool) or not isinstance(self.clearance_stride, int) \
+                or self.clearance_stride < 1:
             raise ConfigError(f"report.clearance_stride must be >= 1, got {self.clearance_stride!r}")
 
 
@@ -1011,7 +1022,7 @@ def parse_scenario(doc: Mapping[str, Any], *, name: str = "scenario", base_dir: 
     report = ReportSection(
         path_tolerance=rep_t.number(rep_t.task_key("path_tolerance", "length", kind), 0.01, minimum=0.0,
                                     strict_min=True),
-        clearance_stride=rep_t.integer("clearance_stride", 1, minimum=1),
+        clearance_stride=rep_t.integer("clearance_stride", 10, minimum=1),
     )
     rep_t.finish()
     top.finish()
@@ -1180,18 +1191,47 @@ def initial_configuration(scenario: Scenario, robot: SEARobot) -> np.ndarray:
     return np.array(robot.q0)
 
 
-def build_gains(scenario: Scenario) -> Any:
+def _name_gain_keys(message: str) -> str:
+    """Rewrite ``gain K_q`` (a ``Gains`` field) as the scenario key ``controller.gains.K_q_Nms_per_rad``."""
+    for file_key, fld in GAIN_KEYS.items():
+        message = message.replace(f"gain {fld} ", f"controller.gains.{file_key} ")
+    return message.replace("gain R ", "controller.intent.R ").replace("gain kappa ", "controller.intent.kappa ")
+
+
+def build_gains(scenario: Scenario, robot: SEARobot | None = None) -> Any:
     """The :class:`sea_hri.control.gains.Gains` of the scenario.
 
+    Args:
+        scenario: The scenario.
+        robot: If given, per-joint gains must have 1 or ``n`` entries (``L_q``: 1 or ``p``, the
+            number of parameters of ``ψ_q``).
+
     Raises:
-        ConfigError: invalid gain (prefixed with ``controller.gains``).
+        ConfigError: invalid gain; the message names the ``controller.gains`` key.
     """
     from .control.gains import Gains
+
+    if robot is not None:
+        inverse = {fld: key for key, fld in GAIN_KEYS.items()}
+        for fld, value in scenario.controller.gains:
+            if not isinstance(value, tuple) or len(value) == 1:
+                continue
+            if fld == "L_q":
+                from .regressor import Regressors
+
+                allowed = (Regressors(robot).p,)  # one per parameter of ψ_q
+            else:
+                allowed = (robot.n,)
+            if len(value) not in allowed:
+                raise ConfigError(
+                    f"controller.gains.{inverse[fld]} has {len(value)} entries; give 1 or "
+                    f"{' or '.join(map(str, allowed))} (robot {robot.name!r} has {robot.n} joints)"
+                )
 
     try:
         return Gains(**scenario.controller.gain_values())
     except ConfigError as exc:
-        raise ConfigError(f"controller.gains: {exc}") from exc
+        raise type(exc)(_name_gain_keys(str(exc))) from exc
 
 
 def build_human(scenario: Scenario, robot: SEARobot, trajectory: Any) -> tuple[Any, Any]:
@@ -1262,7 +1302,10 @@ def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Any, gains
         config = _controller_config(scenario, gains, robot)
         psi_q0 = est.psi_q_fraction * true_parameters(robot)
         psi_theta0 = est.psi_theta_fraction * np.array(robot.sea.D_theta)
-        return HRIController(robot, trajectory, config, psi_q0=psi_q0, psi_theta0=psi_theta0)
+        try:
+            return HRIController(robot, trajectory, config, psi_q0=psi_q0, psi_theta0=psi_theta0)
+        except ConfigError as exc:  # GainConditionError included: keep the type
+            raise type(exc)(_name_gain_keys(str(exc))) from exc
     from .control.baselines import HardSwitchController, ImpedanceSwitchController, SwitchCommon
 
     if c.config:
@@ -1312,7 +1355,7 @@ def build(scenario: Scenario, robot: SEARobot | None = None) -> Setup:
             f"the task {robot.task.kind!r} of {robot.name!r} has {robot.m}"
         )
     q0 = initial_configuration(scenario, robot)
-    gains = build_gains(scenario)
+    gains = build_gains(scenario, robot)
     human, hand = build_human(scenario, robot, trajectory)
     controller = build_controller(scenario, robot, trajectory, gains)
     plant = build_plant(scenario, robot)

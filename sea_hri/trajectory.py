@@ -79,23 +79,23 @@ class Circle:
         cross = np.dot(self.u, self.u) * np.dot(self.v, self.v) - np.dot(self.u, self.v) ** 2
         if cross <= 1e-12:
             raise ConfigError("trajectory axes u and v are parallel or zero")
-        self._x = np.zeros(self.m)
-        self._dx = np.zeros(self.m)
-        self._ddx = np.zeros(self.m)
+        self._axes = np.vstack([self.u, self.v])  # (2, m)
+        self._coef = np.zeros((3, 2))
+        self._out = np.zeros((3, self.m))  # rows x_d, x_d', x_d''
+        self._x, self._dx, self._ddx = self._out[0], self._out[1], self._out[2]
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x_d, x_d', x_d'')`` (arrays owned by the trajectory, overwritten next call)."""
         a = self.omega * t + self.phase
         s, c = math.sin(a), math.cos(a)
         r, w = self.radius, self.omega
-        np.multiply(self.u, r * s, out=self._x)
-        self._x += r * c * self.v
+        rw, rww = r * w, r * w * w
+        C = self._coef
+        C[0, 0], C[0, 1] = r * s, r * c
+        C[1, 0], C[1, 1] = rw * c, -rw * s
+        C[2, 0], C[2, 1] = -rww * s, -rww * c
+        np.dot(C, self._axes, out=self._out)
         self._x += self.center
-        np.multiply(self.u, r * w * c, out=self._dx)
-        self._dx -= (r * w * s) * self.v
-        np.multiply(self._x, 1.0, out=self._ddx)
-        self._ddx -= self.center
-        self._ddx *= -w * w
         return self._x, self._dx, self._ddx
 
 

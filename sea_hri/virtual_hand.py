@@ -28,17 +28,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Protocol, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from .errors import ConfigError
-
-
-class _Trajectory(Protocol):
-    m: int
-
-    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+from .trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -130,7 +125,7 @@ class VirtualHand:
         H_m: Detour height ``H`` [m].
     """
 
-    def __init__(self, trajectory: _Trajectory, obstacle_center: Sequence[float] | np.ndarray,
+    def __init__(self, trajectory: Trajectory, obstacle_center: Sequence[float] | np.ndarray,
                  obstacle_radius_m: float, config: VirtualHandConfig = VirtualHandConfig(), *,
                  appears_at_s: float = 0.0, disappears_at_s: float = math.inf, horizon_s: float,
                  plan_dt_s: float = 1e-3) -> None:

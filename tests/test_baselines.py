@@ -141,3 +141,22 @@ def test_torque_jumps_at_a_hard_switch_not_with_the_proposed_law(kind: str, cont
     else:
         assert ratio > 0.85, f"{kind}: per-step change {step_1k:.3g} -> {step_2k:.3g} N·m shrank: no jump?"
         assert step_1k > 5.0  # a jump of several N·m in one sample
+
+
+def test_motor_level_with_filtered_theta_d_derivative(two_link) -> None:
+    """τ = K(θ − q) − K_θ[(θ' − θ_d'ᶠ) + α_θ(θ − θ_d)], θ_d'ᶠ → the slope of a ramping θ_d."""
+    common = SwitchCommon(R=2.0, alpha_theta_per_s=4.0, K_theta_Nms_per_rad=20.0, gravity_scale=0.0,
+                          derivative_filter_rad_s=50.0, control_dt_s=1e-3)
+    zero = ImpedanceSwitchConfig(stiffness_high_N_per_m=0.0, damping_high_Ns_per_m=0.0)
+    ctrl = ImpedanceSwitchController(two_link, Circle((0.2, 0.4), 0.2, 0.5), common, zero)  # τ_l = 0: θ_d = q
+    slope = np.array([0.5, -0.2])
+    ctrl.reset(meas(two_link, q=(0.3, 0.9)))
+    for k in range(1, 301):
+        q = np.array([0.3, 0.9]) + slope * k * 1e-3
+        theta = q + 0.01
+        m = Measurement(t=k * 1e-3, q=q, dq=slope, theta=theta, dtheta=np.array([0.1, 0.2]), f_e=np.zeros(2))
+        tau = ctrl.step(m)
+    np.testing.assert_allclose(ctrl._dtheta_d, slope, rtol=1e-6)  # 300 ms ≫ 1/N = 20 ms
+    K = np.asarray(two_link.sea.K)
+    expected = K * 0.01 - 20.0 * ((np.array([0.1, 0.2]) - ctrl._dtheta_d) + 4.0 * 0.01)
+    np.testing.assert_allclose(tau, expected, rtol=1e-12)

@@ -213,7 +213,9 @@ def test_real_clock_protocol_run_at_100_hz(one_joint):
     cores (1 kHz it does not, reliably: see benchmarks/bench_loop.py). The drive's cycle follows 0x1006."""
     P = 0.01
     arm, drv = rig(one_joint, timeout=None, period=P)
-    sup = SafetySupervisor(SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=3), P)
+    # a protocol test on the real clock, not a watchdog test: bridge up to 3 late samples on a loaded machine
+    sup = SafetySupervisor(SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=3,
+                                                  max_age_s=3.5 * P), P)
     ctrl = MotorPDController(one_joint, JointTrajectory([0.28], math.pi, [0.0]), kp=20.0, kd=1.0)  # soft at 100 Hz
     try:
         res = RealTimeLoop(drv, ctrl, sup, LoopConfig(P)).run(0.5)
@@ -265,4 +267,30 @@ def test_velocity_estimate_from_the_joint_pot(one_joint):
         assert np.abs(errs).max() < 0.03 and abs(errs.mean()) < 0.01
     finally:
         drv.close()
+        arm.stop()
+
+
+def test_send_error_is_bus_loss(one_joint):
+    """The CAN adapter fails (python-can raises on send, as on bus-off): BUS_LOST in that cycle; the drives,
+    hearing no SYNC, quick-stop by themselves (SYNC watchdog, 0.5 s of wall time in the emulator)."""
+    arm, drv = rig(one_joint, timeout=0.05)
+    sup = SafetySupervisor(SafetyLimits.for_robot(one_joint, margin_rad=0.1), T)
+    ctrl = MotorPDController(one_joint, JointTrajectory([0.28], math.pi, [0.0]))
+
+    def on_cycle(k, m, out):
+        if k == 99:
+            drv.network.bus.shutdown()     # every later send raises
+    import time
+
+    try:
+        res = RealTimeLoop(drv, ctrl, sup, LoopConfig(T, clock="virtual", linger_after_stop_s=0.0),
+                           on_cycle=on_cycle).run(0.3)
+        assert res.reason is StopReason.BUS_LOST and res.stop_cycle == 100, (res.reason, res.detail)
+        assert "send failed" in res.detail
+        assert arm.k == 99                   # the last SYNC the drive heard
+        t_end = time.monotonic() + 2.0
+        while not arm.holding.all() and time.monotonic() < t_end:
+            time.sleep(0.01)
+        assert arm.holding.all() and arm.states() == (State.QUICK_STOP_ACTIVE,)
+    finally:
         arm.stop()

@@ -75,7 +75,7 @@ def test_sigterm_is_the_emergency_stop(tmp_path):
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     bb = out / "blackbox.bin"
     t_end = time.monotonic() + 60
-    while time.monotonic() < t_end and (not bb.exists() or bb.stat().st_size < 200 * 17 * 8):  # ~200 cycles
+    while time.monotonic() < t_end and (not bb.exists() or bb.stat().st_size < 200 * 18 * 8):  # ~200 cycles
         time.sleep(0.02)
     proc.send_signal(signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=60)

@@ -130,11 +130,23 @@ def test_virtual_clock_is_deterministic_and_logged(robot, tmp_path):
     assert r1.stats.late_s.size == 0
 
 
+def test_fifo_scheduling_is_applied_or_reported():
+    import os
+
+    T = 2e-3
+    before = os.sched_getscheduler(0)
+    res = RealTimeLoop(FakeDriver(T), Zero(), sup(T, max_skipped_periods=10**6), LoopConfig(T, rt_priority=10)).run(0.05)
+    assert res.stats.scheduling == "SCHED_FIFO 10" or res.stats.scheduling.startswith("SCHED_OTHER (SCHED_FIFO 10 refused")
+    assert os.sched_getscheduler(0) == before   # restored after the run
+
+
 def test_loop_config_validation():
     with pytest.raises(ConfigError, match="clock"):
         LoopConfig(clock="wall")
     with pytest.raises(ConfigError, match="period_s"):
         LoopConfig(period_s=0)
+    with pytest.raises(ConfigError, match="rt_priority"):
+        LoopConfig(rt_priority=150)
 
 
 def test_driver_exception_is_a_stop_not_a_crash():

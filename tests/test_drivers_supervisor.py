@@ -155,14 +155,29 @@ def test_fault_to_safe_state_time(robot, name):
     assert 0 <= periods <= max_periods
 
 
-def test_position_limit_stop(robot):
+@pytest.mark.parametrize("which", ["position", "velocity"])
+def test_limit_to_safe_state_time(robot, which):
+    """A spring-balanced constant push drives the joint out; the stop comes in the cycle of the first sample
+    beyond the limit and the motor is held from the next period (command latency 1)."""
+    push = 3.0 if which == "position" else 30.0
+
     class Push:
         def reset(self, m):
             pass
 
         def step(self, m):
-            return np.array([30.0]) + robot.sea.K * (m.theta - m.q)
-    lim = SafetyLimits.for_robot(robot, margin_rad=0.1)
-    res, drv = closed_loop(robot, lambda d, e: None, controller=Push(), cycles=3000, lim=lim)
-    assert res.reason in (StopReason.POSITION_LIMIT, StopReason.VELOCITY_LIMIT)
-    assert drv.hold_since_cycle == res.stop_cycle + 1   # quick stop applied at the next period (latency 1)
+            return np.array([push]) + robot.sea.K * (m.theta - m.q)
+    lim = SafetyLimits.for_robot(robot, margin_rad=0.5, dq_max=6.0 if which == "position" else 2.0)
+    plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
+    drv = SimulatedDriver(plant, robot.joint_names, robot.sea.K,
+                          SimulatedDriverConfig(period_s=T, latency_cycles=1, dq_source="plant"))
+    seen = []
+    res = RealTimeLoop(drv, Push(), SafetySupervisor(lim, T), LoopConfig(T, clock="virtual"),
+                       on_cycle=lambda k, m, out: seen.append((k, m))).run(5.0)
+    want = StopReason.POSITION_LIMIT if which == "position" else StopReason.VELOCITY_LIMIT
+    assert res.reason is want, (res.reason, res.detail)
+    first_bad = next(k for k, m in seen if m is not None and (
+        (m.q[0] > lim.q_max[0]) if which == "position" else (abs(m.dq[0]) > lim.dq_max[0])))
+    print(f"{which} limit: first sample beyond it in cycle {first_bad}, stop in {res.stop_cycle}, "
+          f"motor held from {drv.hold_since_cycle}")
+    assert res.stop_cycle == first_bad and drv.hold_since_cycle == first_bad + 1

@@ -112,3 +112,25 @@ def test_bounding_radius() -> None:
     assert box.bounding_radius_m == pytest.approx(math.sqrt(3) * 0.1)
     cap = Obstacle(name="c", shape="capsule", position_m=np.zeros(3), radius_m=0.1, length_m=0.4)
     assert cap.bounding_radius_m == pytest.approx(0.3)
+
+
+def test_exact_minimum_over_a_run_with_meshes() -> None:
+    """The pruned search (hull lower bounds) finds the same minimum as evaluating every sample."""
+    ur5 = load_robot("ur5")
+    box = Obstacle(name="box", shape="box", position_m=np.array([0.45, 0.11, 0.37]), size_m=np.full(3, 0.08),
+                   appears_at_s=0.05)
+    ball = sphere("ball", [0.3, -0.3, 0.5], 0.05)
+    monitor = ClearanceMonitor(ur5, [box, ball])
+    t = np.linspace(0.0, 1.0, 120)
+    q = ur5.q0 + np.outer(np.sin(2 * np.pi * t), [0.6, 0.3, -0.4, 0.5, 0.2, 0.1])
+    brute = np.array([np.where(monitor._present_mask(ti), monitor.distances(qi), np.inf) for ti, qi in zip(t, q)])
+    for qi in q[::10]:
+        assert np.all(monitor.lower_bounds(qi) <= monitor.distances(qi).copy() + 1e-9)
+    result = monitor.over_log(t, q, stride=25)
+    assert result.min_m == pytest.approx(brute.min(), abs=1e-12)
+    assert result.t_s == t[np.unravel_index(np.argmin(brute), brute.shape)[0]]
+    cols = np.arange(monitor.n_pairs) % ur5.collision_model.ngeoms
+    for j, name in enumerate(["box", "ball"]):
+        assert result.per_obstacle_m[name] == pytest.approx(brute[:, monitor._pair_obstacle == j].min(), abs=1e-12)
+    assert result.link == monitor.link_names[cols[np.argmin(brute.min(axis=0))]]
+    np.testing.assert_allclose(result.series_m[::25], brute.min(axis=1)[::25])

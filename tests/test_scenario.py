@@ -217,3 +217,37 @@ def test_initial_estimates_are_fractions_of_the_truth() -> None:
     setup = build(scenario)
     np.testing.assert_allclose(setup.controller.psi_q0, 0.5 * true_parameters(setup.robot))
     np.testing.assert_allclose(setup.controller.psi_theta0, 0.25 * np.asarray(setup.robot.sea.D_theta))
+
+
+def test_gain_errors_name_the_scenario_key() -> None:
+    scenario = parse_scenario(doc(**{"controller.gains.K_q_Nms_per_rad": [20.0, 20.0, 20.0],
+                                     "initial.q0_rad": [0.5, 1.0]}))
+    with pytest.raises(ConfigError, match=r"controller\.gains\.K_q_Nms_per_rad"):
+        build(scenario)
+
+
+def test_robot_sources(tmp_path: Path) -> None:
+    import shutil
+
+    from sea_hri.robot import shipped_robots_dir
+
+    shutil.copy(shipped_robots_dir() / "two_link.urdf", tmp_path / "arm.urdf")
+    (tmp_path / "s.toml").write_text(
+        'robot = { source = "arm.urdf", task = "xz", task_frame = "end_effector" }\n'
+        'trajectory = { kind = "constant", x_m = [0.3, 0.3] }\n'
+        'simulation = { duration_s = 1.0 }\n'
+        'initial = { x0_m = [0.3, 0.3], ik_seed_q_rad = [0.3, 1.0] }\n'
+    )
+    setup = build(load_scenario(tmp_path / "s.toml"))  # a URDF path, relative to the scenario file
+    assert setup.robot.n == 2 and setup.robot.urdf_path == (tmp_path / "arm.urdf").resolve()
+    ur3 = {"robot": {"source": "ur3", "sea": {"defaults": {"stiffness_Nm_per_rad": 500.0, "rotor_inertia_kgm2": 0.5,
+                                                           "rotor_damping_Nms_per_rad": 2.0,
+                                                           "link_damping_Nms_per_rad": 10.0}}},
+           "trajectory": {"kind": "constant", "x_m": [0.3, 0.1, 0.3]}, "simulation": {"duration_s": 1.0},
+           "controller": {"gains": {"alpha_q_per_s": 2.0, "K_q_Nms_per_rad": 5.0, "alpha_theta_per_s": 12.0,
+                                    "K_theta_Nms_per_rad": 100.0, "K_e_Nm_per_rad": 2000.0}}}
+    setup = build(parse_scenario(ur3))  # an example-robot-data name with SEA parameters in the scenario
+    assert setup.robot.n == 6 and float(setup.robot.sea.K[0]) == 500.0
+    del ur3["robot"]["sea"]
+    with pytest.raises(ConfigError, match=r"robot\.source"):
+        build(parse_scenario(ur3))  # no SEA parameters: the message names the key and the cause

@@ -1,10 +1,10 @@
 """The adaptive HRI controller of Li et al. (T-RO 2017), made well-posed and safe.
 
-Public API: :class:`HRIController`, :class:`ControllerConfig`, :class:`Gains`,
+Public API: :class:`Controller` (protocol), :class:`HRIController`, :class:`ControllerConfig`, :class:`Gains`,
 :func:`check_gains`, :class:`GainReport`, :class:`EngagementConfig`, :class:`WeightFactor`.
 """
 
-from .controller import ControllerConfig, HRIController
+from .controller import Controller, ControllerConfig, HRIController
 from .engagement import EngagementConfig, ReferenceOffset, WeightShaper
 from .gains import FIG7_SETTINGS, Condition, GainReport, Gains, check_gains, p_matrices
 from .motor_level import MotorLevel
@@ -14,6 +14,7 @@ from .weight import WeightFactor, force_region
 
 __all__ = [
     "Condition",
+    "Controller",
     "ControllerConfig",
     "DesiredInputObserver",
     "EngagementConfig",

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Mapping, Protocol
+from typing import Mapping
 
 import numpy as np
 import pinocchio as pin
@@ -52,14 +52,9 @@ from ..errors import ConfigError
 from ..kinematics import TaskKinematics
 from ..measurement import Measurement
 from ..robot import SEARobot
+from ..trajectory import Trajectory
 
 INTENT_MEASURES = ("force", "tau_o")
-
-
-class _Trajectory(Protocol):
-    m: int
-
-    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
 def _positive(value: float, key: str, *, allow_zero: bool = False, allow_inf: bool = False) -> None:
@@ -161,7 +156,7 @@ class HardSwitchConfig:
 class _SwitchedSEAController:
     """Shared machinery: intent switch, ``τ_l → θ_d`` and the motor level."""
 
-    def __init__(self, robot: SEARobot, trajectory: _Trajectory, common: SwitchCommon) -> None:
+    def __init__(self, robot: SEARobot, trajectory: Trajectory, common: SwitchCommon) -> None:
         if trajectory.m != robot.m:
             raise ConfigError(f"trajectory has dimension {trajectory.m}, the task of {robot.name!r} has {robot.m}")
         self.robot = robot
@@ -175,6 +170,9 @@ class _SwitchedSEAController:
         self._theta_d = np.zeros(n)
         self._theta_d_f = np.zeros(n)     # filter state: low-passed θ_d
         self._dtheta_d = np.zeros(n)
+        self._previous = np.zeros(n)
+        #: exact discretization of the low-pass state of N s/(s+N) over one control period
+        self._filter_a = 1.0 - math.exp(-common.derivative_filter_rad_s * common.control_dt_s)
         self._signals: dict[str, np.ndarray | float] = {
             "w": 1.0, "x": np.zeros(m), "x_d": np.zeros(m), "theta_d": np.zeros(n), "theta_d_hat": np.zeros(n),
             "e_o": np.zeros(n), "s_q": np.zeros(n), "tau_link": np.zeros(n), "h": 0.0,
@@ -210,11 +208,11 @@ class _SwitchedSEAController:
         q, theta, dtheta = measurement.q, measurement.theta, measurement.dtheta
         np.multiply(self._K_inv, tau_l, out=self._theta_d)
         self._theta_d += q
-        # filtered derivative N s/(s+N), exact discretization of the low-pass state
-        a = 1.0 - math.exp(-c.derivative_filter_rad_s * c.control_dt_s)
-        previous = self._theta_d_f.copy()
-        self._theta_d_f += a * (self._theta_d - self._theta_d_f)
-        self._dtheta_d[:] = (self._theta_d_f - previous) / c.control_dt_s
+        # filtered derivative N s/(s+N): low-pass state θ_f, derivative (θ_f,k − θ_f,k−1)/T
+        self._previous[:] = self._theta_d_f
+        self._theta_d_f += self._filter_a * (self._theta_d - self._theta_d_f)
+        np.subtract(self._theta_d_f, self._previous, out=self._dtheta_d)
+        self._dtheta_d /= c.control_dt_s
         tau = self.K * (theta - q) - c.K_theta_Nms_per_rad * (
             (dtheta - self._dtheta_d) + c.alpha_theta_per_s * (theta - self._theta_d))
         s = self._signals
@@ -270,7 +268,7 @@ class ImpedanceSwitchController(_SwitchedSEAController):
         config: The two impedances.
     """
 
-    def __init__(self, robot: SEARobot, trajectory: _Trajectory, common: SwitchCommon,
+    def __init__(self, robot: SEARobot, trajectory: Trajectory, common: SwitchCommon,
                  config: ImpedanceSwitchConfig = ImpedanceSwitchConfig()) -> None:
         super().__init__(robot, trajectory, common)
         self.config = config
@@ -299,7 +297,7 @@ class HardSwitchController(_SwitchedSEAController):
         proxy: Proxy position ``p`` (task units), shape ``(m,)``.
     """
 
-    def __init__(self, robot: SEARobot, trajectory: _Trajectory, common: SwitchCommon,
+    def __init__(self, robot: SEARobot, trajectory: Trajectory, common: SwitchCommon,
                  config: HardSwitchConfig = HardSwitchConfig()) -> None:
         super().__init__(robot, trajectory, common)
         self.config = config

@@ -4,8 +4,9 @@ One control step (:meth:`HRIController.step`), for ``n`` joints and ``m`` task c
 
 1. task kinematics ``x, J, J'`` at the measured ``q, q'``;
 2. intent and weight (9)-(10) from ``f_e`` (intent ``"force"``) or ``τ_o = K(θ − q)``
-   (intent ``"tau_o"``, (65)); then time shaping ``w_s, w_s'`` and the re-planned reference
-   ``x_ref = x_d + o`` (:mod:`sea_hri.control.engagement`);
+   (intent ``"tau_o"``, (65)); then time shaping into the feedback weight ``w`` (of
+   ``w K_q s_q``) and the reference weight ``w_ref`` (of ``q'_r``), with exact derivatives,
+   and the re-planned reference ``x_ref = x_d + o`` (:mod:`sea_hri.control.engagement`);
 3. robot level (11)-(15): ``q'_r, q''_r, s_q, θ_d`` (:mod:`sea_hri.control.robot_level`);
 4. observer (49): ``θ^_d, θ^_d'``, and a well-posed ``θ^_d''`` (:mod:`sea_hri.control.observer`);
 5. motor level (51)-(53): ``τ`` (:mod:`sea_hri.control.motor_level`), saturated at the
@@ -17,13 +18,30 @@ The controller owns all its state, never imports the simulator, and is reset fro
 measurement. It knows the robot's kinematics, nominal inertial parameters (the URDF), and
 the SEA's ``K`` and ``B``; ``D_q`` and ``D_θ`` are not used (only a lower bound of ``D_q``
 given in the config, for the gain conditions).
+
+Example (the paper's two-link scenario, section V-A)::
+
+    import numpy as np
+    from sea_hri import load_robot
+    from sea_hri.control import ControllerConfig, HRIController
+    from sea_hri.human import paper_push
+    from sea_hri.plant import ElasticJointPlant, PlantConfig
+    from sea_hri.simulation import simulate
+    from sea_hri.trajectory import paper_circle
+
+    robot = load_robot("two_link")                  # D_q = 2.5 meets (62) with the paper gains
+    plant = ElasticJointPlant(robot, PlantConfig())  # RK4 at 0.1 ms, control at 1 kHz
+    m0 = plant.reset(np.array([0.777096, 1.057314]))  # x = (0.19, 0.7) m, elbow q2 > 0
+    ctl = HRIController(robot, paper_circle(), ControllerConfig())  # paper gains, safe re-engagement
+    log = simulate(plant, ctl, paper_push(), 18.0, measurement=m0)
+    print(np.abs(log.tau).max(), np.linalg.norm(log.x[-1] - log.x_d[-1]))
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import Mapping, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
@@ -42,6 +60,24 @@ from .weight import WeightFactor
 
 INTENTS = ("force", "tau_o")
 W_FILTERS = ("second_order", "none")
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What plants, drivers and the CLI rely on: Measurement in, motor torque out."""
+
+    def reset(self, measurement: Measurement) -> None:
+        """Reset every internal state from a measurement."""
+        ...
+
+    def step(self, measurement: Measurement) -> np.ndarray:
+        """The motor torque ``τ`` (n,) [N·m] to hold until the next sample."""
+        ...
+
+    @property
+    def signals(self) -> Mapping[str, np.ndarray | float]:
+        """Last step's signals for logging (at least ``w, x, x_d, theta_d, theta_d_hat, e_o, s_q``)."""
+        ...
 
 
 def _positive(name: str, value: object, allow_zero: bool = False) -> float:
@@ -73,6 +109,9 @@ class ControllerConfig:
         q_rest: Posture of the null-space term [rad] (default: ``q`` at reset).
         regressor_filter_rad_s: ``λ`` of the filtered regressor (7) [rad/s].
         composite_adaptation: Use the prediction-error term of (16).
+        composite_every: Evaluate the filtered regressor ``W_q`` and the prediction-error term
+            every this many control steps (1: every step; 4 cuts the cost of the composite term
+            by 4 on average, the term weighted ×4 and the filter sampled at 4 dt).
         robust_adaptation: Scale the tracking term of (16) by ``w`` (see robot_level).
         leakage_per_s: ``σ`` of the leakage of ``ψ^_q`` towards ``ψ^_q(0)`` [1/s].
         saturate: Clip ``τ`` at the robot's ``tau_max`` and freeze adaptation meanwhile.
@@ -96,6 +135,7 @@ class ControllerConfig:
     q_rest: tuple[float, ...] | None = None
     regressor_filter_rad_s: float = 10.0
     composite_adaptation: bool = True
+    composite_every: int = 1
     robust_adaptation: bool = True
     leakage_per_s: float = 0.0
     saturate: bool = True
@@ -120,6 +160,9 @@ class ControllerConfig:
         _positive("null_space_gain_per_s", self.null_space_gain_per_s, allow_zero=True)
         _positive("regressor_filter_rad_s", self.regressor_filter_rad_s)
         _positive("leakage_per_s", self.leakage_per_s, allow_zero=True)
+        if isinstance(self.composite_every, bool) or not isinstance(self.composite_every, int) \
+                or self.composite_every < 1:
+            raise ConfigError(f"controller composite_every = {self.composite_every!r} must be an integer >= 1")
         for name in ("safe_reengagement", "composite_adaptation", "robust_adaptation", "saturate",
                      "allow_unstable_gains", "validate_measurements"):
             if not isinstance(getattr(self, name), bool):
@@ -166,6 +209,9 @@ class HRIController:
         self.K = np.array(sea.K, dtype=float)
         self.B = np.array(sea.B, dtype=float)
         self.tau_max = np.array(sea.tau_max, dtype=float)
+        self._limited = config.saturate and bool(np.any(np.isfinite(self.tau_max)))
+        self._abs_tau = np.zeros(n)
+        self._tau_max_min = float(np.min(self.tau_max))
         self.gain_report: GainReport = check_gains(g, self.K, config.D_q_lower_bound)
         if not self.gain_report.ok and not config.allow_unstable_gains:
             raise GainConditionError(
@@ -185,6 +231,7 @@ class HRIController:
             self.regressors, self.K, g.alpha_q, g.vector("K_q", n), g.vector("L_q", p), dt,
             config.pinv_damping, config.null_space_gain_per_s, config.regressor_filter_rad_s,
             composite=config.composite_adaptation, leakage=config.leakage_per_s,
+            composite_every=config.composite_every,
         )
         self.observer = DesiredInputObserver(self.B, g.beta, g.vector("K_e", n), g.vector("L_o", n), dt)
         self.ddtheta = FilteredDerivative(n, config.theta_d_ddot, config.theta_d_ddot_bandwidth_rad_s, dt)
@@ -222,6 +269,8 @@ class HRIController:
         self._zero_m = np.zeros(m)
         self._zero_n = np.zeros(n)
         self.theta_hat_used = np.zeros(n)
+        self.dtheta_hat_used = np.zeros(n)
+        self.ddtheta_hat_used = np.zeros(n)
         #: True parameters, for logging only ("psi_q_error_norm"); never used by the law.
         self.psi_q_true: np.ndarray | None = None
         self._reset_done = False
@@ -330,14 +379,14 @@ class HRIController:
         x_d, dx_d, ddx_d = self.trajectory.evaluate(t)
         self.x_d[:] = x_d
         self.dx_d[:] = dx_d
-        if cfg.safe_reengagement:
+        if cfg.safe_reengagement and (self.offset.mode != "engaged" or w_raw < 1.0):
             np.subtract(kin.x, x_d, out=self.e)
             np.subtract(self.dx, dx_d, out=self.de)
             o, do, ddo = self.offset.update(t, self.e, self.de, w_raw < 1.0, min(w, w_r))
             np.add(x_d, o, out=self.x_ref)
             np.add(dx_d, do, out=self.dx_ref)
             np.add(ddx_d, ddo, out=self.ddx_ref)
-        else:
+        else:  # printed law, or engaged with no human: o = 0
             self.x_ref[:] = x_d
             self.dx_ref[:] = dx_d
             self.ddx_ref[:] = ddx_d
@@ -352,10 +401,13 @@ class HRIController:
         # motor level (53)
         tau = self.motor.torque(theta, dtheta, self.tau_o, theta_hat, dtheta_hat, ddtheta_hat)
         self.saturated = False
-        if cfg.saturate:
-            if np.any(np.abs(tau) > self.tau_max):
-                np.clip(tau, -self.tau_max, self.tau_max, out=tau)
-                self.saturated = True
+        if self._limited:
+            # cheap test on Python floats first (faster than numpy for n ≤ ~10)
+            if max(map(abs, tau.tolist())) > self._tau_max_min:
+                np.abs(tau, out=self._abs_tau)
+                if (self._abs_tau > self.tau_max).any():
+                    np.clip(tau, -self.tau_max, self.tau_max, out=tau)
+                    self.saturated = True
         self.tau[:] = tau
         # adaptation (16), (54); observer integration (49)-(50)
         np.add(self.tau_e, self.tau_o, out=self.tau_meas)
@@ -365,6 +417,8 @@ class HRIController:
         if not self.saturated:
             self.motor.adapt()
         self.theta_hat_used[:] = theta_hat
+        self.dtheta_hat_used[:] = dtheta_hat
+        self.ddtheta_hat_used[:] = ddtheta_hat
         obs.advance(self.tau, self.tau_o, dtheta)
         return self.tau
 
@@ -394,6 +448,8 @@ class HRIController:
             "s_q": rl.s_q.copy(),
             "theta_d": rl.theta_d.copy(),
             "theta_d_hat": self.theta_hat_used.copy(),
+            "dtheta_d_hat": self.dtheta_hat_used.copy(),
+            "ddtheta_d_hat": self.ddtheta_hat_used.copy(),
             "e_o": obs.e_o.copy(),
             "s_theta": self.motor.s_theta.copy(),
             "e_p": rl.e_p.copy(),

@@ -7,10 +7,20 @@ Two problems of the printed law (``/work/shared/design/equations.md``, last sect
   a critically damped second-order filter
   ``w_s'' = ω² (w − w_s) − 2ω w_s'``, integrated *exactly* over each control period (input
   held), so its state gives ``w_s`` and an exact, bounded ``w_s'`` (``|w_s'| ≤ ω/e`` for a
-  unit step from rest). ``ω`` is ``omega_down`` when the weight falls (yielding: ``w_s``
-  below 0.01 at ``6.64/ω`` after the step, 41 ms for the default 160 rad/s) and
-  ``omega_up`` when it rises (re-engaging). The output is clamped to [0, 1] (a clamp only
-  acts after an overshoot, which a critically damped filter from rest does not have).
+  unit step from rest). ``ω`` is one value when the weight falls and another when it rises.
+  The output is clamped to [0, 1] (a clamp only acts after an overshoot, which a critically
+  damped filter from rest does not have).
+
+  Two shaped weights are used (the controller's ``w`` and ``w_ref``): the weight of the
+  feedback ``w K_q s_q`` in (15) falls fast (``omega_down``, 160 rad/s: below 1 % 43 ms after
+  the push, the yield), the weight of the reference ``q'_r`` in (12) falls slower
+  (``omega_reference_down``, 20 rad/s: below 1 % after 0.33 s). Why: the exact ``q''_r``
+  contains ``w_ref' J⁺ u ≈ w_ref' q'``; dropping ``q'_r`` from the path speed to 0 in 40 ms
+  makes ``θ_d`` dip by 0.2 rad in a few ms on the two-link arm, and the motor torque hit the
+  500 N·m limit at the push (observer error 0.24 rad). With the slower reference weight the
+  stiffness is still gone in 43 ms while the reference momentum fades over 0.3 s; the push
+  then peaks at 24 N·m. The analysis allows it: (20) holds for any reference ``q_r`` with
+  an exact ``q''_r`` and any weight in ``w K_q`` (in [0, 1]).
 * **Re-engagement is a step.** When the human lets go far from the path, ``w`` returning to
   1 makes the reference ``q'_r`` jump by ``α_q J⁺ Δx`` (0.3–0.8 m off the path) and the
   motor torque peaks at kN·m. :class:`ReferenceOffset` re-plans the reference:
@@ -75,7 +85,7 @@ class EngagementConfig:
     omega_up_rad_s: float = 5.0
     omega_capture_rad_s: float = 20.0
     return_start_w: float = 0.95
-    v_return_max: float = 0.15
+    v_return_max: float = 0.25
     a_return_max: float = 0.5
     T_return_min_s: float = 0.5
     at_start: bool = True
@@ -160,9 +170,6 @@ class ReferenceOffset:
         self.m = m
         self.config = config
         self.dt = float(dt)
-        self.o = np.zeros(m)
-        self.do = np.zeros(m)
-        self.ddo = np.zeros(m)
         self.mode = ENGAGED
         self._coef = np.zeros((6, m))
         self._t0 = 0.0
@@ -171,6 +178,10 @@ class ReferenceOffset:
         self.out_o = np.zeros(m)
         self.out_do = np.zeros(m)
         self.out_ddo = np.zeros(m)
+        self._odd = np.zeros((3, m))  # rows o, o', o'' (the public arrays are views)
+        self.o, self.do, self.ddo = self._odd[0], self._odd[1], self._odd[2]
+        self._basis = np.zeros((3, 6))
+        self._basis[0, 0], self._basis[1, 1], self._basis[2, 2] = 1.0, 1.0, 2.0
 
     def reset(self, t: float, e: np.ndarray, de: np.ndarray, human_present: bool) -> None:
         """Start: capture ``(e, e')`` and return from there (``at_start``), or start engaged."""
@@ -232,11 +243,12 @@ class ReferenceOffset:
             self.o += self.dt * self.do
             return self.out_o, self.out_do, self.out_ddo
         if self.mode == RETURN:
-            c = self._coef
             tau = t - self._t0
             t2 = tau * tau
             t3 = t2 * tau
-            self.o[:] = c[0] + tau * c[1] + t2 * c[2] + t3 * c[3] + t2 * t2 * c[4] + t3 * t2 * c[5]
-            self.do[:] = c[1] + 2 * tau * c[2] + 3 * t2 * c[3] + 4 * t3 * c[4] + 5 * t2 * t2 * c[5]
-            self.ddo[:] = 2 * c[2] + 6 * tau * c[3] + 12 * t2 * c[4] + 20 * t3 * c[5]
+            B = self._basis  # rows: d^k/dτ^k of [1, τ, …, τ⁵], k = 0, 1, 2
+            B[0, 1:] = (tau, t2, t3, t2 * t2, t3 * t2)
+            B[1, 2:] = (2.0 * tau, 3.0 * t2, 4.0 * t3, 5.0 * t2 * t2)
+            B[2, 3:] = (6.0 * tau, 12.0 * t2, 20.0 * t3)
+            np.dot(B, self._coef, out=self._odd)
         return self.o, self.do, self.ddo

@@ -13,9 +13,9 @@ applied (saturated) torque held, by explicit Euler (the observer poles, roots of
 **Why not the printed ``θ^_d''``.** The exact derivative of ``θ^_d' = η + β e_o`` contains
 ``η' ∝ B⁻¹ τ``, so ``B θ^_r''`` in (53) contains ``τ`` itself and the law is implicit (an
 algebraic loop that cancels ``τ`` on both sides); a raw backward difference of ``θ^_d'``
-closes that loop through one sample delay and diverges within 0.06 s at any sampling rate.
+closes that loop through one sample delay and diverges within 0.1 s (tested).
 :class:`FilteredDerivative` gives the well-posed alternative used here: the band-limited
-derivative ``N s / (s + N)`` of ``θ^_d'`` (Tustin), with ``N ≲ 20 rad/s`` (default 20):
+derivative ``N s / (s + N)`` of ``θ^_d'`` (Tustin), bandwidth ``N`` [rad/s] (default 5, see below):
 its error at frequency ``ω`` is ``|N/(jω + N) − 1| = ω/√(ω² + N²)`` of the true derivative
 (10 % at ``ω = N/10``: 0.5 % in gain, 5.7° in phase). ``"none"`` drops ``B θ^_d''``.
 
@@ -23,9 +23,9 @@ Why the bandwidth must be low: since ``B θ^_d''`` contains ``B η' = τ − …
 ``B θ^_d''`` filtered by ``N/(s + N)`` closes a loop ``τ → B θ^_d'' → τ`` of gain ``N/(s + N)``
 (about 1 below ``N``): the torque law acquires an integrator of bandwidth ``N``. It stays
 benign only well below the SEA resonance ``√(K/B)`` (15.8 rad/s on the two-link arm).
-Measured on the two-link scenario (release with ``D_q = 0.5``): ``N = 20`` oscillates already
-at the start, ``N = 10`` oscillates at the release (peak ``|τ|`` 105 N·m), ``N = 5`` (the
-default) and ``"none"`` give 15 N·m.
+Measured on the two-link scenario with ``D_q = 0.5`` (``python tests/test_paper_two_link.py``),
+peak ``|τ|`` / largest per-step ``|Δτ|`` after the release: ``N = 20``: 372 / 50 N·m;
+``N = 10``: 111 / 12 N·m; ``N = 5`` (the default): 18.6 / 1.9 N·m; ``"none"``: 14.9 / 0.9 N·m.
 """
 
 from __future__ import annotations

@@ -49,15 +49,18 @@ class RobotLevel:
         null_space_gain: ``k_n`` [1/s] (ignored when ``n ≤ m``).
         filter_lambda: ``λ`` of the filtered regressor (7) [rad/s].
         composite: Use the prediction-error term of (16).
-        tracking_weighted: ``c_s = w`` instead of 1.
         leakage: ``σ`` [1/s] (0: none).
         friction_columns: Indices of the ``D_q`` parameters (projected to ``≥ 0``).
+        composite_every: Run the filtered regressor and the prediction-error term every this
+            many steps (filter sampled at ``composite_every·dt``, term weighted by
+            ``composite_every`` so its mean rate is unchanged); 1 = every step.
     """
 
     def __init__(self, regressors: Regressors, K: np.ndarray, alpha_q: float, K_q: np.ndarray,
                  L_q: np.ndarray, dt: float, pinv_damping: float, null_space_gain: float,
-                 filter_lambda: float, composite: bool = True, tracking_weighted: bool = True,
-                 leakage: float = 0.0, friction_columns: np.ndarray | None = None) -> None:
+                 filter_lambda: float, composite: bool = True,
+                 leakage: float = 0.0, friction_columns: np.ndarray | None = None,
+                 composite_every: int = 1) -> None:
         self.regressors = regressors
         n, p = regressors.n, regressors.p
         self.n, self.p = n, p
@@ -69,11 +72,12 @@ class RobotLevel:
         self.lam2 = float(pinv_damping) ** 2
         self.k_n = float(null_space_gain)
         self.composite = bool(composite) and bool(np.any(self.L_q > 0))
-        self.tracking_weighted = bool(tracking_weighted)
         self.leakage = float(leakage)
         self.friction_columns = (np.arange(regressors.p_inertial, regressors.p_inertial + n)
                                  if friction_columns is None else np.asarray(friction_columns))
-        self.filtered = FilteredRegressor(regressors, filter_lambda, dt)
+        self.every = int(composite_every)
+        self._count = 0
+        self.filtered = FilteredRegressor(regressors, filter_lambda, dt * self.every)
         self.psi = np.zeros(p)
         self.psi0 = np.zeros(p)
         self.q_rest = np.zeros(n)
@@ -88,8 +92,8 @@ class RobotLevel:
         m = regressors.robot.m
         self.J_pinv = np.zeros((n, m))
         self._A = np.zeros((m, m))
-        self._u, self._du, self._r = np.zeros(m), np.zeros(m), np.zeros(m)
-        self._dx, self._y, self._JTy_m, self._tmp_m = np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m)
+        self._u, self._du = np.zeros(m), np.zeros(m)
+        self._dx, self._y, self._tmp_m = np.zeros(m), np.zeros(m), np.zeros(m)
         self._JTy, self._dJTy = np.zeros(n), np.zeros(n)
         self._bracket, self._inner, self._kn_en = np.zeros(n), np.zeros(n), np.zeros(n)
         self.w = 1.0
@@ -102,6 +106,7 @@ class RobotLevel:
         self.psi[:] = psi0
         self.psi0[:] = psi0
         self.q_rest[:] = q if q_rest is None else q_rest
+        self._count = 0
         if self.composite:
             self.filtered.reset(q, dq, tau_meas)
 
@@ -121,7 +126,7 @@ class RobotLevel:
         A_inv = np.linalg.inv(A)
         J_pinv = np.dot(J.T, A_inv, out=self.J_pinv)
         a = self.alpha
-        u, du, r = self._u, self._du, self._r
+        u, du = self._u, self._du
         dx = np.dot(J, dq, out=self._dx)                 # x' = J q'
         np.subtract(x_ref, x, out=u)
         u *= a
@@ -181,18 +186,22 @@ class RobotLevel:
             enabled: False freezes ``ψ^_q`` (the filters still run).
         """
         psi_dot = self._psi_dot
+        composite_step = False
         if self.composite:
-            W, F_tau = self.filtered.update(q, dq, tau_meas)
-            self.W = W
-            np.dot(W, self.psi, out=self.e_p)
-            self.e_p -= F_tau
+            composite_step = self._count % self.every == 0
+            self._count += 1
+            if composite_step:
+                W, F_tau = self.filtered.update(q, dq, tau_meas)
+                self.W = W
+                np.dot(W, self.psi, out=self.e_p)
+                self.e_p -= F_tau
         if not enabled:
             return
         np.dot(self.s_q, self.Y, out=psi_dot)  # Yᵀ s_q
         if c_s != 1.0:
             psi_dot *= c_s
-        if self.composite and c_p != 0.0:
-            psi_dot += c_p * (self.e_p @ self.W)
+        if composite_step and c_p != 0.0:
+            psi_dot += (c_p * self.every) * (self.e_p @ self.W)
         if self.leakage > 0.0:
             psi_dot += self.leakage * (self.psi - self.psi0)
         psi_dot *= self.L_q

@@ -211,8 +211,8 @@ class CanopenDriver:
             raise DriverError(f"SDO error during start-up: {exc}") from exc
         self.write(np.zeros(self.n))
         m = None
-        for k in range(5):
-            m = self.read(0)
+        for _ in range(5):  # first cycle: not time-critical, wait up to 50 ms per try
+            m = self.read(0, timeout_s=max(self.config.timeout_s, 0.05))
             if m is not None:
                 break
         if m is None:
@@ -325,8 +325,9 @@ class CanopenDriver:
             self.health.detail = f"CAN send failed: {exc}"
             return False
 
-    def read(self, k: int) -> Measurement | None:
+    def read(self, k: int, timeout_s: float | None = None) -> Measurement | None:
         h = self.health
+        timeout = self.config.timeout_s if timeout_s is None else timeout_s
         counter = k % 240 + 1
         with self._lock:
             self._got[:] = False
@@ -338,7 +339,7 @@ class CanopenDriver:
         if self.network is None or not self._send(0x80, bytes([counter])):
             h.fresh, h.bus_ok = False, False
             return None
-        complete = self._all_in.wait(self.config.timeout_s)
+        complete = self._all_in.wait(timeout)
         self.stats["cycles"] += 1
         with self._lock:
             frames = self._frames_this_cycle
@@ -355,7 +356,7 @@ class CanopenDriver:
             self.stats["incomplete"] += 1
             h.fresh = False
             if h.bus_ok:
-                h.detail = f"cycle {k}: TPDOs missing after {self.config.timeout_s * 1e3:.2f} ms"
+                h.detail = f"cycle {k}: TPDOs missing after {timeout * 1e3:.2f} ms"
             return None
         faults = {}
         for j, d in enumerate(self.config.drives):

@@ -106,6 +106,10 @@ def run_drive(cfg: DriveSystemConfig, *, dry_run: bool, duration_s: float | None
     summary = {"loop": result.stats.summary(), "stopped": result.stopped, "reason": result.reason.name,
                "detail": result.detail, "stop_cycle": result.stop_cycle, "records": log.records,
                "saturated_cycles": sup.state.saturated, "bridged_frames": sup.state.bridged}
+    w = log["w"][:, 0]
+    if np.isfinite(w).any():
+        summary["w"] = {"min": float(np.nanmin(w)), "max": float(np.nanmax(w)),
+                        "fraction_robot_in_charge": float(np.mean(w[np.isfinite(w)] > 0.5))}
     traj = asm.trajectory
     if traj is not None and robot.task.kind == "joint" and log.records:
         t, q = log["t"][:, 0], log["q"]
@@ -113,7 +117,7 @@ def run_drive(cfg: DriveSystemConfig, *, dry_run: bool, duration_s: float | None
         if ok.any():
             qd = np.array([traj.evaluate(float(tt))[0] for tt in t[ok]])
             err = np.abs(q[ok] - qd)
-            late = t[ok] >= min(1.0, t[-1] / 2)
+            late = t[ok] >= 1.0
             summary["tracking"] = {"max_abs_err_rad": float(err.max()),
                                    "max_abs_err_after_1s_rad": float(err[late].max()) if late.any() else math.nan,
                                    "rms_err_rad": float(np.sqrt(np.mean(err**2)))}
@@ -133,12 +137,18 @@ def _handler(args: argparse.Namespace) -> int:
     except ValueError:  # not in the main thread
         pass
     try:
+        if args.rt_priority is not None:
+            from dataclasses import replace
+
+            cfg = replace(cfg, loop=replace(cfg.loop, rt_priority=args.rt_priority))
         run = run_drive(cfg, dry_run=args.dry_run, duration_s=args.duration, out_dir=args.out, estop=estop,
                         clock=args.clock)
     except (ConfigError, DriverError) as exc:
         print(f"sea-hri drive: {exc}", file=sys.stderr)
         return 2
     s = run.summary
+    if s["loop"]["clock"] == "real" and s["loop"]["scheduling"] != "SCHED_OTHER":
+        print(f"scheduling: {s['loop']['scheduling']}")
     lp = s["loop"]
     head = "dry run (emulated CiA 402 drives)" if args.dry_run else "drives"
     if lp["clock"] == "real":
@@ -149,8 +159,11 @@ def _handler(args: argparse.Namespace) -> int:
         print(f"{head}, virtual clock: {lp['cycles']} cycles of {lp['period_us']:.0f} us in {lp['wall_s']:.2f} s "
               f"wall ({lp['wall_rate_hz']:.0f} cycles/s)")
     if "tracking" in s:
-        print(f"tracking: max |q - q_d| after 1 s = {s['tracking']['max_abs_err_after_1s_rad']:.4f} rad, "
-              f"rms {s['tracking']['rms_err_rad']:.4f} rad")
+        print(f"tracking: max |q - q_d| = {s['tracking']['max_abs_err_rad']:.4f} rad "
+              f"({s['tracking']['max_abs_err_after_1s_rad']:.4f} rad after 1 s), rms {s['tracking']['rms_err_rad']:.4f} rad")
+    if "w" in s:
+        print(f"weight factor w in [{s['w']['min']:.3f}, {s['w']['max']:.3f}], "
+              f"robot in charge (w > 0.5) {100 * s['w']['fraction_robot_in_charge']:.1f} % of the cycles")
     print(f"supervisor: {'STOPPED (' + s['reason'] + ': ' + s['detail'] + ')' if s['stopped'] else 'no stop'}")
     print(f"log: {run.blackbox_path} ({s['records']} records)")
     return 1 if s["stopped"] else 0
@@ -166,6 +179,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="DIR", help="directory for blackbox.bin and summary.json")
     p.add_argument("--clock", choices=("real", "virtual"), default=None,
                    help="override loop.clock (default: the config's; virtual for --dry-run)")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="run the loop thread under SCHED_FIFO priority N (Linux, needs CAP_SYS_NICE)")
     p.add_argument("--estop-file", default=None, metavar="PATH", help="a file whose appearance presses the e-stop")
     p.set_defaults(func=_handler, handler=_handler)
     return p

@@ -4,7 +4,7 @@ Schema (units in the key names where they are not SI-obvious; every unknown key 
 :class:`~sea_hri.errors.ConfigError` naming the dotted key)::
 
     robot = "one_joint"              # shipped robot name or robot .toml / URDF path (relative to this file)
-    scenario = "v_b.toml"            # optional: a sea_hri.scenario file gives robot, trajectory,
+    scenario = "paper_exp1"          # optional: a sea_hri.scenario file (path or shipped name) gives robot, trajectory,
                                      # controller, q0 and (dry run) the human; then omit [controller]
     [loop]
     period_s = 0.001                 # control period = SYNC period
@@ -12,6 +12,7 @@ Schema (units in the key names where they are not SI-obvious; every unknown key 
     duration_s = 4.0
     spin_s = 0.0002                  # busy-wait before each deadline
     linger_after_stop_s = 0.02
+    rt_priority = 50                 # optional: SCHED_FIFO priority of the loop thread (Linux, CAP_SYS_NICE)
     [bus]                            # python-can
     interface = "socketcan"          # virtual, socketcan, pcan, kvaser, ...
     channel = "can0"
@@ -71,7 +72,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 _TOP = {"robot", "scenario", "loop", "bus", "driver", "drives", "limits", "controller", "emulation", "blackbox"}
-_LOOP = {"period_s", "clock", "duration_s", "spin_s", "linger_after_stop_s", "switch_interval_s"}
+_LOOP = {"period_s", "clock", "duration_s", "spin_s", "linger_after_stop_s", "switch_interval_s", "rt_priority"}
 _BUS = {"interface", "channel", "bitrate"}
 _DRIVER = {"tpdo_timeout_s", "bus_lost_after_cycles", "velocity_cutoff_hz", "sdo_timeout_s", "enable_timeout_s"}
 _LIMITS = {"q_min_rad", "q_max_rad", "dq_max_rad_s", "tau_max_Nm", "dtau_max_Nm_per_s", "max_age_s",
@@ -179,9 +180,18 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         raise ConfigError(f"{source}: 'robot' must be a string")
     if robot is not None and (robot.endswith(".toml") or robot.endswith(".urdf")):
         robot = str((base / robot).resolve())
-    scen = (base / scenario).resolve() if scenario is not None else None
-    if scen is not None and not scen.exists():
-        raise ConfigError(f"{source}: scenario file {scen} does not exist")
+    scen = None
+    if scenario is not None:
+        if not isinstance(scenario, str):
+            raise ConfigError(f"{source}: 'scenario' must be a path or a shipped scenario name")
+        scen = (base / scenario).resolve()
+        if not scen.is_file():
+            try:  # a shipped scenario name, e.g. "paper_exp1"
+                from ..scenario import resolve_scenario_path
+
+                scen = resolve_scenario_path(scenario).resolve()
+            except ConfigError as exc:
+                raise ConfigError(f"{source}: scenario: {exc}") from None
     return DriveSystemConfig(source=source, robot=robot, scenario=scen, loop=loop, duration_s=duration,
                              driver=driver, limits=limits, controller=controller, hold=hold, plant_dt_s=plant_dt,
                              fsync_period_s=float(bb.get("fsync_period_s", 0.2)))

@@ -15,7 +15,9 @@ One SYNC is one drive cycle, for every node at once:
 2. every node samples its sensors (encoder, spring and joint potentiometers, quantised by the
    :class:`~sea_hri.drivers.calibration.ArmCalibration`) and sends its TPDOs;
 3. every node latches the last RPDO (controlword, target torque); a node that received no RPDO
-   for ``rx_timeout_cycles`` SYNCs quick-stops by itself (abort connection option code 3);
+   for ``rx_timeout_cycles`` SYNCs quick-stops by itself (abort connection option code 3), and so
+   does every node when no SYNC at all arrives for ``sync_timeout_s`` of wall time (a SYNC
+   watchdog thread: physics is clocked by SYNC, so it freezes in that state);
 4. the plant is advanced one period (0x1006) with the latched torques: OPERATION ENABLED applies
    the target torque (clipped at 0x6072), every other state holds the motor
    (:mod:`sea_hri.drivers.safe_state`).
@@ -90,13 +92,16 @@ class EmulatedArm:
         hold: Motor hold gains (safe state).
         rx_timeout_cycles: SYNCs without RPDO before a drive quick-stops by itself.
         external_force: ``f(t, plant) -> f_e`` (a human) or None.
+        sync_timeout_s: Wall time without SYNC after which every drive quick-stops (None: never).
+            Generous by default (0.5 s) because a lock-step master in Python may legitimately be slow;
+            a real drive would use a few communication cycles.
     """
 
     def __init__(self, robot, node_ids: Sequence[int], calibration: ArmCalibration, *, channel: str = "sea-hri",
                  interface: str = "virtual", period_s: float = 1e-3, plant_config: PlantConfig | None = None,
                  q0: np.ndarray | None = None, hold: MotorHold = MotorHold(), rx_timeout_cycles: int = 2,
                  external_force: Callable[[float, object], np.ndarray | None] | None = None,
-                 eds: str | Path = EDS_PATH) -> None:
+                 eds: str | Path = EDS_PATH, sync_timeout_s: float | None = 0.5) -> None:
         if len(node_ids) != robot.n:
             raise ConfigError(f"EmulatedArm: {len(node_ids)} node ids for {robot.n} joints")
         if calibration.n != robot.n:
@@ -130,6 +135,10 @@ class EmulatedArm:
         self._pending_faults: list[tuple[int, int]] = []
         self.state_log: list[tuple[int, tuple[str, ...]]] = []   # (sync count, states) on every change
         self.exception: BaseException | None = None
+        self.sync_timeout_s = sync_timeout_s
+        self._last_sync_wall: float | None = None
+        self._stop_watchdog = threading.Event()
+        self._watchdog: threading.Thread | None = None
 
     # --- life cycle -----------------------------------------------------------------------------
     def start(self) -> "EmulatedArm":
@@ -152,10 +161,33 @@ class EmulatedArm:
         self.network.subscribe(0x80, self._on_sync)
         self._sample()
         self._log_states()
+        if self.sync_timeout_s is not None:
+            self._watchdog = threading.Thread(target=self._sync_watchdog, daemon=True, name="emulated-sync-watchdog")
+            self._watchdog.start()
         return self
 
+    def _sync_watchdog(self) -> None:
+        """Quick-stop every operating drive when SYNCs stop for ``sync_timeout_s`` (wall time)."""
+        import time
+
+        tick = min(0.01, self.sync_timeout_s / 4)
+        while not self._stop_watchdog.wait(tick):
+            last = self._last_sync_wall
+            if last is None or time.monotonic() - last <= self.sync_timeout_s:
+                continue
+            with self.lock:
+                if any(d.sm.state is State.OPERATION_ENABLED for d in self.drives):
+                    for d in self.drives:
+                        d.sm.quick_stop()
+                    self._update_hold()
+                    self._log_states()
+
     def stop(self) -> None:
-        """Disconnect from the bus."""
+        """Stop the SYNC watchdog and disconnect from the bus."""
+        self._stop_watchdog.set()
+        if self._watchdog is not None:
+            self._watchdog.join()
+            self._watchdog = None
         if self.network is not None:
             try:
                 self.network.disconnect()
@@ -296,6 +328,9 @@ class EmulatedArm:
 
     # --- the drive cycle ------------------------------------------------------------------------
     def _sync(self, data: bytes) -> None:
+        import time
+
+        self._last_sync_wall = time.monotonic()
         self.sync_count += 1
         elapsed = 1
         if data:

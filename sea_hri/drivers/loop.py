@@ -20,6 +20,11 @@ restored at the end): the GIL is otherwise handed between threads only every 5 m
 threads of python-can / canopen (and an in-process emulated drive) would see the loop thread's
 frames up to 5 ms late.
 
+``rt_priority = N`` runs the loop thread under ``SCHED_FIFO`` priority N (Linux, needs
+CAP_SYS_NICE; threads it creates afterwards, such as the CAN notifier started by
+``driver.open()``, inherit it; the kernel's RT throttling keeps 5 % of each core for others).
+Whether it was applied is reported in :attr:`LoopStats.scheduling`.
+
 ``clock = "virtual"`` runs the same cycles without sleeping, with ``t_k = k T`` exactly (tests
 and dry runs that must be deterministic); jitter is then not measured (reported as zero).
 
@@ -31,6 +36,7 @@ the loop keeps commanding the safe state and logging for ``linger_after_stop_s``
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -53,6 +59,7 @@ class LoopConfig:
     spin_s: float = 2e-4
     linger_after_stop_s: float = 0.02
     switch_interval_s: float = 5e-5
+    rt_priority: int | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.period_s, (int, float)) and math.isfinite(self.period_s) and self.period_s > 0):
@@ -65,6 +72,8 @@ class LoopConfig:
             raise ConfigError("loop key 'linger_after_stop_s' must be >= 0")
         if not self.switch_interval_s > 0:
             raise ConfigError("loop key 'switch_interval_s' must be > 0")
+        if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
+            raise ConfigError(f"loop key 'rt_priority' must be an int 1..99, got {self.rt_priority!r}")
 
 
 @dataclass
@@ -80,6 +89,7 @@ class LoopStats:
     duration_s: float = 0.0
     wall_s: float = 0.0
     t0: float = 0.0
+    scheduling: str = "SCHED_OTHER"
     late_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     compute_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
@@ -94,7 +104,7 @@ class LoopStats:
         return {"period_us": self.period_s * 1e6, "clock": self.clock, "cycles": self.cycles,
                 "overruns": self.overruns, "skipped_periods": self.skipped_periods,
                 "max_consecutive_skipped": self.max_consecutive_skipped,
-                "duration_s": self.duration_s, "wall_s": self.wall_s, "achieved_rate_hz": rate,
+                "scheduling": self.scheduling, "duration_s": self.duration_s, "wall_s": self.wall_s, "achieved_rate_hz": rate,
                 "wall_rate_hz": self.cycles / self.wall_s if self.wall_s > 0 else math.nan,
                 "late": pct(self.late_s), "compute": pct(self.compute_s)}
 
@@ -111,11 +121,24 @@ class LoopResult:
     last_tau: np.ndarray
 
 
+def _set_fifo(priority: int, stats: "LoopStats"):
+    """Switch the calling thread to SCHED_FIFO; return the previous (policy, param) or None if refused."""
+    try:
+        old = (os.sched_getscheduler(0), os.sched_getparam(0))
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, PermissionError, OSError) as exc:
+        stats.scheduling = f"SCHED_OTHER (SCHED_FIFO {priority} refused: {exc})"
+        return None
+    stats.scheduling = f"SCHED_FIFO {priority}"
+    return old
+
+
 def blackbox_fields(n: int) -> list[tuple[str, int]]:
-    """The per-cycle record of the loop: scalars then (n,) arrays (NaN where absent)."""
+    """The per-cycle record of the loop: scalars then (n,) arrays (NaN where absent); ``w`` is the
+    controller's weight factor (``controller.signals["w"]``) when it has one."""
     return [("k", 1), ("t", 1), ("wall", 1), ("late", 1), ("compute", 1), ("fresh", 1), ("stopped", 1),
             ("reason", 1), ("flags", 1), ("skipped", 1), ("q", n), ("dq", n), ("theta", n), ("dtheta", n),
-            ("tau_o", n), ("tau_cmd", n), ("tau_out", n)]
+            ("tau_o", n), ("tau_cmd", n), ("tau_out", n), ("w", 1)]
 
 
 class RealTimeLoop:
@@ -150,12 +173,17 @@ class RealTimeLoop:
         last_tau = np.zeros(self.n)
         bb = self.blackbox
         old_switch = sys.getswitchinterval()
+        old_sched = None
         if cfg.clock == "real":
             sys.setswitchinterval(cfg.switch_interval_s)
+            if cfg.rt_priority is not None:
+                old_sched = _set_fifo(cfg.rt_priority, stats)
         try:
             m0 = drv.open()
         except BaseException:
             sys.setswitchinterval(old_switch)
+            if old_sched is not None:
+                os.sched_setscheduler(0, *old_sched)
             raise
         try:
             try:
@@ -182,8 +210,9 @@ class RealTimeLoop:
                     if wake - deadline >= T:  # woken after the next period began (preempted): skip to it
                         k_now = int(math.floor((wake - t0) / T))
                         stats.overruns += 1
-                        stats.skipped_periods += k_now - k
-                        skipped += k_now - k
+                        n_skip = min(k_now, n_cycles + 1) - k   # periods of the run only
+                        stats.skipped_periods += n_skip
+                        skipped += n_skip
                         stats.max_consecutive_skipped = max(stats.max_consecutive_skipped, skipped)
                         k = k_now
                         deadline = t0 + k * T
@@ -224,6 +253,12 @@ class RealTimeLoop:
                     bb.set("tau_o", m.tau_o if m is not None and m.tau_o is not None else nan)
                     bb.set("tau_cmd", tau if tau is not None else nan)
                     bb.set("tau_out", out if out is not None else nan)
+                    w = nan[0]
+                    if tau is not None:
+                        sig = getattr(self.controller, "signals", None)
+                        if sig is not None:
+                            w = sig.get("w", nan[0])
+                    bb.set("w", w)
                     bb.set("compute", (clock() - wake) if real else 0.0)
                     bb.write()
                 if self.on_cycle is not None:
@@ -238,7 +273,7 @@ class RealTimeLoop:
                 if real and done > t0 + (k + 1) * T:
                     stats.overruns += 1
                     nxt = int(math.floor((done - t0) / T)) + 1
-                    skipped = nxt - (k + 1)
+                    skipped = min(nxt, n_cycles + 1) - (k + 1)   # periods of the run only
                     stats.skipped_periods += skipped
                     stats.max_consecutive_skipped = max(stats.max_consecutive_skipped, skipped)
                     k = nxt
@@ -252,6 +287,8 @@ class RealTimeLoop:
                 drv.close()
             finally:
                 sys.setswitchinterval(old_switch)
+                if old_sched is not None:
+                    os.sched_setscheduler(0, *old_sched)
         stats.cycles = i
         stats.late_s = late[:i] if cfg.clock == "real" else np.zeros(0)
         stats.compute_s = compute[:i] if cfg.clock == "real" else np.zeros(0)

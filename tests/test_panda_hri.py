@@ -1,0 +1,130 @@
+"""Panda (7 joints, 3-D position task, shipped SEAs K = 2000, B = 0.5, D_θ = 2, D_q = 1):
+track a circle, get pushed off by a human, come back; safety figures; null space bounded.
+
+Gains (they meet (34) and (62) for K = 2000 N·m/rad and D_q ≥ 1 N·m·s/rad, so the controller
+is built without ``allow_unstable_gains``):
+
+* ``K_q = 25 diag M(q0)`` per joint (from the nominal URDF model): the link loop
+  ``M s_q' + (C + D_q + K_q) s_q`` then has a bandwidth of about 25 rad/s on every joint;
+  a uniform ``K_q = 20`` asks 3000 rad/s of the light wrist (M_77 = 0.0067 kg·m²), beyond
+  what a 1 kHz loop on a 500+ rad/s link mode can give, and chatters at the torque limit;
+* ``α_θ = 100``, ``K_θ = 150``: ``α_θ² K_θ D_q = 1.5e6 > K²/4 = 1e6`` (34);
+* ``β = 500``, ``K_e = 1e4``: (62b) ``7.5e4 > 2.5e3``, (62c) ``3.6e14 > 2.25e14``;
+  observer poles ``s² + βs + K_e/B`` at −45 and −455 rad/s (0.46 per 1 ms step);
+* ``R = 5 N`` (κ = 0.7): the light-touch band is 3.5–5 N.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from sea_hri import load_robot
+from sea_hri.control import ControllerConfig, Gains, HRIController, check_gains
+from sea_hri.human import RampHoldForce
+from sea_hri.kinematics import TaskKinematics, damped_pinv
+from sea_hri.plant import ElasticJointPlant, PlantConfig
+from sea_hri.regressor import true_parameters
+from sea_hri.simulation import simulate
+from sea_hri.trajectory import Circle
+
+T1, T2 = 3.0, 3.5  # push (0, 6, 0) N with 4 ms ramps
+
+
+def panda_gains(robot) -> Gains:
+    M = pin.crba(robot.model, robot.model.createData(), robot.q0)
+    K_q = tuple(float(v) for v in np.round(25.0 * np.diag(M), 3))
+    return Gains(alpha_q=4.0, K_q=K_q, alpha_theta=100.0, K_theta=150.0, beta=500.0, K_e=1e4, R=5.0)
+
+
+def run_panda(duration: float = 10.0, **config):
+    robot = load_robot("panda")
+    plant = ElasticJointPlant(robot, PlantConfig())
+    m0 = plant.reset(robot.q0)
+    x0 = TaskKinematics(robot).position(robot.q0)
+    traj = Circle(center=x0 - np.array([0.0, 0.0, 0.1]), radius=0.1, omega=0.5, u=(0, 1, 0), v=(0, 0, 1))
+    cfg = ControllerConfig(gains=panda_gains(robot), D_q_lower_bound=1.0, **config)
+    ctl = HRIController(robot, traj, cfg, psi_q0=true_parameters(robot))
+    log = simulate(plant, ctl, RampHoldForce(T1, T2, 0.004, (0.0, 6.0, 0.0)), duration, measurement=m0)
+    return robot, log
+
+
+def null_space_deviation(robot, log, every: int = 10) -> np.ndarray:
+    """‖(I − J⁺J)(q − q_rest)‖ [rad], the self-motion away from the rest posture ``q_rest = q0``."""
+    kin = TaskKinematics(robot)
+    out = []
+    for k in range(0, log.t.size, every):
+        kin.update(log.q[k], log.dq[k])
+        J = kin.J
+        out.append(np.linalg.norm((np.eye(robot.n) - damped_pinv(J, 0.0) @ J) @ (log.q[k] - robot.q0)))
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def panda_run():
+    return run_panda()
+
+
+def test_panda_gains_meet_the_conditions():
+    robot = load_robot("panda")
+    assert check_gains(panda_gains(robot), robot.sea.K, 1.0).ok
+
+
+def test_panda_tracks_yields_and_comes_back(panda_run):
+    robot, log = panda_run
+    assert not log.diverged
+    err = np.linalg.norm(log.x - log.x_d, axis=1)
+    t = log.t
+    assert err[(t > 1.0) & (t < T1)].max() < 1e-3
+    hit = t[(t > T1) & (log.w <= 0.01)][0]
+    assert hit - T1 <= 0.05
+    assert err[(t > T2) & (t < T2 + 0.5)].max() > 0.1  # pushed more than 10 cm off the path
+    assert err[-1] < 1e-3  # and back on it
+    assert np.abs(log.e_o).max() < 0.2
+
+
+def test_panda_push_and_release_torques(panda_run):
+    _, log = panda_run
+    t = log.t
+    for a, b in ((T1 - 0.05, T1 + 0.45), (T2 - 0.05, t[-1])):
+        s = (t >= a) & (t < b)
+        assert np.abs(log.tau[s]).max() < 150.0
+        assert np.abs(np.diff(log.tau[s], axis=0)).max() < 10.0
+
+
+def test_panda_null_space_stays_bounded(panda_run):
+    robot, log = panda_run
+    nu = null_space_deviation(robot, log)
+    assert nu.max() < 1.0  # the push moves the self-motion (about 0.5 rad) ...
+    assert nu[-1] < 0.05 and nu[-1] < 0.1 * nu.max()  # ... and the posture term brings it back
+
+
+@pytest.mark.slow
+def test_panda_without_posture_term_keeps_the_self_motion():
+    robot, log = run_panda(null_space_gain_per_s=0.0)
+    assert not log.diverged
+    nu = null_space_deviation(robot, log)
+    assert nu[-1] > 0.05  # no drift back: the null space keeps what the human did
+
+
+def _figures() -> None:  # pragma: no cover - run as a script to print the report's table
+    """Print the Panda safety figures (``python tests/test_panda_hri.py``)."""
+    for label, cfg in (("safe re-engagement", {}), ("printed re-engagement", {"safe_reengagement": False})):
+        robot, log = run_panda(**cfg)
+        t, err = log.t, np.linalg.norm(log.x - log.x_d, axis=1)
+        figs = []
+        for a, b in ((T1 - 0.05, T1 + 0.45), (T2 - 0.05, t[-1])):
+            s = (t >= a) & (t < b)
+            figs += [np.abs(log.tau[s]).max(), np.abs(np.diff(log.tau[s], axis=0)).max()]
+        hit = t[(t > T1) & (log.w <= 0.01)]
+        nu = null_space_deviation(robot, log)
+        print(f"panda {label:22s} track {err[(t > 1) & (t < T1)].max() * 1e3:.3f} mm, yield "
+              f"{(hit[0] - T1) * 1e3:.0f} ms, push peak {figs[0]:.1f} N·m step {figs[1]:.2f}, release peak "
+              f"{figs[2]:.1f} step {figs[3]:.2f}, max off path {err.max():.3f} m, end {err[-1] * 1e3:.3f} mm, "
+              f"max e_o {np.abs(log.e_o).max():.4f} rad, null space max {nu.max():.3f} end {nu[-1]:.3f} rad, "
+              f"diverged {log.diverged_at_s}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    _figures()
