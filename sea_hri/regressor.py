@@ -108,6 +108,7 @@ class Regressors:
         self._Yp, self._Yn = self._YpYn[0], self._YpYn[1]
         self._diag = np.arange(n)
         self._continuous = robot.has_continuous_joints
+        self._single = n == 1
         self._f0 = self.p_inertial  # first friction column
         self._a0 = self.p_inertial + n  # first armature column
         nb = robot.model.njoints - 1
@@ -171,7 +172,10 @@ class Regressors:
         pin.computeForwardKinematicsDerivatives(model, data, qp, dq, self._zero)
         dv_dq, jac = self._dv_dq, self._jac
         for j in range(1, model.njoints):
-            dv_dq[j - 1], jac[j - 1] = pin.getJointVelocityDerivatives(model, data, j, pin.LOCAL)
+            dv_dq_j, jac_j = pin.getJointVelocityDerivatives(model, data, j, pin.LOCAL)
+            if self._single:  # Pinocchio returns (6,) arrays, not (6, 1), when nv = 1
+                dv_dq_j, jac_j = dv_dq_j[:, None], jac_j[:, None]
+            dv_dq[j - 1], jac[j - 1] = dv_dq_j, jac_j
         np.matmul(jac, dq, out=self._vel)  # body spatial velocities (linear, angular), LOCAL
         np.take(self._vel, _H_SRC, axis=1, out=self._h_values)
         self._h_values *= _H_SIGN

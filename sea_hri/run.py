@@ -203,7 +203,8 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
         "human": _phase_stats(t, err, (idx >= i_push) & (idx <= i_release)),
         "after_release": _phase_stats(t, err, idx > i_release),
     }
-    release_t = float(t[i_release]) if human.any() else None
+    # the human phase still on at the end of the run: no release
+    release_t = float(t[i_release]) if human.any() and i_release < N - 1 else None
     hand = setup.hand
     hand_release = None
     if hand is not None and hand.release_time_s is not None and hand.release_time_s <= t[-1]:

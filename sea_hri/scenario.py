@@ -40,6 +40,7 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
 
     [controller]
     kind = "proposed"              # proposed | impedance_switch | hard_switch
+    saturate = true                # clip τ at the robot's torque limits (every controller)
     derivative_filter_rad_s = 50   # baselines only: filter of dθ_d/dt
     [controller.gains]             # the paper's symbols (defaults: section V-A)
     alpha_q_per_s, K_q_Nms_per_rad, L_q, alpha_theta_per_s, K_theta_Nms_per_rad, L_theta,
@@ -63,6 +64,9 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
     # ramp_hold (64): t1_s, t2_s, ramp_s, magnitude_N
     # sinusoid:       amplitude_N, omega_rad_s, phase_rad
     # pushes:         [[human.pushes]] t1_s, t2_s, ramp_s, magnitude_N
+    # hand_pushes:    stiffness_N_per_m, damping_Ns_per_m, max_force_N,
+    #                 [[human.pushes]] t1_s, t2_s, ramp_s, offset_m  (a hand pushing the arm off its
+    #                 path: sea_hri.virtual_hand.HandPushes)
     # virtual_hand:   obstacle (name), stiffness_N_per_m, damping_Ns_per_m, max_force_N,
     #                 reaction_time_s, grip_ramp_s, margin_m, zone_factor, release_hold_s,
     #                 detour_direction
@@ -113,7 +117,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 CONTROLLER_KINDS = ("proposed", "impedance_switch", "hard_switch")
-HUMAN_KINDS = ("none", "ramp_hold", "sinusoid", "pushes", "virtual_hand")
+HUMAN_KINDS = ("none", "ramp_hold", "sinusoid", "pushes", "hand_pushes", "virtual_hand")
 TRAJECTORY_KINDS = ("circle", "sinusoid", "constant")
 INTEGRATORS = ("rk4", "heun", "symplectic_euler")
 
@@ -409,6 +413,8 @@ class ControllerSection:
         impedance: Fig. 9 baseline parameters (``impedance_switch`` only).
         hard: Fig. 14 baseline parameters (``hard_switch`` only).
         derivative_filter_rad_s: Baselines: bandwidth of the filtered ``θ_d'`` [rad/s].
+        saturate: Clip ``τ`` at the robot's ``tau_max`` (``ControllerConfig.saturate`` of the
+            proposed controller, ``SwitchCommon.saturate`` of the baselines).
     """
 
     kind: str = "proposed"
@@ -420,6 +426,7 @@ class ControllerSection:
     impedance: Any = None
     hard: Any = None
     derivative_filter_rad_s: float = 50.0
+    saturate: bool = True
 
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLER_KINDS:
@@ -479,8 +486,11 @@ class HumanSection:
     """``[human]``: the human model.
 
     Attributes:
-        kind: ``none`` | ``ramp_hold`` | ``sinusoid`` | ``pushes`` | ``virtual_hand``.
+        kind: ``none`` | ``ramp_hold`` | ``sinusoid`` | ``pushes`` | ``hand_pushes`` | ``virtual_hand``.
         pushes: The pushes (``ramp_hold``: one; ``pushes``: one or more).
+        hand_pushes: The :class:`~sea_hri.virtual_hand.HandPush` es of ``hand_pushes``.
+        hand_stiffness, hand_damping, hand_max_force: ``K_h``, ``D_h``, ``F_max`` of ``hand_pushes``
+            (task units: N/m, N·s/m, N; N·m/rad, N·m·s/rad, N·m for a joint task).
         amplitude: Sinusoid amplitude (task units: N or N·m).
         omega_rad_s, phase_rad: Sinusoid ``ω`` [rad/s] and ``φ`` [rad].
         hand: Virtual hand parameters (``virtual_hand``).
@@ -494,6 +504,10 @@ class HumanSection:
     phase_rad: float = 0.0
     hand: Any = None
     obstacle: str | None = None
+    hand_pushes: tuple[Any, ...] = ()
+    hand_stiffness: float = 0.0
+    hand_damping: float = 0.0
+    hand_max_force: float = 0.0
 
     def __post_init__(self) -> None:
         if self.kind not in HUMAN_KINDS:
@@ -504,12 +518,16 @@ class HumanSection:
             raise ConfigError("human.amplitude_N is required for a sinusoid")
         if self.kind == "virtual_hand" and self.hand is None:
             raise ConfigError("human: kind 'virtual_hand' needs the hand parameters")
+        if self.kind == "hand_pushes" and not self.hand_pushes:
+            raise ConfigError("human: kind 'hand_pushes' needs at least one [[human.pushes]]")
 
     @property
     def force_dim(self) -> int | None:
         """Dimension of the force vectors given (``None`` for none / virtual hand)."""
         if self.pushes:
             return len(self.pushes[0].magnitude)
+        if self.hand_pushes:
+            return len(self.hand_pushes[0].offset)
         if self.amplitude is not None:
             return len(self.amplitude)
         return None
@@ -666,8 +684,10 @@ class Scenario:
         if m is not None:
             self._check_dim("trajectory", self.trajectory, m)
             dim = self.human.force_dim
-            if dim is not None and dim != m:
-                key = "human.amplitude_N" if self.human.kind == "sinusoid" else "human magnitude_N"
+            if dim is not None and dim not in (1, m):
+                key = {"sinusoid": "human.amplitude_N", "hand_pushes": "human.pushes[0].offset_m"}.get(
+                    self.human.kind, "human.magnitude_N" if self.human.kind == "ramp_hold"
+                    else "human.pushes[0].magnitude_N")
                 raise ConfigError(f"{key} has {dim} entries; the task {kind!r} has {m} coordinates")
             if self.initial.x0 is not None and len(self.initial.x0) != m:
                 raise ConfigError(f"initial.x0_m has {len(self.initial.x0)} entries; the task {kind!r} has {m}")
@@ -865,9 +885,12 @@ def _parse_controller(t: _Table, kind: str) -> ControllerSection:
     elif t.has("hard_switch"):
         raise ConfigError("controller.hard_switch is only read when controller.kind = 'hard_switch'")
     filt = t.number("derivative_filter_rad_s", 50.0, minimum=0.0, strict_min=True)
+    saturate = t.boolean("saturate", True)
+    if "saturate" in config_t.doc:
+        raise ConfigError("controller.config.saturate: set controller.saturate instead")
     t.finish()
     return ControllerSection(kind=ctrl, gains=tuple(gains), intent=measure, R=R, kappa=kappa, config=config,
-                             impedance=impedance, hard=hard, derivative_filter_rad_s=filt)
+                             impedance=impedance, hard=hard, derivative_filter_rad_s=filt, saturate=saturate)
 
 
 _JOINT_UNIT = {"_N_per_ms": "_Nm_per_rads", "_N_per_m": "_Nm_per_rad", "_Ns_per_m": "_Nms_per_rad", "_N": "_Nm"}
@@ -929,6 +952,30 @@ def _parse_human(t: _Table, kind: str) -> HumanSection:
         pushes = tuple(_parse_push(_Table(p, f"human.pushes[{i}]"), kind) for i, p in enumerate(raw))
         t.finish()
         return HumanSection(kind=hk, pushes=pushes)
+    if hk == "hand_pushes":
+        from .virtual_hand import HandPush
+
+        values = {
+            "hand_stiffness": t.number(t.task_key("stiffness", "stiffness", kind), required=True, minimum=0.0,
+                                       strict_min=True),
+            "hand_damping": t.number(t.task_key("damping", "damping", kind), 0.0, minimum=0.0),
+            "hand_max_force": t.number(t.task_key("max_force", "force", kind), required=True, minimum=0.0,
+                                       strict_min=True),
+        }
+        raw = t.raw("pushes")
+        if not isinstance(raw, list) or not raw:
+            raise ConfigError("human.pushes must be an array of tables [[human.pushes]] with t1_s, t2_s, ramp_s, "
+                              f"offset_{TASK_UNITS['length'][kind == 'joint']}")
+        pushes = []
+        for i, doc_i in enumerate(raw):
+            pt = _Table(doc_i, f"human.pushes[{i}]")
+            pushes.append(HandPush(t1_s=pt.number("t1_s", required=True), t2_s=pt.number("t2_s", required=True),
+                                   ramp_s=pt.number("ramp_s", 0.2, minimum=0.0, strict_min=True),
+                                   offset=pt.vector(pt.task_key("offset", "length", kind), required=True,
+                                                    allow_scalar=True), key=pt.path))
+            pt.finish()
+        t.finish()
+        return HumanSection(kind=hk, hand_pushes=tuple(pushes), **values)
     obstacle = t.string("obstacle")
     t.used.add("kind")
     sub = _Table({k: v for k, v in t.doc.items() if k not in ("kind", "obstacle")}, t.path)
@@ -1256,6 +1303,10 @@ def build_human(scenario: Scenario, robot: SEARobot, trajectory: Any) -> tuple[A
     if h.kind == "pushes":
         return hm.PiecewiseForce([hm.RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,)))
                                   for p in h.pushes]), None
+    if h.kind == "hand_pushes":
+        from .virtual_hand import HandPushes
+
+        return HandPushes(trajectory, h.hand_pushes, h.hand_stiffness, h.hand_damping, h.hand_max_force), None
     if h.kind == "sinusoid":
         if len(h.amplitude) not in (1, m):
             raise ConfigError(f"human.amplitude_{unit} has {len(h.amplitude)} entries; the task has {m}")
@@ -1280,7 +1331,8 @@ def _controller_config(scenario: Scenario, gains: Any, robot: SEARobot) -> Any:
 
     c = scenario.controller
     t = _Table(_thaw(c.config) if c.config else {}, "controller.config")
-    extra: dict[str, Any] = {"gains": gains, "control_dt_s": scenario.control_dt_s, "intent": c.intent}
+    extra: dict[str, Any] = {"gains": gains, "control_dt_s": scenario.control_dt_s, "intent": c.intent,
+                             "saturate": c.saturate}
     if not t.has("D_q_lower_bound"):
         extra["D_q_lower_bound"] = tuple(float(v) for v in robot.sea.D_q)
     for reserved in ("gains", "control_dt_s", "intent"):
@@ -1315,7 +1367,7 @@ def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Any, gains
     K_theta = float(np.max(gains.vector("K_theta", robot.n)))
     common = SwitchCommon(intent=c.intent, R=c.R, alpha_theta_per_s=alpha_theta, K_theta_Nms_per_rad=K_theta,
                           gravity_scale=est.psi_q_fraction, derivative_filter_rad_s=c.derivative_filter_rad_s,
-                          control_dt_s=scenario.control_dt_s)
+                          control_dt_s=scenario.control_dt_s, saturate=c.saturate)
     if c.kind == "impedance_switch":
         return ImpedanceSwitchController(robot, trajectory, common, c.impedance)
     return HardSwitchController(robot, trajectory, common, c.hard)

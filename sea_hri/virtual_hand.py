@@ -1,4 +1,9 @@
-"""A virtual human hand that guides the end effector around an obstacle, then lets go.
+"""Virtual human hands: one guides the end effector around an obstacle, one pushes the arm off its path.
+
+* :class:`VirtualHand`: guidance around an obstacle (below).
+* :class:`HandPushes`: the human grasps, pushes the arm ``offset`` away from its path with a
+  bounded spring–damper force, and lets go (the pushes of the one-joint experiments, Fig. 13).
+
 
 The hand is a :class:`sea_hri.human.HumanModel` (``force(t, x, dx) -> f_e``): a spring–damper
 between the end effector ``x`` and a guide point ``g(t)`` that follows the robot's desired path
@@ -234,4 +239,107 @@ class VirtualHand:
         raw = cfg.stiffness_N_per_m * (g - x) + cfg.damping_Ns_per_m * (dg - dx)
         norm = float(np.linalg.norm(raw))
         scale = a if norm <= cfg.max_force_N else a * cfg.max_force_N / norm
+        return raw * scale
+
+
+@dataclass(frozen=True)
+class HandPush:
+    """One push of :class:`HandPushes`: the hand grasps at ``t1_s``, moves its target by ``offset``
+    away from the path over ``ramp_s``, holds, and lets go over the last ``ramp_s`` before ``t2_s``.
+
+    Attributes:
+        t1_s: Grasp time [s]. t2_s: Time the hand has let go [s], ``t2_s ≥ t1_s + 2 ramp_s``.
+        ramp_s: Ramp duration [s], > 0.
+        offset: Target offset from the desired path (task units: m, or rad for a joint task).
+        key: Dotted key prefix for error messages.
+    """
+
+    t1_s: float
+    t2_s: float
+    ramp_s: float
+    offset: tuple[float, ...]
+    key: str = field(default="human.pushes[0]", compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("t1_s", "t2_s", "ramp_s"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ConfigError(f"{self.key}.{name} must be a finite number, got {value!r}")
+        if not self.ramp_s > 0:
+            raise ConfigError(f"{self.key}.ramp_s must be > 0, got {self.ramp_s!r}")
+        if self.t2_s < self.t1_s + 2 * self.ramp_s:
+            raise ConfigError(f"{self.key}.t2_s = {self.t2_s!r} must be >= t1_s + 2 ramp_s = "
+                              f"{self.t1_s + 2 * self.ramp_s!r}")
+        d = np.asarray(self.offset, dtype=float)
+        if d.ndim != 1 or d.size == 0 or not np.all(np.isfinite(d)):
+            raise ConfigError(f"{self.key}.offset must be a list of finite numbers, got {self.offset!r}")
+
+    def shape(self, t: float) -> tuple[float, float, float]:
+        """``(grip a, offset factor b, b')`` at ``t``: ``a`` falls 1 → 0 over the last ramp,
+        ``b`` rises 0 → 1 over the first (smoothstep), both 0 outside ``[t1_s, t2_s]``."""
+        if t < self.t1_s or t > self.t2_s:
+            return 0.0, 0.0, 0.0
+        u = (t - self.t1_s) / self.ramp_s
+        b = _smoothstep(u)
+        db = 6.0 * u * (1.0 - u) / self.ramp_s if 0.0 < u < 1.0 else 0.0
+        a = 1.0 - _smoothstep((t - (self.t2_s - self.ramp_s)) / self.ramp_s)
+        return a, b, db
+
+
+class HandPushes:
+    """A human hand that grasps the robot and pushes it off its path, then lets go.
+
+    During a push (:class:`HandPush`) the hand is a spring–damper towards a target that starts on
+    the desired path and moves ``offset`` away from it,
+    ``x_h = x_d(t) + b(t) offset``, ``f_raw = K_h (x_h − x) + D_h (x_h' − x')``,
+    ``f = a(t) f_raw min(1, F_max / ‖f_raw‖)``: the human imposes a motion, with a bounded force,
+    rather than a force (a constant force on a yielding, passive arm runs it away). ``f`` is a task
+    force [N] (a joint torque [N·m] for a joint task); ``‖f‖ ≤ F_max``.
+
+    Args:
+        trajectory: The desired path ``x_d(t)``.
+        pushes: The pushes (offsets of the trajectory's dimension).
+        stiffness: ``K_h`` [N/m or N·m/rad], > 0. damping: ``D_h`` [N·s/m or N·m·s/rad], ≥ 0.
+        max_force: ``F_max`` [N or N·m], > 0.
+        key: Dotted key prefix for error messages.
+    """
+
+    def __init__(self, trajectory: Trajectory, pushes: Sequence[HandPush], stiffness: float, damping: float,
+                 max_force: float, *, key: str = "human") -> None:
+        self.trajectory = trajectory
+        self.pushes = tuple(pushes)
+        if not self.pushes:
+            raise ConfigError(f"{key}.pushes: give at least one push")
+        for name, value, ok in (("stiffness", stiffness, stiffness > 0), ("damping", damping, damping >= 0),
+                                ("max_force", max_force, max_force > 0)):
+            if not (math.isfinite(value) and ok):
+                raise ConfigError(f"{key}.{name} = {value!r} must be finite and {'>= 0' if name == 'damping' else '> 0'}")
+        m = trajectory.m
+        for p in self.pushes:
+            if len(p.offset) not in (1, m):
+                raise ConfigError(f"{p.key}.offset has {len(p.offset)} entries; the task has {m} coordinates")
+        self._offsets = [np.broadcast_to(np.asarray(p.offset, dtype=float), (m,)) for p in self.pushes]
+        self.stiffness, self.damping, self.max_force = float(stiffness), float(damping), float(max_force)
+
+    def target(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(x_h, x_h', a)``: the hand's target, its velocity and the grip at ``t``."""
+        x_d, dx_d, _ = self.trajectory.evaluate(t)
+        x_h, dx_h = np.array(x_d, dtype=float), np.array(dx_d, dtype=float)
+        grip = 0.0
+        for push, offset in zip(self.pushes, self._offsets):
+            a, b, db = push.shape(t)
+            if a > 0.0 or b > 0.0:
+                grip = max(grip, a)
+                x_h += b * offset
+                dx_h += db * offset
+        return x_h, dx_h, grip
+
+    def force(self, t: float, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
+        """Hand force ``f_e`` (m,) at time ``t`` [s], task position ``x`` and velocity ``dx``."""
+        x_h, dx_h, grip = self.target(t)
+        if grip == 0.0:
+            return np.zeros(np.shape(x))
+        raw = self.stiffness * (x_h - x) + self.damping * (dx_h - dx)
+        norm = float(np.linalg.norm(raw))
+        scale = grip if norm <= self.max_force else grip * self.max_force / norm
         return raw * scale

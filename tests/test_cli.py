@@ -60,7 +60,10 @@ def test_run_by_shipped_name_with_json(tmp_path: Path, capsys: pytest.CaptureFix
 
 
 def test_diverged_run_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    text = (SCENARIOS / "paper_fig14.toml").read_text().replace("K_theta_Nms_per_rad = 30.0", "K_theta_Nms_per_rad = 120.0")
+    text = (SCENARIOS / "paper_fig14.toml").read_text()
+    assert "rotor_inertia_kgm2 = 0.5 " in text
+    text = text.replace("rotor_inertia_kgm2 = 0.5 ", "rotor_inertia_kgm2 = 0.05 ")  # K_theta T / B = 2.4: unstable
+    text = text.replace('kind = "hard_switch"', 'kind = "hard_switch"\nsaturate = false')  # no torque limit
     path = tmp_path / "unstable.toml"
     path.write_text(text)
     assert main(["run", str(path), "--out", str(tmp_path / "u"), "--duration", "0.5"]) == EXIT_FAILED

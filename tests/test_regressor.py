@@ -201,3 +201,19 @@ def test_filtered_regressor_on_the_elastic_plant(name, request):
         scale = max(scale, np.abs(Ftau).max())
     assert np.abs(meas.q - robot.q0).max() > 1.0  # the arm really moved
     assert worst < 3e-4 * scale, (worst, scale)
+
+
+def test_one_joint_robot():
+    """A single joint (Pinocchio returns (6,) derivative arrays when nv = 1) works everywhere."""
+    from sea_hri import load_robot
+
+    robot = load_robot("one_joint")
+    reg = Regressors(robot)
+    psi = true_parameters(robot)
+    q, dq = np.array([0.4]), np.array([-1.3])
+    M, C, g = _terms(robot, q, dq)
+    Yp, Yn = reg.momentum_and_rest(q, dq)
+    np.testing.assert_allclose(Yp @ psi, M @ dq, atol=TOL, rtol=0)
+    np.testing.assert_allclose(Yn @ psi, -C.T @ dq + robot.sea.D_q * dq + g, atol=TOL, rtol=0)
+    np.testing.assert_allclose(reg.slotine_li(q, dq, dq, np.array([2.0])) @ psi,
+                               M @ [2.0] + C @ dq + robot.sea.D_q * dq + g, atol=TOL, rtol=0)

@@ -14,10 +14,10 @@ def robot(request):
     return load_robot(request.param)
 
 
-def make_level(robot, k_n=1.5, damping=1e-3):
+def make_level(robot, k_n=1.5, damping=1e-3, L=1e-3):
     reg = Regressors(robot)
     n = robot.n
-    return RobotLevel(reg, robot.sea.K, alpha_q=4.0, K_q=np.full(n, 20.0), L_q=np.full(reg.p, 1e-3), dt=1e-3,
+    return RobotLevel(reg, robot.sea.K, alpha_q=4.0, K_q=np.full(n, 20.0), L_q=np.full(reg.p, L), dt=1e-3,
                       pinv_damping=damping, null_space_gain=k_n, filter_lambda=10.0)
 
 
@@ -108,8 +108,7 @@ def test_null_space_term_does_not_move_the_task(robot):
 def test_composite_update_descends_the_prediction_error():
     """At rest under the true gravity torque, (16) with e_p = Wψ^ − F[τ] reduces |e_p| (sign check)."""
     robot = load_robot("two_link")
-    level = make_level(robot)
-    level.L_q[:] = 1.0
+    level = make_level(robot, L=1.0)
     q = np.array([0.6, 0.9])
     dq = np.zeros(2)
     tau = robot.gravity(q)
@@ -124,3 +123,14 @@ def test_composite_update_descends_the_prediction_error():
     assert np.all(np.diff(errors) <= 1e-12)
     # friction estimates are projected to >= 0
     assert np.all(level.psi[level.friction_columns] >= 0.0)
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 4])
+def test_small_damped_inverse(m):
+    from sea_hri.control.robot_level import _inverse_spd_small
+
+    rng = np.random.default_rng(m)
+    J = rng.standard_normal((m, 7))
+    A = J @ J.T
+    out = np.zeros((m, m))
+    np.testing.assert_allclose(_inverse_spd_small(A, 1e-4, out), np.linalg.inv(A + 1e-4 * np.eye(m)), rtol=1e-10)

@@ -140,13 +140,13 @@ def test_virtual_hand_run_reports_clearance_and_force(tmp_path: Path) -> None:
 
 
 def test_divergence_is_reported(tmp_path: Path) -> None:
-    scenario = load_scenario("paper_fig14").with_duration(0.5)
-    doc_gains = dict(scenario.controller.gains)
-    doc_gains["K_theta"] = 120.0  # K_theta T / B = 2.4: the sampled rotor loop of the baseline is unstable
     import dataclasses
 
-    scenario = dataclasses.replace(scenario, controller=dataclasses.replace(scenario.controller,
-                                                                            gains=tuple(doc_gains.items())))
+    scenario = load_scenario("paper_fig14").with_duration(0.5)
+    # B = 0.05 kg m^2: K_theta T / B = 2.4 > 2, the sampled rotor loop of the baseline is unstable
+    scenario = dataclasses.replace(
+        scenario, robot=dataclasses.replace(scenario.robot, sea_defaults=(("rotor_inertia_kgm2", 0.05),)),
+        controller=dataclasses.replace(scenario.controller, saturate=False))  # no motor limit either
     result = run_scenario(scenario, tmp_path / "div")
     summary = json.loads((tmp_path / "div" / "summary.json").read_text())
     assert summary["diverged"] is True and 0.0 < summary["diverged_at_s"] < 0.5

@@ -124,6 +124,8 @@ def test_ik_out_of_reach_names_the_key() -> None:
     ({"controller.intent.R_Nm": 1.0}, "controller.intent.R_Nm"),
     ({"controller.intent.kappa": 1.5}, "controller.intent.kappa"),
     ({"controller.hard_switch": {"proxy_force_limit_N": 1.0}}, "controller.hard_switch"),
+    ({"controller.saturate": 1}, "controller.saturate"),
+    ({"controller.config": {"saturate": False}}, "controller.config.saturate"),
     ({"human.kind": "ramp_hold", "human.t2_s": 3.0, "human.magnitude_N": [1.0, 0.0]}, "human.t1_s"),
     ({"human.kind": "ramp_hold", "human.t1_s": 3.0, "human.t2_s": 1.0, "human.magnitude_N": [1.0, 0.0]},
      "human.t2_s"),
@@ -251,3 +253,19 @@ def test_robot_sources(tmp_path: Path) -> None:
     del ur3["robot"]["sea"]
     with pytest.raises(ConfigError, match=r"robot\.source"):
         build(parse_scenario(ur3))  # no SEA parameters: the message names the key and the cause
+
+
+def test_hand_pushes_in_joint_units() -> None:
+    scenario = load_scenario("paper_exp3")
+    assert scenario.human.kind == "hand_pushes" and scenario.human.hand_max_force == 3.0
+    assert [p.offset for p in scenario.human.hand_pushes] == [(0.5,), (-0.5,), (0.5,)]
+    one = {"robot": {"source": "one_joint"}, "simulation": {"duration_s": 1.0},
+           "trajectory": {"kind": "sinusoid", "offset_rad": [0.0], "amplitude_rad": [0.28], "omega_rad_s": 3.14},
+           "human": {"kind": "hand_pushes", "stiffness_N_per_m": 10.0, "max_force_Nm": 3.0,
+                     "pushes": [{"t1_s": 1.0, "t2_s": 2.0, "offset_rad": [0.5]}]}}
+    assert "human.stiffness_N_per_m" in error_of(one)
+    one["human"]["stiffness_Nm_per_rad"] = one["human"].pop("stiffness_N_per_m")
+    one["human"]["pushes"][0]["offset_m"] = [0.5]
+    assert "human.pushes[0].offset_m" in error_of(one)
+    del one["human"]["pushes"][0]["offset_m"]
+    assert parse_scenario(one).human.hand_stiffness == 10.0

@@ -98,3 +98,49 @@ def test_config_errors_name_keys() -> None:
         VirtualHand(LINE, C, 0.05, VirtualHandConfig(detour_direction=(0.0, 1.0)), horizon_s=5.0)
     with pytest.raises(ConfigError, match="Cartesian"):
         VirtualHand(Sinusoid(0.0, 0.3, 1.0), np.zeros(1), 0.05, horizon_s=5.0)
+
+
+# -- hand pushes ----------------------------------------------------------------------------------
+from sea_hri.virtual_hand import HandPush, HandPushes  # noqa: E402
+
+Q_D = Sinusoid(offset=0.0, amplitude=0.28, omega=math.pi)
+
+
+def pushes() -> HandPushes:
+    return HandPushes(Q_D, [HandPush(2.0, 3.0, 0.2, (0.5,)), HandPush(6.0, 7.0, 0.2, (-0.5,))],
+                      stiffness=10.0, damping=0.3, max_force=3.0)
+
+
+def test_hand_pushes_limit_windows_and_law() -> None:
+    h = pushes()
+    rng = np.random.default_rng(1)
+    for t in np.linspace(0.0, 8.0, 4001):
+        f = h.force(t, rng.normal(scale=2.0, size=1), rng.normal(scale=5.0, size=1))
+        assert abs(f[0]) <= 3.0 * (1 + 1e-12)
+        if not (2.0 <= t <= 3.0 or 6.0 <= t <= 7.0):
+            assert f[0] == 0.0
+    t = 2.5  # full grip, target 0.5 rad off the path
+    x_h, dx_h, grip = h.target(t)
+    q_d, dq_d, _ = Q_D.evaluate(t)
+    np.testing.assert_allclose(x_h, q_d + 0.5) and np.testing.assert_allclose(dx_h, dq_d)
+    assert grip == 1.0
+    x, dx = q_d + 0.45, dq_d + 0.1
+    np.testing.assert_allclose(h.force(t, x, dx), 10.0 * (x_h - x) + 0.3 * (dx_h - dx))
+    assert h.target(2.9)[2] < 1.0 and h.target(3.0)[2] == 0.0  # letting go
+
+
+def test_hand_push_target_velocity_matches_finite_differences() -> None:
+    h = pushes()
+    eps = 1e-6
+    for t in (2.05, 2.1, 2.19, 2.5, 6.1):
+        fd = (h.target(t + eps)[0] - h.target(t - eps)[0]) / (2 * eps)
+        np.testing.assert_allclose(h.target(t)[1], fd, atol=1e-6)
+
+
+def test_hand_push_errors_name_keys() -> None:
+    with pytest.raises(ConfigError, match=r"human\.pushes\[1\]\.t2_s"):
+        HandPush(2.0, 2.1, 0.2, (0.5,), key="human.pushes[1]")
+    with pytest.raises(ConfigError, match=r"\.offset has 2 entries"):
+        HandPushes(Q_D, [HandPush(2.0, 3.0, 0.2, (0.5, 0.1))], 10.0, 0.3, 3.0)
+    with pytest.raises(ConfigError, match=r"human\.max_force"):
+        HandPushes(Q_D, [HandPush(2.0, 3.0, 0.2, (0.5,))], 10.0, 0.3, 0.0)

@@ -22,7 +22,7 @@ the controller believes in: the gravity is linear in them), then into the desire
 of a series elastic actuator, ``θ_d = q + K⁻¹ τ_l`` (so that ``K(θ_d − q) = τ_l``), tracked by
 the motor level of (26) without the adaptive and inertial feed-forward:
 
-``τ = K (θ − q) − K_θ [(θ' − θ_d'^f) + α_θ (θ − θ_d)]``,
+``τ = K (θ − q) − K_θ [(θ' − θ_d'^f) + α_θ (θ − θ_d)]``, clipped at ``±tau_max`` (``saturate``),
 
 with ``θ_d'^f`` the derivative of ``θ_d`` through the filter ``N s / (s + N)``. For a joint task
 (``x = q``, ``J = I``) every "task" quantity is a joint quantity: read N·m/rad, N·m·s/rad, N·m in
@@ -77,6 +77,8 @@ class SwitchCommon:
         gravity_scale: ``c_g``: ``ĝ = c_g g(q)`` (1: exact gravity compensation), ≥ 0.
         derivative_filter_rad_s: Bandwidth ``N`` of the filtered derivative of ``θ_d`` [rad/s], > 0.
         control_dt_s: Control period ``T`` [s], > 0.
+        saturate: Clip ``τ`` at the robot's motor torque limits ``tau_max`` (as the proposed
+            controller does by default), so that both face the same motor.
         key: Dotted key prefix for error messages.
     """
 
@@ -87,9 +89,12 @@ class SwitchCommon:
     gravity_scale: float = 1.0
     derivative_filter_rad_s: float = 50.0
     control_dt_s: float = 1e-3
+    saturate: bool = True
     key: str = field(default="controller", compare=False, repr=False)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.saturate, bool):
+            raise ConfigError(f"{self.key}.saturate must be true or false, got {self.saturate!r}")
         if self.intent not in INTENT_MEASURES:
             raise ConfigError(f"{self.key}.intent must be one of {INTENT_MEASURES}, got {self.intent!r}")
         _positive(self.R, f"{self.key}.R", allow_zero=True)
@@ -166,6 +171,7 @@ class _SwitchedSEAController:
         self._data = robot.model.createData()
         n, m = robot.n, robot.m
         self.K = np.array(robot.sea.K)
+        self._tau_max = np.array(robot.sea.tau_max)
         self._K_inv = 1.0 / self.K
         self._theta_d = np.zeros(n)
         self._theta_d_f = np.zeros(n)     # filter state: low-passed θ_d
@@ -215,6 +221,8 @@ class _SwitchedSEAController:
         self._dtheta_d /= c.control_dt_s
         tau = self.K * (theta - q) - c.K_theta_Nms_per_rad * (
             (dtheta - self._dtheta_d) + c.alpha_theta_per_s * (theta - self._theta_d))
+        if c.saturate:
+            np.clip(tau, -self._tau_max, self._tau_max, out=tau)
         s = self._signals
         s["w"] = float(w)
         s["theta_d"] = self._theta_d.copy()

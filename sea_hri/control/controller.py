@@ -265,9 +265,7 @@ class HRIController:
         self.e = np.zeros(m)
         self.de = np.zeros(m)
         self.dx = np.zeros(m)
-        self.theta_d = np.zeros(n)
         self._zero_m = np.zeros(m)
-        self._zero_n = np.zeros(n)
         self.theta_hat_used = np.zeros(n)
         self.dtheta_hat_used = np.zeros(n)
         self.ddtheta_hat_used = np.zeros(n)
@@ -284,8 +282,7 @@ class HRIController:
 
     @staticmethod
     def _vector(name: str, value: object, size: int, default: np.ndarray | None) -> np.ndarray:
-        if value is None:
-            assert default is not None
+        if value is None and default is not None:
             return np.array(default, dtype=float)
         arr = np.asarray(value, dtype=float).reshape(-1)
         if arr.shape != (size,) or not np.all(np.isfinite(arr)):

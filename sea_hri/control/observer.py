@@ -114,6 +114,9 @@ class DesiredInputObserver:
         self.dtheta_hat = np.zeros(n)
         self._t1 = np.zeros(n)
         self._t2 = np.zeros(n)
+        self._t3 = np.zeros(n)
+        self._dt_B_inv = self.dt * self.B_inv
+        self._minus_dt_L = -self.dt * self.L_o
 
     def reset(self, theta_d: np.ndarray, dtheta: np.ndarray, psi_o: np.ndarray | None = None) -> None:
         """``θ^_d = θ_d`` (so ``e_o(0) = 0``), ``η = θ'`` (so ``z(0) = 0``), ``ψ^_o`` (default 0)."""
@@ -137,21 +140,22 @@ class DesiredInputObserver:
             tau: Applied motor torque [N·m]. tau_o: ``K(θ − q)`` [N·m]. dtheta: ``θ'`` [rad/s].
             adapt: Update ``ψ^_o`` (50).
         """
-        dt = self.dt
         # θ^_d ← θ^_d + Δt θ^_d'
-        self.theta_hat += dt * self.dtheta_hat
-        # ψ^_o' = −L_o η ⊙ (θ' − η)   (uses η at the current sample)
+        np.multiply(self.dtheta_hat, self.dt, out=self._t1)
+        self.theta_hat += self._t1
+        # ψ^_o' = −L_o η ⊙ (θ' − η)   (with η at the current sample)
         if adapt:
             np.subtract(dtheta, self.eta, out=self._t2)
             self._t2 *= self.eta
-            self._t2 *= self.L_o
-            self._t2 *= -dt
+            self._t2 *= self._minus_dt_L
         # η' = B⁻¹ (τ − τ_o − D^_θo η + K_e e_o)
-        np.subtract(tau, tau_o, out=self._t1)
-        self._t1 -= self.psi_o * self.eta
-        self._t1 += self.K_e * self.e_o
-        self._t1 *= self.B_inv
-        self.eta += dt * self._t1
+        t1 = np.subtract(tau, tau_o, out=self._t1)
+        np.multiply(self.psi_o, self.eta, out=self._t3)
+        t1 -= self._t3
+        np.multiply(self.K_e, self.e_o, out=self._t3)
+        t1 += self._t3
+        t1 *= self._dt_B_inv
+        self.eta += t1
         if adapt:
             self.psi_o += self._t2
             np.maximum(self.psi_o, 0.0, out=self.psi_o)  # projection: D^_θo ≥ 0

@@ -37,6 +37,33 @@ import numpy as np
 from ..regressor import FilteredRegressor, Regressors
 
 
+def _inverse_spd_small(A: np.ndarray, lam2: float, out: np.ndarray) -> np.ndarray:
+    """``(A + λ² I)⁻¹`` for a symmetric ``A``: closed form (adjugate) for m ≤ 3, else LAPACK."""
+    m = A.shape[0]
+    if m == 3:
+        (a, b, c), (_, e, f), (_, _, i) = A.tolist()
+        a += lam2
+        e += lam2
+        i += lam2
+        c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
+        det = a * c00 + b * c01 + c * c02
+        r = 1.0 / det
+        c11, c12, c22 = a * i - c * c, b * c - a * f, a * e - b * b
+        out[...] = ((c00 * r, c01 * r, c02 * r), (c01 * r, c11 * r, c12 * r), (c02 * r, c12 * r, c22 * r))
+        return out
+    if m == 2:
+        (a, b), (_, d) = A.tolist()
+        a += lam2
+        d += lam2
+        r = 1.0 / (a * d - b * b)
+        out[...] = ((d * r, -b * r), (-b * r, a * r))
+        return out
+    B = A.copy()
+    B.flat[:: m + 1] += lam2
+    out[...] = np.linalg.inv(B)
+    return out
+
+
 class RobotLevel:
     """Computes ``q'_r, q''_r, s_q, θ_d`` (11)-(15) and updates ``ψ^_q`` (16).
 
@@ -80,6 +107,10 @@ class RobotLevel:
         self.filtered = FilteredRegressor(regressors, filter_lambda, dt * self.every)
         self.psi = np.zeros(p)
         self.psi0 = np.zeros(p)
+        self._minus_dt_L = -self.dt * self.L_q
+        fc = self.friction_columns
+        contiguous = fc.size > 0 and np.all(np.diff(fc) == 1)
+        self._psi_friction = self.psi[fc[0]:fc[-1] + 1] if contiguous else None  # a view
         self.q_rest = np.zeros(n)
         # outputs
         self.dq_r = np.zeros(n)
@@ -92,6 +123,7 @@ class RobotLevel:
         m = regressors.robot.m
         self.J_pinv = np.zeros((n, m))
         self._A = np.zeros((m, m))
+        self._A_inv = np.zeros((m, m))
         self._u, self._du = np.zeros(m), np.zeros(m)
         self._dx, self._y, self._tmp_m = np.zeros(m), np.zeros(m), np.zeros(m)
         self._JTy, self._dJTy = np.zeros(n), np.zeros(n)
@@ -122,8 +154,7 @@ class RobotLevel:
         """
         # A = J Jᵀ + λ² I, factorized once (explicit inverse of an m×m matrix)
         A = np.dot(J, J.T, out=self._A)
-        A.flat[:: A.shape[0] + 1] += self.lam2
-        A_inv = np.linalg.inv(A)
+        A_inv = _inverse_spd_small(A, self.lam2, self._A_inv)
         J_pinv = np.dot(J.T, A_inv, out=self.J_pinv)
         a = self.alpha
         u, du = self._u, self._du
@@ -204,9 +235,9 @@ class RobotLevel:
             psi_dot += (c_p * self.every) * (self.e_p @ self.W)
         if self.leakage > 0.0:
             psi_dot += self.leakage * (self.psi - self.psi0)
-        psi_dot *= self.L_q
-        psi_dot *= -self.dt
+        psi_dot *= self._minus_dt_L
         self.psi += psi_dot
-        fc = self.friction_columns
-        if fc.size:
-            self.psi[fc] = np.maximum(self.psi[fc], 0.0)
+        if self._psi_friction is not None:
+            np.maximum(self._psi_friction, 0.0, out=self._psi_friction)
+        elif self.friction_columns.size:
+            self.psi[self.friction_columns] = np.maximum(self.psi[self.friction_columns], 0.0)
