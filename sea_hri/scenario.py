@@ -109,6 +109,7 @@ import numpy as np
 
 from .errors import ConfigError, SeaHriError
 from .obstacles import SHAPES, Obstacle
+from .plant import NoiseConfig
 from .robot import TASK_KINDS, SEA_KEYS, SEARobot, list_shipped_robots, shipped_robots_dir
 
 if sys.version_info >= (3, 11):
@@ -572,31 +573,6 @@ class SimulationSection:
 
 
 @dataclass(frozen=True)
-class NoiseSection:
-    """``[noise]``: measurement noise standard deviations (see :class:`sea_hri.plant.NoiseConfig`)."""
-
-    q_rad: float = 0.0
-    dq_rad_s: float = 0.0
-    theta_rad: float = 0.0
-    dtheta_rad_s: float = 0.0
-    force_N: float = 0.0
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        for key in ("q_rad", "dq_rad_s", "theta_rad", "dtheta_rad_s", "force_N"):
-            value = getattr(self, key)
-            if not (_is_number(value) and math.isfinite(value) and value >= 0):
-                raise ConfigError(f"noise.{key} must be a finite standard deviation >= 0, got {value!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"noise.seed must be an integer >= 0, got {self.seed!r}")
-
-    @property
-    def is_zero(self) -> bool:
-        """No noise at all."""
-        return not any((self.q_rad, self.dq_rad_s, self.theta_rad, self.dtheta_rad_s, self.force_N))
-
-
-@dataclass(frozen=True)
 class EstimatesSection:
     """``[estimates]``: initial parameter estimates as fractions of the truth.
 
@@ -659,7 +635,7 @@ class Scenario:
     human: HumanSection = HumanSection()
     obstacles: tuple[Obstacle, ...] = ()
     simulation: SimulationSection = SimulationSection()
-    noise: NoiseSection = NoiseSection()
+    noise: NoiseConfig = NoiseConfig()
     estimates: EstimatesSection = EstimatesSection()
     report: ReportSection = ReportSection()
     path: Path | None = None
@@ -1057,7 +1033,7 @@ def parse_scenario(doc: Mapping[str, Any], *, name: str = "scenario", base_dir: 
     )
     sim_t.finish()
     noise_t = top.table("noise")
-    noise = NoiseSection(**{k: noise_t.number(k, 0.0, minimum=0.0) for k in
+    noise = NoiseConfig(**{k: noise_t.number(k, 0.0, minimum=0.0) for k in
                             ("q_rad", "dq_rad_s", "theta_rad", "dtheta_rad_s", "force_N")},
                          seed=noise_t.integer("seed", 0))
     noise_t.finish()
@@ -1375,11 +1351,10 @@ def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Any, gains
 
 def build_plant(scenario: Scenario, robot: SEARobot) -> Any:
     """The :class:`sea_hri.plant.ElasticJointPlant` of the scenario."""
-    from .plant import ElasticJointPlant, NoiseConfig, PlantConfig
+    from .plant import ElasticJointPlant, PlantConfig
 
     s, nz = scenario.simulation, scenario.noise
-    noise = None if nz.is_zero else NoiseConfig(q_rad=nz.q_rad, dq_rad_s=nz.dq_rad_s, theta_rad=nz.theta_rad,
-                                                dtheta_rad_s=nz.dtheta_rad_s, force_N=nz.force_N, seed=nz.seed)
+    noise = None if nz.is_zero else nz
     try:
         config = PlantConfig(control_dt_s=s.control_dt_s, dt_s=s.plant_dt_s, integrator=s.integrator, noise=noise,
                              saturate_torque=s.saturate_torque)
