@@ -39,22 +39,21 @@ class TaskKinematics:
             self.frame_id = -1
         else:
             self.frame_id = robot.model.getFrameId(robot.task.frame)
-        self._rows = None if self.rows is None else list(self.rows)
+        self._rows = None if self.rows is None else _as_slice(self.rows)
+        self._continuous = robot.has_continuous_joints
 
     def update(self, q: np.ndarray, dq: np.ndarray) -> None:
         """Compute ``x(q)``, ``J(q)``, ``J'(q, q')`` for joint coordinates ``q`` [rad], ``q'`` [rad/s]."""
-        if self._rows is None:
-            self.x[:] = q
-            return
-        qp = self.robot.configuration(q)
-        pin.computeJointJacobiansTimeVariation(self.model, self.data, qp, dq)
-        pin.updateFramePlacement(self.model, self.data, self.frame_id)
         rows = self._rows
-        self.x[:] = self.data.oMf[self.frame_id].translation[rows]
-        self.J[:] = pin.getFrameJacobian(self.model, self.data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)[rows]
-        self.dJ[:] = pin.getFrameJacobianTimeVariation(
-            self.model, self.data, self.frame_id, pin.LOCAL_WORLD_ALIGNED
-        )[rows]
+        if rows is None:
+            np.copyto(self.x, q)
+            return
+        model, data, frame = self.model, self.data, self.frame_id
+        qp = self.robot.configuration(q) if self._continuous else q
+        pin.computeJointJacobiansTimeVariation(model, data, qp, dq)
+        np.copyto(self.x, pin.updateFramePlacement(model, data, frame).translation[rows])
+        np.copyto(self.J, pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[rows])
+        np.copyto(self.dJ, pin.getFrameJacobianTimeVariation(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[rows])
 
     def position(self, q: np.ndarray) -> np.ndarray:
         """Task coordinates ``x = Γ(q)`` (1) (a copy)."""
@@ -67,6 +66,16 @@ class TaskKinematics:
         """Task Jacobian ``J(q)`` (2) (a copy)."""
         self.update(q, np.zeros(self.robot.n))
         return self.J.copy()
+
+
+def _as_slice(rows: tuple[int, ...]) -> slice | list[int]:
+    """The rows as a basic slice when evenly spaced (a view, cheaper than fancy indexing)."""
+    steps = {b - a for a, b in zip(rows, rows[1:])}
+    if len(rows) == 1:
+        return slice(rows[0], rows[0] + 1)
+    if len(steps) == 1 and min(steps) > 0:
+        return slice(rows[0], rows[-1] + 1, steps.pop())
+    return list(rows)
 
 
 def damped_pinv(J: np.ndarray, damping: float) -> np.ndarray:

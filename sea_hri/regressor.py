@@ -12,12 +12,15 @@ Identities (all exact, tested to 1e-9 against ``crba``, ``computeCoriolisMatrix`
 ``computeGeneralizedGravity``):
 
 * (6) ``Y_q(q, q', v, a) ψ = M(q) a + C(q, q') v + D_q v + g(q)``. Pinocchio's
-  ``computeJointTorqueRegressor(q, v, a)`` has the same ``v`` in both slots of ``C``; the
-  bilinear term follows by polarization, ``C(q,a)b`` being symmetric in ``a, b``:
-  ``Y_q = Y(q, 0, a) + ¼ [Y(q, q'+v, 0) − Y(q, q'−v, 0)]`` (gravity cancels in the difference).
+  ``computeJointTorqueRegressor(q, v, a)`` (``Y(q, v, a)``) has the same ``v`` in both slots of
+  ``C``; the bilinear term follows by polarization, ``C(q,a)b`` being symmetric in ``a, b``: with
+  ``h = ½(q' + v)``, ``C(h)h − C(h − v)(h − v) = 2C(h)v − C(v)v = C(q')v``, so
+  ``Y_q = Y(q, h, a) − Y(q, h − v, 0) + Y_g(q)`` (gravity cancels in the difference;
+  ``Y_g = Y(q, 0, 0)`` is kept and reused for ``Y_n`` at the same ``q``).
 * ``Y_p ψ = M(q) q'`` (generalized momentum) and
   ``Y_n ψ = −C(q, q')ᵀ q' + D_q q' + g(q)``, with ``C(q,q')ᵀ q' = ∂T/∂q`` (T the kinetic
-  energy) computed exactly as ``Σ_i (∂v_i/∂q)ᵀ I_i v_i`` over the bodies' spatial velocities.
+  energy) computed exactly as ``Σ_i (∂v_i/∂q)ᵀ I_i v_i`` over the bodies' spatial velocities
+  ``v_i = J_i q'`` (LOCAL), and ``M q' = Σ_i J_iᵀ I_i v_i`` from the same body terms.
   Since ``M q'' + C q' = (M q')' − Cᵀ q'`` (``M' = C + Cᵀ``), the link dynamics read
   ``(Y_p ψ)' + Y_n ψ = τ_link``, with no acceleration anywhere.
 * (7) with ``F = λ/(λ + p)``: ``F[τ_link] = W_q ψ``, ``W_q = λ Y_p − λ F[Y_p] + F[Y_n]``.
@@ -28,8 +31,11 @@ Identities (all exact, tested to 1e-9 against ``crba``, ``computeCoriolisMatrix`
 
 from __future__ import annotations
 
+from itertools import chain, repeat
+
 import numpy as np
 import pinocchio as pin
+from numpy.lib.stride_tricks import as_strided
 
 from .errors import ConfigError
 from .robot import SEARobot
@@ -75,6 +81,31 @@ def _momentum_regressor_pattern() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 _H_FLAT, _H_SRC, _H_SIGN = _momentum_regressor_pattern()
+#: ``H_b.flat = v_b @ _H_MAP``: the pattern as a (6, 60) matrix, so one product builds every ``H_b``
+_H_MAP = np.zeros((6, 60))
+_H_MAP[_H_SRC, _H_FLAT] = _H_SIGN
+_chain = chain.from_iterable
+
+
+class _StackedViews:
+    """Views of a stacked ``[Y_p, Y_n]`` buffer (2, n, ≥p) that :class:`Regressors` writes into."""
+
+    def __init__(self, reg: "Regressors", stack: np.ndarray) -> None:
+        n, pi, nb = reg.n, reg.p_inertial, reg._nb
+        self.Yp, self.Yn = stack[0, :, : reg.p], stack[1, :, : reg.p]
+        inertial = stack[:, :, :pi]
+        bodies = inertial.reshape(2, n, nb, 10)  # ten columns per body
+        assert np.shares_memory(bodies, stack)
+        # (bodies, 2, n, 10): [b, 0] is the Y_n block of body b, [b, 1] its Y_p block (both views)
+        self.bodies = bodies[::-1].transpose(2, 0, 1, 3)
+        self.Yn_inertial = stack[1, :, :pi]
+        self.Yn_friction = _diagonal(stack[1], reg._f0, n)
+        self.Yp_armature = _diagonal(stack[0], reg._a0, n) if reg.has_armature else None
+
+
+def _diagonal(Y: np.ndarray, col: int, n: int) -> np.ndarray:
+    """Writable view of the entries ``Y[i, col + i]``, ``i < n``, of a (possibly strided) 2-D array."""
+    return as_strided(Y[:, col:], shape=(n,), strides=(Y.strides[0] + Y.strides[1],))
 
 
 class Regressors:
@@ -84,11 +115,18 @@ class Regressors:
     same method: copy it if you keep it. Inputs are joint coordinates ``q`` [rad] and joint
     vectors [rad/s], [rad/s²] of shape ``(n,)``, not validated (hot path).
 
+    Pinocchio calls: :meth:`slotine_li` three ``computeJointTorqueRegressor``;
+    :meth:`momentum_and_rest` one ``computeForwardKinematicsDerivatives`` and one
+    ``getJointVelocityDerivatives`` per joint, plus one regressor call (``Y_g``) unless the gravity
+    regressor at the same ``q`` is passed in (:attr:`last_gravity` after :meth:`slotine_li`).
+
     Attributes:
         n: Number of joints.
         p: Number of parameters.
         p_inertial: Number of inertial parameters (``10 × bodies``).
         has_armature: Whether armature columns are present.
+        last_gravity: Inertial columns ``(n, p_inertial)`` of ``Y_g(q)`` at the ``q`` of the last
+            :meth:`slotine_li` call (a by-product of it; ``None`` before the first call).
     """
 
     def __init__(self, robot: SEARobot) -> None:
@@ -97,94 +135,108 @@ class Regressors:
         self.data = robot.model.createData()
         n = robot.n
         self.n = n
-        self.p_inertial = 10 * (robot.model.njoints - 1)
+        nb = robot.model.njoints - 1
+        self._nb = nb
+        self.p_inertial = 10 * nb
         self.has_armature = bool(np.any(robot.model.armature != 0))
         self.p = self.p_inertial + n + (n if self.has_armature else 0)
-        self._zero = np.zeros(n)
-        self._buf_v = np.zeros(n)
-        self._Y = np.zeros((n, self.p))
-        self._G = np.zeros((n, self.p))
-        self._YpYn = np.zeros((2, n, self.p))  # Y_p and Y_n stacked, so one filter step serves both
-        self._Yp, self._Yn = self._YpYn[0], self._YpYn[1]
-        self._diag = np.arange(n)
         self._continuous = robot.has_continuous_joints
         self._single = n == 1
         self._f0 = self.p_inertial  # first friction column
         self._a0 = self.p_inertial + n  # first armature column
-        nb = robot.model.njoints - 1
-        self._dv_dq = np.zeros((nb, 6, n))
-        self._jac = np.zeros((nb, 6, n))
+        pi = self.p_inertial
+        self._zero = np.zeros(n)
+        self._half = np.zeros(n)
+        self._half_minus = np.zeros(n)
+        self._Y = np.zeros((n, self.p))
+        # Pinocchio returns (p_inertial,) instead of (1, p_inertial) when nv = 1
+        self._Y_inertial = self._Y[0, :pi] if self._single else self._Y[:, :pi]
+        self._Y_friction = _diagonal(self._Y, self._f0, n)
+        self._Y_armature = _diagonal(self._Y, self._a0, n) if self.has_armature else None
+        self._G = np.zeros((n, self.p))
+        self.last_gravity: np.ndarray | None = None
+        self._YpYn = np.zeros((2, n, self.p))  # Y_p and Y_n stacked, so one filter step serves both
+        self._Yp, self._Yn = self._YpYn[0], self._YpYn[1]
+        self._views = _StackedViews(self, self._YpYn)
+        # per body b: ∂v_b/∂q and J_b (LOCAL), as getJointVelocityDerivatives returns them
+        self._dvJ = np.zeros((nb, 2, 6, n))
+        self._dvJ_rows = self._dvJ.reshape(-1) if self._single else self._dvJ.reshape(nb * 12, n)
+        self._dvJ_T = self._dvJ.transpose(0, 1, 3, 2)
+        self._jac = self._dvJ[:, 1]
         self._vel = np.zeros((nb, 6))
         self._H = np.zeros((nb, 6, 10))
         self._H_flat = self._H.reshape(nb, 60)
-        self._h_values = np.zeros((nb, len(_H_FLAT)))
-        self._dv_dqT = self._dv_dq.transpose(0, 2, 1)
-        self._blocks = np.zeros((nb, n, 10))
-        self._Yn_bodies = self._Yn[:, : self.p_inertial].reshape(n, nb, 10)  # a view
-        assert np.shares_memory(self._Yn_bodies, self._Yn)
+        self._H_b = self._H[:, None]
+        self._joints = tuple(range(1, robot.model.njoints))
 
     def _configuration(self, q: np.ndarray) -> np.ndarray:
         return self.robot.configuration(q) if self._continuous else q
 
-    def _torque_regressor(self, qp: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        return pin.computeJointTorqueRegressor(self.model, self.data, qp, v, a)
-
     def slotine_li(self, q: np.ndarray, dq: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``Y_q(q, q', v, a)`` of (6): ``Y_q ψ = M(q) a + C(q, q') v + D_q v + g(q)``.
+
+        With ``h = ½(q' + v)``: ``Y_q = Y(q, h, a) − Y(q, h − v, 0) + Y_g(q)`` (polarization,
+        see the module docstring); ``Y_g`` is kept in :attr:`last_gravity`.
 
         Args:
             q: Joint coordinates [rad]. dq: ``q'`` [rad/s]. v: e.g. ``q'_r`` [rad/s].
             a: e.g. ``q''_r`` [rad/s²].
         """
-        qp = self._configuration(q)
-        Y = self._Y
-        pi = self.p_inertial
-        Y[:, :pi] = self._torque_regressor(qp, self._zero, a)
-        np.add(dq, v, out=self._buf_v)
-        plus = self._torque_regressor(qp, self._buf_v, self._zero)
-        np.subtract(dq, v, out=self._buf_v)
-        plus -= self._torque_regressor(qp, self._buf_v, self._zero)
-        plus *= 0.25
-        Y[:, :pi] += plus
-        Y[self._diag, self._f0 + self._diag] = v
-        if self.has_armature:
-            Y[self._diag, self._a0 + self._diag] = a
-        return Y
+        qp = self.robot.configuration(q) if self._continuous else q
+        model, data, zero = self.model, self.data, self._zero
+        regressor = pin.computeJointTorqueRegressor  # returns a new array on each call
+        g = regressor(model, data, qp, zero, zero)
+        self.last_gravity = g
+        h = np.add(dq, v, out=self._half)
+        h *= 0.5
+        Y_plus = regressor(model, data, qp, h, a)  # M a + C(h) h + g
+        Y_plus -= regressor(model, data, qp, np.subtract(h, v, out=self._half_minus), zero)
+        np.add(Y_plus, g, out=self._Y_inertial)
+        np.copyto(self._Y_friction, v)
+        if self._Y_armature is not None:
+            np.copyto(self._Y_armature, a)
+        return self._Y
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """``Y_g(q)`` with ``Y_g ψ = g(q)`` (friction and armature columns zero)."""
         G = self._G
-        G[:, : self.p_inertial] = self._torque_regressor(self._configuration(q), self._zero, self._zero)
+        G[:, : self.p_inertial] = pin.computeJointTorqueRegressor(
+            self.model, self.data, self._configuration(q), self._zero, self._zero)
         return G
 
-    def momentum_and_rest(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(Y_p, Y_n)``: ``Y_p ψ = M(q) q'`` and ``Y_n ψ = −C(q,q')ᵀ q' + D_q q' + g(q)``."""
+    def momentum_and_rest(self, q: np.ndarray, dq: np.ndarray,
+                          gravity: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(Y_p, Y_n)``: ``Y_p ψ = M(q) q'`` and ``Y_n ψ = −C(q,q')ᵀ q' + D_q q' + g(q)``.
+
+        Args:
+            q: Joint coordinates [rad]. dq: ``q'`` [rad/s].
+            gravity: Optional inertial columns of ``Y_g(q)`` at this very ``q`` (e.g.
+                :attr:`last_gravity` after ``slotine_li(q, …)``), to save one regressor call.
+        """
+        self._momentum_and_rest_into(self._views, q, dq, gravity)
+        return self._Yp, self._Yn
+
+    def _momentum_and_rest_into(self, views: _StackedViews, q: np.ndarray, dq: np.ndarray,
+                                gravity: np.ndarray | None) -> None:
+        """Write ``Y_p, Y_n`` into the stacked buffer of ``views`` (columns of ``Y_p``'s
+        friction block and of ``Y_n``'s armature block are left as they are: zero)."""
         model, data = self.model, self.data
-        qp = self._configuration(q)
-        pi = self.p_inertial
-        Yp, Yn = self._Yp, self._Yn
-        g = self._torque_regressor(qp, self._zero, self._zero)
-        Yp[:, :pi] = self._torque_regressor(qp, self._zero, dq)
-        Yp[:, :pi] -= g
-        if self.has_armature:
-            Yp[self._diag, self._a0 + self._diag] = dq
-        # ∂T/∂q = Σ_i (∂v_i/∂q)ᵀ I_i v_i, with I_i v_i linear in the body's ten parameters
+        qp = self.robot.configuration(q) if self._continuous else q
+        if gravity is None:
+            gravity = pin.computeJointTorqueRegressor(model, data, qp, self._zero, self._zero)
+        nb = self._nb
         pin.computeForwardKinematicsDerivatives(model, data, qp, dq, self._zero)
-        dv_dq, jac = self._dv_dq, self._jac
-        for j in range(1, model.njoints):
-            dv_dq_j, jac_j = pin.getJointVelocityDerivatives(model, data, j, pin.LOCAL)
-            if self._single:  # Pinocchio returns (6,) arrays, not (6, 1), when nv = 1
-                dv_dq_j, jac_j = dv_dq_j[:, None], jac_j[:, None]
-            dv_dq[j - 1], jac[j - 1] = dv_dq_j, jac_j
-        np.matmul(jac, dq, out=self._vel)  # body spatial velocities (linear, angular), LOCAL
-        np.take(self._vel, _H_SRC, axis=1, out=self._h_values)
-        self._h_values *= _H_SIGN
-        self._H_flat[:, _H_FLAT] = self._h_values  # I_b v_b = H_b π_b
-        np.matmul(self._dv_dqT, self._H, out=self._blocks)  # (∂v_b/∂q)ᵀ H_b, (bodies, n, 10)
-        Yn[:, :pi] = g
-        self._Yn_bodies -= self._blocks.transpose(1, 0, 2)
-        Yn[self._diag, self._f0 + self._diag] = dq
-        return Yp, Yn
+        np.concatenate(list(_chain(map(pin.getJointVelocityDerivatives, repeat(model, nb), repeat(data, nb),
+                                       self._joints, repeat(pin.LOCAL, nb)))), out=self._dvJ_rows)
+        np.matmul(self._jac, dq, out=self._vel)  # body spatial velocities (linear, angular), LOCAL
+        np.matmul(self._vel, _H_MAP, out=self._H_flat)  # I_b v_b = H_b π_b
+        # per body: (∂v_b/∂q)ᵀ H_b into Y_n's block (∂T/∂q = Σ_b (∂v_b/∂q)ᵀ I_b v_b) and J_bᵀ H_b
+        # into Y_p's block (M q' = Σ_b J_bᵀ I_b v_b), in one batched product
+        np.matmul(self._dvJ_T, self._H_b, out=views.bodies)
+        np.subtract(gravity, views.Yn_inertial, out=views.Yn_inertial)
+        np.copyto(views.Yn_friction, dq)
+        if views.Yp_armature is not None:
+            np.copyto(views.Yp_armature, dq)
 
 
 class FilteredRegressor:
@@ -196,6 +248,12 @@ class FilteredRegressor:
     ``W_q = λ Y_p − λ F[Y_p] + F[Y_n]`` and ``F[τ_meas]`` such that
     ``W_q ψ_q ≈ F[τ_meas]`` where ``τ_meas = τ_e + K(θ − q)`` is the torque the SEAs and the
     human apply to the links (3). Filters start in steady state at :meth:`reset`.
+
+    Implementation: in the state form ``y_k = z_k + b u_k``, ``z_{k+1} = a z_k + (1 + a) b u_k``,
+    with ``z_p, z_n`` the states of ``F[Y_p]``, ``F[Y_n]``:
+    ``W_q = λ(1 − b) Y_p + b Y_n − λ z_p + z_n``. ``τ_meas`` rides in a spare column of ``Y_n``
+    (its ``Y_p`` column stays 0), so one matrix product ``[W | F[τ]; z_p'; z_n'] =
+    M_3×4 [z_p; z_n; Y_p; Y_n | τ]`` does all the filtering of a step.
 
     Args:
         regressors: The robot's :class:`Regressors`.
@@ -212,48 +270,55 @@ class FilteredRegressor:
         self.lam = float(lam)
         self.dt = float(dt)
         half = 0.5 * lam * dt
-        self._a = (1.0 - half) / (1.0 + half)
-        self._b = half / (1.0 + half)
+        a = (1.0 - half) / (1.0 + half)
+        b = half / (1.0 + half)
+        self._a, self._b = a, b
         n, p = regressors.n, regressors.p
-        # Bilinear filter in the form  y_k = z_k + b u_k,  z_{k+1} = a y_k + b u_k  (no u_{k-1} kept)
-        self._y = np.zeros((2, n, p))  # F[Y_p], F[Y_n]
-        self._z = np.zeros((2, n, p))
-        self._tmp = np.zeros((2, n, p))
-        self._y_tau = np.zeros(n)
-        self._z_tau = np.zeros(n)
-        self._tmp_tau = np.zeros(n)
-        self.W = np.zeros((n, p))
+        self._p = p
+        # rows [W | F[τ], z_p, z_n, Y_p, Y_n | τ], one spare column; two buffers used in turn
+        self._bufs = (np.zeros((5, n, p + 1)), np.zeros((5, n, p + 1)))
+        self._views = tuple(_StackedViews(regressors, buf[3:5]) for buf in self._bufs)
+        self._inputs = tuple(buf[1:5].reshape(4, n * (p + 1)) for buf in self._bufs)
+        self._outputs = tuple(buf[0:3].reshape(3, n * (p + 1)) for buf in self._bufs)
+        lam = self.lam
+        self._M = np.array([[-lam, 1.0, lam * (1.0 - b), b],        # W = λ(1−b)Y_p + bY_n − λz_p + z_n
+                            [a, 0.0, (1.0 + a) * b, 0.0],           # z_p' = a z_p + (1+a) b Y_p
+                            [0.0, a, 0.0, (1.0 + a) * b]])          # z_n' = a z_n + (1+a) b Y_n
+        self._k = 0  # the buffer holding the current inputs
+        self.W = self._bufs[1][0, :, :p]  # zero until the first update
+        self._y_tau = self._bufs[1][0, :, p]
 
     @property
     def Ftau(self) -> np.ndarray:
         """``F[τ_meas]`` after the last update [N·m], shape ``(n,)``."""
         return self._y_tau
 
-    def reset(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray) -> None:
-        """Start every filter in steady state at the given sample."""
-        self.regressors.momentum_and_rest(q, dq)
-        u = self.regressors._YpYn
-        self._z[:] = u
-        self._z *= 1.0 - self._b  # steady state: y = u  ⇒  z = (1 − b) u
-        self._z_tau[:] = tau_meas
-        self._z_tau *= 1.0 - self._b
+    def reset(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray,
+              gravity: np.ndarray | None = None) -> None:
+        """Start every filter in steady state at the given sample (``gravity``: see
+        :meth:`Regressors.momentum_and_rest`)."""
+        buf = self._bufs[self._k]
+        self.regressors._momentum_and_rest_into(self._views[self._k], q, dq, gravity)
+        buf[4, :, self._p] = tau_meas
+        # steady state: y = u  ⇒  z = (1 − b) u
+        np.multiply(buf[3:5], 1.0 - self._b, out=buf[1:3])
 
-    def _filter(self, u: np.ndarray, y: np.ndarray, z: np.ndarray, tmp: np.ndarray) -> None:
-        np.multiply(u, self._b, out=tmp)
-        np.add(z, tmp, out=y)
-        np.multiply(y, self._a, out=z)
-        z += tmp
-
-    def update(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Advance one sample; return ``(W_q, F[τ_meas])`` (arrays owned by this object)."""
-        Yp, _ = self.regressors.momentum_and_rest(q, dq)
-        self._filter(self.regressors._YpYn, self._y, self._z, self._tmp)
-        self._filter(tau_meas, self._y_tau, self._z_tau, self._tmp_tau)
-        W = self.W
-        np.subtract(Yp, self._y[0], out=W)
-        W *= self.lam
-        W += self._y[1]
-        return W, self._y_tau
+    def update(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray,
+               gravity: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Advance one sample; return ``(W_q, F[τ_meas])`` (arrays owned by this object,
+        overwritten by the next update but one). ``gravity``: see
+        :meth:`Regressors.momentum_and_rest`."""
+        k = self._k
+        buf = self._bufs[k]
+        self.regressors._momentum_and_rest_into(self._views[k], q, dq, gravity)
+        buf[4, :, self._p] = tau_meas
+        k = 1 - k
+        self._k = k
+        np.dot(self._M, self._inputs[1 - k], out=self._outputs[k])
+        out = self._bufs[k]
+        self.W = out[0, :, : self._p]
+        self._y_tau = out[0, :, self._p]
+        return self.W, self._y_tau
 
 
 class BaseParameters:

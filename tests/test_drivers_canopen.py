@@ -74,7 +74,7 @@ def test_startup_configures_cst_pdos_and_enables(one_joint):
         assert d.mode == 10 and d.node.nmt.state == "OPERATIONAL"
         node = d.node
         assert node.sdo[0x1006].raw == 1000 and node.sdo[0x605A].raw == 6 and node.sdo[0x6007].raw == 3
-        assert node.sdo[0x6072].raw == 3000 and d.max_torque == 3000
+        assert node.sdo[0x6072].raw == 3000 and d.max_torque == 3000 and node.sdo[0x605E].raw == 2
         assert [v.index for v in node.tpdo[1].map] == [0x6041, 0x6064, 0x2003]
         assert [v.index for v in node.tpdo[2].map] == [0x606C, 0x2001, 0x2002]
         assert [v.index for v in node.rpdo[1].map] == [0x6040, 0x6071]

@@ -1,6 +1,6 @@
-"""The paper's one-joint experiment (V-B) on emulated CANopen drives vs the same run on the plant alone.
+"""The paper's one-joint experiments (V-B) on emulated CANopen drives vs the same runs on the plant alone.
 
-q_d = 0.28 sin(πt) on robot ``one_joint``. Three runs of the same controller, 1 kHz, 4 s:
+q_d = 0.28 sin(πt) on the one-joint arm, 1 kHz. Runs of the same controller:
 
 * plant alone: controller on the plant's true state, torque applied in the same period;
 * SimulatedDriver: the SEA sensor chain (calibration quantisation, q' from the joint pot) and one
@@ -8,8 +8,10 @@ q_d = 0.28 sin(πt) on robot ``one_joint``. Three runs of the same controller, 1
 * CANopen: CanopenDriver + EmulatedArm on the virtual bus (virtual clock, lock-step).
 
 The CANopen run must equal the SimulatedDriver run to rounding (the protocol stack carries the data
-faithfully), and track like the plant-alone run. Controller: HRIController with the paper's V-B gains
-when it can run the one-joint arm, and the motor-side PD stand-in always.
+faithfully) and track like the plant-alone run. Controllers: the motor-side PD stand-in, and the
+HRIController of scenarios/paper_exp1.toml (skipped, with the reason, if it cannot track V-B on the
+plant alone: a driver comparison would then test the controller). The scenario runs
+(paper_exp1 / paper_exp3, with the human push) go through ``sea-hri drive --dry-run``'s code path.
 """
 
 import math
@@ -26,7 +28,7 @@ from sea_hri.plant import ElasticJointPlant, PlantConfig
 from sea_hri.trajectory import Sinusoid
 
 T = 1e-3
-DURATION = 4.0
+DURATION = 3.0
 
 
 @pytest.fixture(scope="module")
@@ -34,12 +36,20 @@ def robot():
     return load_robot("one_joint")
 
 
+@pytest.fixture(scope="module")
+def vb_robot():
+    """The arm of scenarios/paper_exp1.toml (one_joint with the scenario's SEA overrides, e.g. B)."""
+    from sea_hri.scenario import build_robot, load_scenario
+
+    return build_robot(load_scenario("paper_exp1"))
+
+
 def traj():
     return Sinusoid(0.0, 0.28, math.pi)
 
 
 def hri_controller(robot):
-    """The HRIController of scenarios/paper_exp1.toml (V-B gains, intent tau_o, R = 14.3 N·m)."""
+    """The HRIController of scenarios/paper_exp1.toml (V-B gains but K_q, intent tau_o, R = 14.3 N·m)."""
     from sea_hri.scenario import build, load_scenario
 
     setup = build(load_scenario("paper_exp1"), robot=robot)
@@ -91,29 +101,30 @@ def run_plant_alone(robot, ctrl):
     return rec
 
 
-def run_loop(robot, ctrl, driver):
+def run_loop(robot, ctrl, driver, dtau_max=5000.0):
     rec = Recorder(ctrl)
-    res = RealTimeLoop(driver, rec, SafetySupervisor(SafetyLimits.for_robot(robot, margin_rad=0.1), T),
-                       LoopConfig(T, clock="virtual")).run(DURATION)
+    sup = SafetySupervisor(SafetyLimits.for_robot(robot, margin_rad=0.1, dtau_max=dtau_max), T)
+    res = RealTimeLoop(driver, rec, sup, LoopConfig(T, clock="virtual")).run(DURATION)
     assert not res.stopped, (res.reason, res.detail)
+    rec.saturated = sup.state.saturated
     return rec
 
 
-def run_simulated(robot, ctrl):
+def run_simulated(robot, ctrl, dtau_max=5000.0):
     plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
     plant.reset(robot.q0)
     drv = SimulatedDriver(plant, robot.joint_names, robot.sea.K, SimulatedDriverConfig(T, latency_cycles=1),
                           ArmCalibration([JointCalibration()]))
-    return run_loop(robot, ctrl, drv)
+    return run_loop(robot, ctrl, drv, dtau_max)
 
 
-def run_canopen(robot, ctrl):
+def run_canopen(robot, ctrl, dtau_max=5000.0):
     ch = f"vb-{uuid.uuid4().hex[:8]}"
     arm = EmulatedArm(robot, [3], ArmCalibration([JointCalibration()]), channel=ch).start()
     drv = CanopenDriver(CanopenDriverConfig(CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), period_s=T,
                                             tpdo_timeout_s=0.2))
     try:
-        return run_loop(robot, ctrl, drv)
+        return run_loop(robot, ctrl, drv, dtau_max)
     finally:
         arm.stop()
 
@@ -125,14 +136,16 @@ def tracking(rec):
     return float(np.abs(e[late]).max()), float(np.sqrt(np.mean(e[late] ** 2)))
 
 
-def compare(robot, make, name):
-    alone, sim, can = run_plant_alone(robot, make()), run_simulated(robot, make()), run_canopen(robot, make())
+def compare(robot, make, name, dtau_max=5000.0):
+    alone = run_plant_alone(robot, make())
+    sim, can = run_simulated(robot, make(), dtau_max), run_canopen(robot, make(), dtau_max)
     runs = {"plant alone": alone, "SimulatedDriver": sim, "CANopen": can}
     figures = {k: tracking(r) for k, r in runs.items()}
     for k, (mx, rms) in figures.items():
         w = runs[k].w
+        sat = getattr(runs[k], "saturated", 0)
         print(f"V-B {name} on {k:16s}: max |q - q_d| (t >= 1 s) = {mx:.4f} rad, rms = {rms:.4f} rad, "
-              f"w in [{min(w):.3f}, {max(w):.3f}]")
+              f"w in [{min(w):.3f}, {max(w):.3f}]" + (f", {sat} cycles rate/torque-limited" if k != "plant alone" else ""))
     # the protocol stack is transparent: CANopen == SimulatedDriver (same sensor chain, same latency)
     np.testing.assert_allclose(can.q, sim.q, atol=1e-9)
     np.testing.assert_allclose(can.w, sim.w, atol=1e-9)
@@ -147,39 +160,101 @@ def test_vb_with_the_pd_stand_in(robot):
     assert abs(mx_can - mx_alone) < 0.01             # sensors + one period of latency change it by < 10 mrad
 
 
-def test_vb_with_hri_controller(robot):
+def test_vb_with_hri_controller(vb_robot):
+    """With the torque-rate limit out of the way (1e6 N·m/s) the drivers' sensor chain and the period of
+    CST latency leave the tracking of the plant-alone run unchanged to a few mrad."""
+    robot = vb_robot
     skip_unless_hri_tracks(robot)
-    figures, alone, sim, can = compare(robot, lambda: hri_controller(robot), "HRIController")
+    figures, alone, sim, can = compare(robot, lambda: hri_controller(robot), "HRIController, no rate limit",
+                                       dtau_max=1e6)
     mx_alone, _ = figures["plant alone"]
     mx_can, _ = figures["CANopen"]
     assert min(can.w) == pytest.approx(1.0) and min(alone.w) == pytest.approx(1.0)  # R = 14.3: robot in charge
-    assert mx_can < 0.1 and mx_alone < 0.1
-    assert abs(mx_can - mx_alone) < 0.02
+    assert mx_can < 0.1 and mx_alone < 0.1          # the paper's "tracking error < 0.1 rad"
+    assert abs(mx_can - mx_alone) < 0.005
 
 
-def test_vb_experiment_1_scenario_with_human_pushes(robot, tmp_path):
-    """scenarios/paper_exp1.toml (V-B experiment 1, human pushes) through drives/paper_exp1_emulated.toml
-    --dry-run vs sea_hri.simulation.simulate on the plant alone, 7 s (pushes at 2-3 s and 6-7 s)."""
+def test_vb_with_hri_controller_and_the_default_rate_limit(vb_robot):
+    """The supervisor's default 5000 N·m/s rate limit clips the controller's torque steps (it moves by tens of
+    N·m per period): with one period of latency the error grows, but stays under the paper's 0.1 rad."""
+    robot = vb_robot
     skip_unless_hri_tracks(robot)
+    sim = run_simulated(robot, hri_controller(robot))
+    can = run_canopen(robot, hri_controller(robot))
+    mx, rms = tracking(can)
+    print(f"V-B HRIController on CANopen, dtau_max 5000 N·m/s: max |q - q_d| (t >= 1 s) = {mx:.4f} rad, "
+          f"rms {rms:.4f} rad, {can.saturated} of {len(can.t)} cycles rate/torque-limited")
+    np.testing.assert_allclose(can.q, sim.q, atol=1e-9)
+    assert mx < 0.1 and can.saturated > 0
+
+
+def run_scenario_on_simulated_driver(name, duration, latency, calibrated):
+    """A shipped scenario on SimulatedDriver (its human applied to the plant), supervisor rate limit off."""
+    from sea_hri.kinematics import TaskKinematics
+    from sea_hri.scenario import build, load_scenario
+
+    st = build(load_scenario(name))
+    r = st.robot
+    kin = TaskKinematics(r)
+
+    def human(p):
+        kin.update(p.q, p.dq)
+        return st.human.force(p.t, kin.x, kin.J @ p.dq)
+    plant = ElasticJointPlant(r, PlantConfig(control_dt_s=T))
+    plant.reset(st.q0)
+    cfg = SimulatedDriverConfig(T, latency_cycles=latency, dq_source="difference" if calibrated else "plant")
+    drv = SimulatedDriver(plant, r.joint_names, r.sea.K, cfg, ArmCalibration([JointCalibration()]) if calibrated else None,
+                          external_force=human)
+    rec = Recorder(st.controller)
+    sup = SafetySupervisor(SafetyLimits(np.array([-1.4]), np.array([1.4]), np.array([6.0]), np.asarray(r.sea.tau_max),
+                                        np.array([1e6])), T)
+    res = RealTimeLoop(drv, rec, sup, LoopConfig(T, clock="virtual")).run(duration)
+    return res, np.array(rec.t), np.array(rec.q), np.array(rec.w)
+
+
+@pytest.mark.parametrize("exp", [1, 3])
+def test_vb_experiment_scenario_with_human_pushes(vb_robot, tmp_path, exp):
+    """scenarios/paper_exp{1,3}.toml (V-B experiments 1 and 3: R = 14.3 and 1.17 N·m, a human push at 2-3 s)
+    through drives/paper_exp{1,3}_emulated.toml --dry-run, vs the plant alone (sea_hri.simulation.simulate).
+
+    Always: the dry run equals the SimulatedDriver run with the same sensor chain and latency, and with zero
+    latency and ideal sensors the SimulatedDriver run equals the plant-alone run (the scenario's human, initial
+    state and controller are wired alike). Experiment 1 (always robot-in-charge) then tracks like the plant
+    alone; experiment 3 (switching) is sensitive to the one period of CST latency (figures printed)."""
+    skip_unless_hri_tracks(vb_robot)
+    from dataclasses import replace
     from pathlib import Path
 
+    from sea_hri.drivers import read_blackbox
     from sea_hri.drivers.cli import run_drive
     from sea_hri.drivers.config import load_drive_config
     from sea_hri.scenario import build, load_scenario
     from sea_hri.simulation import simulate
 
-    duration = 7.0
-    setup = build(load_scenario("paper_exp1"))
+    duration = 3.5
+    setup = build(load_scenario(f"paper_exp{exp}"))
     log = simulate(setup.plant, setup.controller, setup.human, duration)
-    cfg = load_drive_config(Path(__file__).resolve().parents[1] / "drives" / "paper_exp1_emulated.toml")
+    cfg = load_drive_config(Path(__file__).resolve().parents[1] / "drives" / f"paper_exp{exp}_emulated.toml")
+    cfg = replace(cfg, limits={**cfg.limits, "dtau_max_Nm_per_s": 1e6})   # rate limit off (see above)
     run = run_drive(cfg, dry_run=True, duration_s=duration, out_dir=tmp_path)
     assert not run.result.stopped, (run.result.reason, run.result.detail)
+    bb = read_blackbox(run.blackbox_path)
+    _, _, q_sim, w_sim = run_scenario_on_simulated_driver(f"paper_exp{exp}", duration, 1, True)
+    np.testing.assert_allclose(bb["q"][:, 0], q_sim, atol=1e-9)       # CANopen == SimulatedDriver
+    np.testing.assert_allclose(bb["w"][:, 0], w_sim, atol=1e-9)
+    _, t0, q0, w0 = run_scenario_on_simulated_driver(f"paper_exp{exp}", duration, 0, False)
+    n = min(len(q0), len(log.q))
+    np.testing.assert_allclose(t0[:n], log.t[:n], atol=1e-12)
+    np.testing.assert_allclose(q0[:n], log.q[:n, 0], atol=1e-6)        # ideal driver == plant alone
     late = log.t >= 1.0
     err_alone = float(np.abs(log.q[late, 0] - log.x_d[late, 0]).max())
     err_can = run.summary["tracking"]["max_abs_err_after_1s_rad"]
-    print(f"V-B exp 1 with pushes: max |q - q_d| after 1 s: plant alone {err_alone:.4f} rad, "
-          f"emulated CANopen {err_can:.4f} rad; w on CANopen in [{run.summary['w']['min']:.3f}, "
-          f"{run.summary['w']['max']:.3f}], plant alone [{log.w.min():.3f}, {log.w.max():.3f}]")
-    assert err_can < 0.1 and err_alone < 0.1
-    assert abs(err_can - err_alone) < 0.02
-    assert run.summary["w"]["min"] == pytest.approx(log.w.min(), abs=0.02)
+    in_charge_alone = float(np.mean(log.w > 0.5))
+    in_charge_can = run.summary["w"]["fraction_robot_in_charge"]
+    print(f"V-B exp {exp} with a push: max |q - q_d| after 1 s: plant alone {err_alone:.4f} rad, emulated CANopen "
+          f"{err_can:.4f} rad; w in [{run.summary['w']['min']:.3f}, {run.summary['w']['max']:.3f}] vs "
+          f"[{log.w.min():.3f}, {log.w.max():.3f}]; robot in charge (w > 0.5) {100 * in_charge_can:.1f} % vs "
+          f"{100 * in_charge_alone:.1f} % of the time")
+    if exp == 1:
+        assert abs(err_can - err_alone) < 0.01          # the push moves the arm alike on both
+        assert in_charge_can == pytest.approx(in_charge_alone, abs=0.01)

@@ -6,8 +6,8 @@ Built on ``canopen`` (NMT, SDO, PDO configuration) and ``python-can`` (the bus).
 1. NMT PRE-OPERATIONAL; identify the device over SDO (0x1000 must be a CiA 402 device, 0x6502
    must list CST);
 2. SDO configuration: 0x6060 = 10 (CST), 0x1006 = period [µs], 0x60C2 = period [ms, index −3],
-   0x605A = 6 (quick stop then stay in QUICK STOP ACTIVE: motor hold), 0x6007 = 3 (quick stop when
-   the master is lost), 0x6072 (max torque, per mille) from the calibration; 0x6076 (motor rated
+   0x605A = 6 (quick stop then stay in QUICK STOP ACTIVE: motor hold), 0x605E = 2 (fault reaction:
+   quick stop ramp, not a free-wheeling motor), 0x6007 = 3 (quick stop when the master is lost), 0x6072 (max torque, per mille) from the calibration; 0x6076 (motor rated
    torque, mN·m, the unit of every torque object) is read and must match the calibration;
 3. PDO mapping for the cyclic exchange, all synchronous (transmission type 1):
    RPDO1 (0x200 + id) = controlword 0x6040 (U16) + target torque 0x6071 (I16);
@@ -237,6 +237,7 @@ class CanopenDriver:
         node.sdo[0x60C2][1].raw = max(1, min(255, int(round(self.config.period_s * 1e3))))
         node.sdo[0x60C2][2].raw = -3
         node.sdo[0x605A].raw = 6
+        node.sdo[0x605E].raw = 2   # fault reaction: quick stop ramp (then the drive's brake), not "disable drive"
         node.sdo[0x6007].raw = 3
         rated = node.sdo[0x6076].raw * 1e-3
         if abs(rated - d.calibration.motor_rated_torque_Nm) > 5e-3 * d.calibration.motor_rated_torque_Nm:
