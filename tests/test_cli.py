@@ -107,10 +107,6 @@ def test_drive_subcommand_is_registered() -> None:
     parser = build_parser()
     choices = next(a for a in parser._actions if a.dest == "command").choices
     assert {"run", "check-gains", "robots", "show", "scenarios"} <= set(choices)
-    try:
-        import sea_hri.drivers.cli  # noqa: F401
-    except ImportError:
-        pytest.skip("drivers not installed")
     assert "drive" in choices
 
 

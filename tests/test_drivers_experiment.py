@@ -59,18 +59,15 @@ def hri_controller(robot):
 _HRI_STATUS: list[str | None] = []
 
 
-def skip_unless_hri_tracks(robot):
-    """Skip (with the reason) unless HRIController runs V-B and tracks on the plant alone: comparing a
-    driver run with a controller that fails on the plant alone would test the controller, not the drivers."""
+def require_hri_tracks(robot):
+    """Fail early, with the reason, unless HRIController runs V-B and tracks on the plant alone:
+    comparing a driver run with a controller that fails on the plant alone would test the
+    controller, not the drivers."""
     if not _HRI_STATUS:
-        try:
-            mx, _ = tracking(run_plant_alone(robot, hri_controller(robot)))
-            _HRI_STATUS.append(None if mx < 0.1 else
-                               f"HRIController does not track V-B on the plant alone (max |q - q_d| = {mx:.3f} rad)")
-        except Exception as exc:  # noqa: BLE001 - reported, not hidden
-            _HRI_STATUS.append(f"HRIController cannot run robot one_joint yet: {type(exc).__name__}: {exc}")
-    if _HRI_STATUS[0] is not None:
-        pytest.skip(_HRI_STATUS[0])
+        mx, _ = tracking(run_plant_alone(robot, hri_controller(robot)))
+        _HRI_STATUS.append(None if mx < 0.1 else
+                           f"HRIController does not track V-B on the plant alone (max |q - q_d| = {mx:.3f} rad)")
+    assert _HRI_STATUS[0] is None, _HRI_STATUS[0]
 
 
 class Recorder:
@@ -164,7 +161,7 @@ def test_vb_with_hri_controller(vb_robot):
     """With the torque-rate limit out of the way (1e6 N·m/s) the drivers' sensor chain and the period of
     CST latency leave the tracking of the plant-alone run unchanged to a few mrad."""
     robot = vb_robot
-    skip_unless_hri_tracks(robot)
+    require_hri_tracks(robot)
     figures, alone, sim, can = compare(robot, lambda: hri_controller(robot), "HRIController, no rate limit",
                                        dtau_max=1e6)
     mx_alone, _ = figures["plant alone"]
@@ -178,7 +175,7 @@ def test_vb_with_hri_controller_and_the_default_rate_limit(vb_robot):
     """The supervisor's default 5000 N·m/s rate limit clips the controller's torque steps (it moves by tens of
     N·m per period): with one period of latency the error grows, but stays under the paper's 0.1 rad."""
     robot = vb_robot
-    skip_unless_hri_tracks(robot)
+    require_hri_tracks(robot)
     sim = run_simulated(robot, hri_controller(robot))
     can = run_canopen(robot, hri_controller(robot))
     mx, rms = tracking(can)
@@ -221,7 +218,7 @@ def test_vb_experiment_scenario_with_human_pushes(vb_robot, tmp_path, exp):
     latency and ideal sensors the SimulatedDriver run equals the plant-alone run (the scenario's human, initial
     state and controller are wired alike). Experiment 1 (always robot-in-charge) then tracks like the plant
     alone; experiment 3 (switching) is sensitive to the one period of CST latency (figures printed)."""
-    skip_unless_hri_tracks(vb_robot)
+    require_hri_tracks(vb_robot)
     from dataclasses import replace
     from pathlib import Path
 

@@ -13,21 +13,6 @@ from sea_hri.run import json_safe, run_scenario
 from sea_hri.scenario import load_scenario, parse_scenario
 
 
-def _one_joint_regressor_broken() -> bool:
-    """sea_hri/regressor.py (lead's) fails on a 1-DoF model: getJointVelocityDerivatives returns (6,)."""
-    from sea_hri import load_robot
-    from sea_hri.regressor import Regressors
-
-    try:
-        Regressors(load_robot("one_joint")).momentum_and_rest(np.zeros(1), np.ones(1))
-    except ValueError:
-        return True
-    return False
-
-
-ONE_JOINT_XFAIL = pytest.mark.xfail(_one_joint_regressor_broken(), raises=ValueError, strict=True,
-                                    reason="Regressors.momentum_and_rest breaks for n = 1 (regressor.py, not ours)")
-
 LOG_KEYS = ("t", "q", "dq", "theta", "dtheta", "theta_d", "tau", "e_o", "x", "x_d", "f_e", "w")
 
 # the two-link arm with a fast circle, a ball on it and the virtual hand: the hand acts within 1.5 s
@@ -74,7 +59,7 @@ def check_summary(path: Path) -> dict:
     ("paper_fig6", 0.3, 2, 2),
     ("paper_fig9", 0.3, 2, 2),
     ("paper_fig14", 0.3, 1, 1),
-    pytest.param("paper_exp3", 0.3, 1, 1, marks=ONE_JOINT_XFAIL),
+    ("paper_exp3", 0.3, 1, 1),
 ])
 def test_short_run_of_each_kind(tmp_path: Path, name: str, duration: float, n: int, m: int) -> None:
     scenario = load_scenario(name).with_duration(duration)
