@@ -253,18 +253,17 @@ class HRIController:
         self.dw_r = 0.0
         self._w_prev = 1.0
         self.saturated = False
-        self.tau = np.zeros(n)
+        self.tau = self.motor.tau  # the motor level's torque array, clipped in place when saturated
         self.tau_o = np.zeros(n)
         self.tau_e = np.zeros(n)
         self.tau_meas = np.zeros(n)
         self.x_d = np.zeros(m)
         self.dx_d = np.zeros(m)
-        self.x_ref = np.zeros(m)
-        self.dx_ref = np.zeros(m)
-        self.ddx_ref = np.zeros(m)
+        # x_ref, x_ref', x_ref'' and x' live in the robot level's stacked buffers (no copies)
+        self.x_ref, self.dx_ref, self.ddx_ref = self.robot_level._R
         self.e = np.zeros(m)
         self.de = np.zeros(m)
-        self.dx = np.zeros(m)
+        self.dx = self.robot_level._X[1]
         self._zero_m = np.zeros(m)
         self.theta_hat_used = np.zeros(n)
         self.dtheta_hat_used = np.zeros(n)
@@ -272,6 +271,14 @@ class HRIController:
         #: True parameters, for logging only ("psi_q_error_norm"); never used by the law.
         self.psi_q_true: np.ndarray | None = None
         self._reset_done = False
+        # config flags read once (the config is frozen)
+        self._validate = config.validate_measurements
+        self._force = config.intent == "force"
+        self._m_validate = m if self._force else None
+        self._second_order = config.w_filter == "second_order"
+        self._safe = config.safe_reengagement
+        self._robust = config.robust_adaptation
+        self._joint_task = robot.task.kind == "joint"
 
     # -- helpers -----------------------------------------------------------------------------
     def _nominal_parameters(self) -> np.ndarray:
@@ -291,22 +298,23 @@ class HRIController:
 
     def _intent(self, meas: Measurement) -> float:
         """Raw weight (10) from the intent measure; fills ``tau_o`` and ``tau_e``."""
+        tau_o = self.tau_o
         if meas.tau_o is not None:
-            self.tau_o[:] = meas.tau_o
+            np.copyto(tau_o, meas.tau_o)
         else:
-            np.subtract(meas.theta, meas.q, out=self.tau_o)
-            self.tau_o *= self.K
-        if self.config.intent == "force":
+            np.subtract(meas.theta, meas.q, out=tau_o)
+            tau_o *= self.K
+        if self._force:
             f = meas.f_e
             if f is None:
                 raise MeasurementError("intent 'force' needs the measurement field 'f_e' (task force sensor)")
-            if self.robot.task.kind == "joint":
-                self.tau_e[:] = f
+            if self._joint_task:
+                np.copyto(self.tau_e, f)
             else:
                 np.dot(f, self.kin.J, out=self.tau_e)  # Jᵀ f_e
             return self.weight(f)
         self.tau_e[:] = 0.0  # not measured
-        return self.weight(self.tau_o)
+        return self.weight(tau_o)
 
     # -- Controller protocol -----------------------------------------------------------------
     def reset(self, measurement: Measurement) -> None:
@@ -351,19 +359,19 @@ class HRIController:
         if not self._reset_done:
             raise MeasurementError("HRIController.step() before reset(): call reset(measurement) first")
         meas = measurement
-        if self.config.validate_measurements:
-            meas.validate(self.n, self.m if self.config.intent == "force" else None)
-        cfg = self.config
+        if self._validate:
+            meas.validate(self.n, self._m_validate)
         q, dq, theta, dtheta = meas.q, meas.dq, meas.theta, meas.dtheta
         t = float(meas.t)
         self.t = t
         kin = self.kin
         kin.update(q, dq)
-        np.dot(kin.J, dq, out=self.dx)
+        x, J = kin.x, kin.J
+        dx = np.dot(J, dq, out=self.dx)
         # intent and weight
         w_raw = self._intent(meas)
         self.w_raw = w_raw
-        if cfg.w_filter == "second_order":
+        if self._second_order:
             w, dw = self.shaper.update(w_raw)
             w_r, dw_r = self.shaper_ref.update(w_raw)
         else:
@@ -374,22 +382,23 @@ class HRIController:
         self.w_r, self.dw_r = w_r, dw_r
         # reference
         x_d, dx_d, ddx_d = self.trajectory.evaluate(t)
-        self.x_d[:] = x_d
-        self.dx_d[:] = dx_d
-        if cfg.safe_reengagement and (self.offset.mode != "engaged" or w_raw < 1.0):
-            np.subtract(kin.x, x_d, out=self.e)
-            np.subtract(self.dx, dx_d, out=self.de)
-            o, do, ddo = self.offset.update(t, self.e, self.de, w_raw < 1.0, min(w, w_r))
+        np.copyto(self.x_d, x_d)
+        np.copyto(self.dx_d, dx_d)
+        offset = self.offset
+        if self._safe and (offset.mode != "engaged" or w_raw < 1.0):
+            np.subtract(x, x_d, out=self.e)
+            np.subtract(dx, dx_d, out=self.de)
+            o, do, ddo = offset.update(t, self.e, self.de, w_raw < 1.0, min(w, w_r))
             np.add(x_d, o, out=self.x_ref)
             np.add(dx_d, do, out=self.dx_ref)
             np.add(ddx_d, ddo, out=self.ddx_ref)
         else:  # printed law, or engaged with no human: o = 0
-            self.x_ref[:] = x_d
-            self.dx_ref[:] = dx_d
-            self.ddx_ref[:] = ddx_d
+            np.copyto(self.x_ref, x_d)
+            np.copyto(self.dx_ref, dx_d)
+            np.copyto(self.ddx_ref, ddx_d)
         # robot level (11)-(15)
         rl = self.robot_level
-        rl.reference(q, dq, kin.x, kin.J, kin.dJ, self.x_ref, self.dx_ref, self.ddx_ref, w_r, dw_r)
+        rl.reference(q, dq, x, J, kin.dJ, self.x_ref, self.dx_ref, self.ddx_ref, w_r, dw_r, dx)
         theta_d = rl.desired_input(q, dq, w)
         # observer (49) and θ^_d''
         obs = self.observer
@@ -397,27 +406,26 @@ class HRIController:
         ddtheta_hat = self.ddtheta.update(dtheta_hat)
         # motor level (53)
         tau = self.motor.torque(theta, dtheta, self.tau_o, theta_hat, dtheta_hat, ddtheta_hat)
-        self.saturated = False
+        saturated = False
         if self._limited:
             # cheap test on Python floats first (faster than numpy for n ≤ ~10)
             if max(map(abs, tau.tolist())) > self._tau_max_min:
                 np.abs(tau, out=self._abs_tau)
                 if (self._abs_tau > self.tau_max).any():
                     np.clip(tau, -self.tau_max, self.tau_max, out=tau)
-                    self.saturated = True
-        self.tau[:] = tau
+                    saturated = True
+        self.saturated = saturated
         # adaptation (16), (54); observer integration (49)-(50)
-        np.add(self.tau_e, self.tau_o, out=self.tau_meas)
-        c_s = w if cfg.robust_adaptation else 1.0
-        c_p = 1.0 if cfg.intent == "force" else w
-        rl.adapt(q, dq, self.tau_meas, c_s, c_p, enabled=not self.saturated)
-        if not self.saturated:
+        tau_meas = np.add(self.tau_e, self.tau_o, out=self.tau_meas)
+        rl.adapt(q, dq, tau_meas, w if self._robust else 1.0, 1.0 if self._force else w,
+                 enabled=not saturated, same_sample=True)
+        if not saturated:
             self.motor.adapt()
-        self.theta_hat_used[:] = theta_hat
-        self.dtheta_hat_used[:] = dtheta_hat
-        self.ddtheta_hat_used[:] = ddtheta_hat
-        obs.advance(self.tau, self.tau_o, dtheta)
-        return self.tau
+        np.copyto(self.theta_hat_used, theta_hat)
+        np.copyto(self.dtheta_hat_used, dtheta_hat)
+        np.copyto(self.ddtheta_hat_used, ddtheta_hat)
+        obs.advance(tau, self.tau_o, dtheta)
+        return tau
 
     @property
     def psi_q(self) -> np.ndarray:

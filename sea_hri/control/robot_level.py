@@ -49,14 +49,14 @@ def _inverse_spd_small(A: np.ndarray, lam2: float, out: np.ndarray) -> np.ndarra
         det = a * c00 + b * c01 + c * c02
         r = 1.0 / det
         c11, c12, c22 = a * i - c * c, b * c - a * f, a * e - b * b
-        out[...] = ((c00 * r, c01 * r, c02 * r), (c01 * r, c11 * r, c12 * r), (c02 * r, c12 * r, c22 * r))
+        out.flat[:] = (c00 * r, c01 * r, c02 * r, c01 * r, c11 * r, c12 * r, c02 * r, c12 * r, c22 * r)
         return out
     if m == 2:
         (a, b), (_, d) = A.tolist()
         a += lam2
         d += lam2
         r = 1.0 / (a * d - b * b)
-        out[...] = ((d * r, -b * r), (-b * r, a * r))
+        out.flat[:] = (d * r, -b * r, -b * r, a * r)
         return out
     B = A.copy()
     B.flat[:: m + 1] += lam2
@@ -108,6 +108,8 @@ class RobotLevel:
         self.psi = np.zeros(p)
         self.psi0 = np.zeros(p)
         self._minus_dt_L = -self.dt * self.L_q
+        # one gain for every parameter: −Δt L_q folds into the (n,) weights of the two products
+        self._uniform_L = float(self._minus_dt_L[0]) if p and np.all(self._minus_dt_L == self._minus_dt_L[0]) else None
         fc = self.friction_columns
         contiguous = fc.size > 0 and np.all(np.diff(fc) == 1)
         self._psi_friction = self.psi[fc[0]:fc[-1] + 1] if contiguous else None  # a view
@@ -121,15 +123,25 @@ class RobotLevel:
         self.e_p = np.zeros(n)
         self.W = np.zeros((n, p))
         m = regressors.robot.m
+        self.m = m
         self.J_pinv = np.zeros((n, m))
         self._A = np.zeros((m, m))
         self._A_inv = np.zeros((m, m))
-        self._u, self._du = np.zeros(m), np.zeros(m)
-        self._dx, self._y, self._tmp_m = np.zeros(m), np.zeros(m), np.zeros(m)
-        self._JTy, self._dJTy = np.zeros(n), np.zeros(n)
-        self._bracket, self._inner, self._kn_en = np.zeros(n), np.zeros(n), np.zeros(n)
+        # [J' | J | J'], so that [J | J'] and [J' | J] are both views (one product each)
+        self._K3 = np.zeros((m, 3 * n))
+        self._dJ_left, self._J, self._dJ_right = self._K3[:, :n], self._K3[:, n:2 * n], self._K3[:, 2 * n:]
+        self._J_dJ, self._dJ_J = self._K3[:, n:], self._K3[:, : 2 * n]
+        self._R = np.zeros((3, m))  # rows x_ref, x_ref', x_ref''
+        self._X = np.zeros((2, m))  # rows x, x' = J q'
+        self._UD = np.zeros((2, m))  # rows u (then v = u − J k_n e_n), u'
+        self._tmp_m = np.zeros(m)
+        self._y = np.zeros(m)
+        self._E2 = np.zeros(2 * n)  # [k_n e_n, −k_n q']
+        self._BZ = np.zeros(2 * n)  # [J⁺v + k_n e_n, J'ᵀy − k_n q']
+        self._inner = np.zeros(n)
         self.w = 1.0
         self._psi_dot = np.zeros(p)
+        self._psi_dot2 = np.zeros(p)
         self._tmp_n = np.zeros(n)
 
     def reset(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray, psi0: np.ndarray,
@@ -144,50 +156,67 @@ class RobotLevel:
 
     def reference(self, q: np.ndarray, dq: np.ndarray, x: np.ndarray, J: np.ndarray, dJ: np.ndarray,
                   x_ref: np.ndarray, dx_ref: np.ndarray, ddx_ref: np.ndarray, w: float,
-                  dw: float) -> tuple[np.ndarray, np.ndarray]:
+                  dw: float, dx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``(q'_r, q''_r)`` of (12) and its exact derivative (arrays owned by this object).
 
         Args:
             q, dq: ``q`` [rad], ``q'`` [rad/s]. x, J, dJ: task position, Jacobian and ``J'``.
             x_ref, dx_ref, ddx_ref: Reference and its derivatives (m,).
             w, dw: Weight ``w`` and ``w'`` [1/s].
+            dx: ``x' = J q'`` if already computed (default: computed here).
+
+        Implementation (same quantities as the module docstring, grouped so that each line is
+        one numpy call): with ``e = k_n e_n``, ``v = u − J e``, ``y = A⁻¹ v``,
+        ``b = Jᵀy + e`` (``= J⁺v + k_n e_n``, the bracket of ``q'_r``) and
+        ``β = J'ᵀy − k_n q'``: ``q'_r = w b``, ``q''_r = w' b + w [J⁺ u'' + β]`` with
+        ``u'' = x_ref'' − α_q (x' − x_ref') − J' b − J β``, which expands to the module
+        docstring's ``q''_r`` (``(J⁺)'v = J'ᵀy − J⁺(J'Jᵀy + JJ'ᵀy)``, ``J⁺J q' = J⁺ x'``).
+        The inputs may be the object's own buffers (``_R`` rows, ``_X`` rows): then no copy.
         """
         # A = J Jᵀ + λ² I, factorized once (explicit inverse of an m×m matrix)
         A = np.dot(J, J.T, out=self._A)
         A_inv = _inverse_spd_small(A, self.lam2, self._A_inv)
         J_pinv = np.dot(J.T, A_inv, out=self.J_pinv)
-        a = self.alpha
-        u, du = self._u, self._du
-        dx = np.dot(J, dq, out=self._dx)                 # x' = J q'
-        np.subtract(x_ref, x, out=u)
-        u *= a
-        u += dx_ref                                      # u = x_ref' − α (x − x_ref)
-        np.subtract(dx_ref, dx, out=du)
-        du *= a
-        du += ddx_ref                                    # u' = x_ref'' − α (x' − x_ref')
-        bracket = self._bracket
-        if self.k_n > 0.0 and self.n > J.shape[0]:
-            kn_en = np.subtract(self.q_rest, q, out=self._kn_en)
-            kn_en *= self.k_n                            # k_n e_n
-            u -= np.dot(J, kn_en, out=self._tmp_m)       # v = u − J k_n e_n
-            du -= np.dot(dJ, kn_en, out=self._tmp_m)     # u' − J' k_n e_n
-            du += self.k_n * dx                          # + k_n J q' (from −k_n (q' − J⁺J q'))
-            np.dot(J_pinv, u, out=bracket)
-            bracket += kn_en                             # J⁺u + N k_n e_n = J⁺v + k_n e_n
-            null = True
+        np.copyto(self._J, J)
+        np.copyto(self._dJ_left, dJ)
+        np.copyto(self._dJ_right, dJ)
+        R, X, UD = self._R, self._X, self._UD
+        if x_ref is not R[0]:
+            np.copyto(R[0], x_ref)
+        if dx_ref is not R[1]:
+            np.copyto(R[1], dx_ref)
+        if ddx_ref is not R[2]:
+            np.copyto(R[2], ddx_ref)
+        if x is not X[0]:
+            np.copyto(X[0], x)
+        if dx is None:
+            np.dot(J, dq, out=X[1])                      # x' = J q'
+        elif dx is not X[1]:
+            np.copyto(X[1], dx)
+        # [u; u'] = [x_ref'; x_ref''] − α ([x; x'] − [x_ref; x_ref'])
+        np.subtract(R[:2], X, out=UD)
+        UD *= self.alpha
+        UD += R[1:]
+        n = self.n
+        BZ = self._BZ
+        y = self._y
+        k_n = self.k_n
+        if k_n > 0.0 and n > self.m:
+            E2 = self._E2                                # [k_n e_n, −k_n q']
+            kn_en = np.subtract(self.q_rest, q, out=E2[:n])
+            kn_en *= k_n
+            np.multiply(dq, -k_n, out=E2[n:])
+            UD[0] -= np.dot(J, kn_en, out=self._tmp_m)     # v = u − J k_n e_n
+            np.dot(A_inv, UD[0], out=y)
+            np.dot(y, self._J_dJ, out=BZ)                # [Jᵀy, J'ᵀy]
+            BZ += E2                                     # [b, β]
         else:
-            np.dot(J_pinv, u, out=bracket)
-            null = False
-        # (J⁺)' v = J'ᵀy − J⁺ (J' Jᵀy + J J'ᵀy), y = A⁻¹ v
-        y = np.dot(A_inv, u, out=self._y)
-        JTy = np.dot(y, J, out=self._JTy)
-        dJTy = np.dot(y, dJ, out=self._dJTy)
-        du -= np.dot(dJ, JTy, out=self._tmp_m)
-        du -= np.dot(J, dJTy, out=self._tmp_m)
-        inner = np.dot(J_pinv, du, out=self._inner)
-        inner += dJTy
-        if null:
-            inner -= self.k_n * dq
+            np.dot(A_inv, UD[0], out=y)
+            np.dot(y, self._J_dJ, out=BZ)                # [b, β] = [Jᵀy, J'ᵀy]
+        UD[1] -= np.dot(self._dJ_J, BZ, out=self._tmp_m)  # u'' = u' − J' b − J β
+        inner = np.dot(J_pinv, UD[1], out=self._inner)
+        inner += BZ[n:]
+        bracket = BZ[:n]
         np.multiply(bracket, w, out=self.dq_r)
         np.multiply(bracket, dw, out=self.ddq_r)
         inner *= w
@@ -198,44 +227,58 @@ class RobotLevel:
     def desired_input(self, q: np.ndarray, dq: np.ndarray, w: float) -> np.ndarray:
         """``s_q`` (11) and ``θ_d`` (15) [rad] from the last :meth:`reference` (owned array)."""
         np.subtract(dq, self.dq_r, out=self.s_q)
-        self.Y = self.regressors.slotine_li(q, dq, self.dq_r, self.ddq_r)
-        np.dot(self.Y, self.psi, out=self.theta_d)
-        np.multiply(self.K_q, self.s_q, out=self._tmp_n)
-        self._tmp_n *= w
-        self.theta_d -= self._tmp_n
-        self.theta_d *= self.K_inv
-        self.theta_d += q
-        return self.theta_d
+        self.Y = Y = self.regressors.slotine_li(q, dq, self.dq_r, self.ddq_r)
+        theta_d = np.dot(Y, self.psi, out=self.theta_d)
+        tmp = np.multiply(self.K_q, self.s_q, out=self._tmp_n)
+        tmp *= w
+        theta_d -= tmp
+        theta_d *= self.K_inv
+        theta_d += q
+        return theta_d
 
     def adapt(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray, c_s: float, c_p: float,
-              enabled: bool = True) -> None:
+              enabled: bool = True, same_sample: bool = False) -> None:
         """Update the filtered regressor with ``τ_meas = τ_e + K(θ − q)`` and step (16).
 
         Args:
             q, dq: Current sample. tau_meas: Measured link torque [N·m].
             c_s, c_p: Weights of the tracking and prediction-error terms.
             enabled: False freezes ``ψ^_q`` (the filters still run).
+            same_sample: ``q`` is the sample of the last :meth:`desired_input`: its gravity
+                regressor is reused by the filtered regressor (one Pinocchio call less).
         """
-        psi_dot = self._psi_dot
         composite_step = False
         if self.composite:
             composite_step = self._count % self.every == 0
             self._count += 1
             if composite_step:
-                W, F_tau = self.filtered.update(q, dq, tau_meas)
+                W, F_tau = self.filtered.update(
+                    q, dq, tau_meas, self.regressors.last_gravity if same_sample else None)
                 self.W = W
                 np.dot(W, self.psi, out=self.e_p)
                 self.e_p -= F_tau
         if not enabled:
             return
-        np.dot(self.s_q, self.Y, out=psi_dot)  # Yᵀ s_q
-        if c_s != 1.0:
-            psi_dot *= c_s
-        if composite_step and c_p != 0.0:
-            psi_dot += (c_p * self.every) * (self.e_p @ self.W)
-        if self.leakage > 0.0:
-            psi_dot += self.leakage * (self.psi - self.psi0)
-        psi_dot *= self._minus_dt_L
+        psi_dot = self._psi_dot
+        ell = self._uniform_L
+        weighted = self._tmp_n
+        if ell is not None and self.leakage == 0.0:
+            # ψ^ += Yᵀ(−Δt L c_s s_q) + Wᵀ(−Δt L c_p every e_p)
+            np.multiply(self.s_q, ell * c_s, out=weighted)
+            np.dot(weighted, self.Y, out=psi_dot)
+            if composite_step and c_p != 0.0:
+                np.multiply(self.e_p, ell * c_p * self.every, out=weighted)
+                psi_dot += np.dot(weighted, self.W, out=self._psi_dot2)
+        else:
+            np.dot(self.s_q, self.Y, out=psi_dot)  # Yᵀ s_q
+            if c_s != 1.0:
+                psi_dot *= c_s
+            if composite_step and c_p != 0.0:
+                np.multiply(self.e_p, c_p * self.every, out=weighted)
+                psi_dot += np.dot(weighted, self.W, out=self._psi_dot2)
+            if self.leakage > 0.0:
+                psi_dot += self.leakage * (self.psi - self.psi0)
+            psi_dot *= self._minus_dt_L
         self.psi += psi_dot
         if self._psi_friction is not None:
             np.maximum(self._psi_friction, 0.0, out=self._psi_friction)
