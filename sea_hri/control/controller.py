@@ -260,10 +260,10 @@ class HRIController:
         self.x_d = np.zeros(m)
         self.dx_d = np.zeros(m)
         # x_ref, x_ref', x_ref'' and x' live in the robot level's stacked buffers (no copies)
-        self.x_ref, self.dx_ref, self.ddx_ref = self.robot_level._R
+        self.x_ref, self.dx_ref, self.ddx_ref = self.robot_level._R_rows
         self.e = np.zeros(m)
         self.de = np.zeros(m)
-        self.dx = self.robot_level._X[1]
+        self.dx = self.robot_level._X_rows[1]
         self._zero_m = np.zeros(m)
         self.theta_hat_used = np.zeros(n)
         self.dtheta_hat_used = np.zeros(n)

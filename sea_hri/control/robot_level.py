@@ -49,14 +49,14 @@ def _inverse_spd_small(A: np.ndarray, lam2: float, out: np.ndarray) -> np.ndarra
         det = a * c00 + b * c01 + c * c02
         r = 1.0 / det
         c11, c12, c22 = a * i - c * c, b * c - a * f, a * e - b * b
-        out.flat[:] = (c00 * r, c01 * r, c02 * r, c01 * r, c11 * r, c12 * r, c02 * r, c12 * r, c22 * r)
+        out[...] = ((c00 * r, c01 * r, c02 * r), (c01 * r, c11 * r, c12 * r), (c02 * r, c12 * r, c22 * r))
         return out
     if m == 2:
         (a, b), (_, d) = A.tolist()
         a += lam2
         d += lam2
         r = 1.0 / (a * d - b * b)
-        out.flat[:] = (d * r, -b * r, -b * r, a * r)
+        out[...] = ((d * r, -b * r), (-b * r, a * r))
         return out
     B = A.copy()
     B.flat[:: m + 1] += lam2
@@ -134,10 +134,15 @@ class RobotLevel:
         self._R = np.zeros((3, m))  # rows x_ref, x_ref', x_ref''
         self._X = np.zeros((2, m))  # rows x, x' = J q'
         self._UD = np.zeros((2, m))  # rows u (then v = u − J k_n e_n), u'
+        # the row views, made once: callers may pass them (identity is checked, no copy then)
+        self._R_rows, self._X_rows, self._UD_rows = tuple(self._R), tuple(self._X), tuple(self._UD)
+        self._R_head, self._R_tail = self._R[:2], self._R[1:]
         self._tmp_m = np.zeros(m)
         self._y = np.zeros(m)
         self._E2 = np.zeros(2 * n)  # [k_n e_n, −k_n q']
         self._BZ = np.zeros(2 * n)  # [J⁺v + k_n e_n, J'ᵀy − k_n q']
+        self._BZ_halves = (self._BZ[:n], self._BZ[n:])
+        self._E2_halves = (self._E2[:n], self._E2[n:])
         self._inner = np.zeros(n)
         self.w = 1.0
         self._psi_dot = np.zeros(p)
@@ -180,43 +185,46 @@ class RobotLevel:
         np.copyto(self._J, J)
         np.copyto(self._dJ_left, dJ)
         np.copyto(self._dJ_right, dJ)
-        R, X, UD = self._R, self._X, self._UD
-        if x_ref is not R[0]:
-            np.copyto(R[0], x_ref)
-        if dx_ref is not R[1]:
-            np.copyto(R[1], dx_ref)
-        if ddx_ref is not R[2]:
-            np.copyto(R[2], ddx_ref)
-        if x is not X[0]:
-            np.copyto(X[0], x)
+        R0, R1, R2 = self._R_rows
+        X0, X1 = self._X_rows
+        if x_ref is not R0:
+            np.copyto(R0, x_ref)
+        if dx_ref is not R1:
+            np.copyto(R1, dx_ref)
+        if ddx_ref is not R2:
+            np.copyto(R2, ddx_ref)
+        if x is not X0:
+            np.copyto(X0, x)
         if dx is None:
-            np.dot(J, dq, out=X[1])                      # x' = J q'
-        elif dx is not X[1]:
-            np.copyto(X[1], dx)
+            np.dot(J, dq, out=X1)                        # x' = J q'
+        elif dx is not X1:
+            np.copyto(X1, dx)
         # [u; u'] = [x_ref'; x_ref''] − α ([x; x'] − [x_ref; x_ref'])
-        np.subtract(R[:2], X, out=UD)
+        UD = np.subtract(self._R_head, self._X, out=self._UD)
         UD *= self.alpha
-        UD += R[1:]
+        UD += self._R_tail
+        u, du = self._UD_rows
         n = self.n
         BZ = self._BZ
         y = self._y
         k_n = self.k_n
         if k_n > 0.0 and n > self.m:
             E2 = self._E2                                # [k_n e_n, −k_n q']
-            kn_en = np.subtract(self.q_rest, q, out=E2[:n])
+            kn_en, minus_kn_dq = self._E2_halves
+            np.subtract(self.q_rest, q, out=kn_en)
             kn_en *= k_n
-            np.multiply(dq, -k_n, out=E2[n:])
-            UD[0] -= np.dot(J, kn_en, out=self._tmp_m)     # v = u − J k_n e_n
-            np.dot(A_inv, UD[0], out=y)
+            np.multiply(dq, -k_n, out=minus_kn_dq)
+            u -= np.dot(J, kn_en, out=self._tmp_m)        # v = u − J k_n e_n
+            np.dot(A_inv, u, out=y)
             np.dot(y, self._J_dJ, out=BZ)                # [Jᵀy, J'ᵀy]
             BZ += E2                                     # [b, β]
         else:
-            np.dot(A_inv, UD[0], out=y)
+            np.dot(A_inv, u, out=y)
             np.dot(y, self._J_dJ, out=BZ)                # [b, β] = [Jᵀy, J'ᵀy]
-        UD[1] -= np.dot(self._dJ_J, BZ, out=self._tmp_m)  # u'' = u' − J' b − J β
-        inner = np.dot(J_pinv, UD[1], out=self._inner)
-        inner += BZ[n:]
-        bracket = BZ[:n]
+        du -= np.dot(self._dJ_J, BZ, out=self._tmp_m)    # u'' = u' − J' b − J β
+        inner = np.dot(J_pinv, du, out=self._inner)
+        bracket, beta = self._BZ_halves
+        inner += beta
         np.multiply(bracket, w, out=self.dq_r)
         np.multiply(bracket, dw, out=self.ddq_r)
         inner *= w
