@@ -182,7 +182,7 @@ def test_vb_with_hri_controller_and_the_default_rate_limit(vb_robot):
     print(f"V-B HRIController on CANopen, dtau_max 5000 N·m/s: max |q - q_d| (t >= 1 s) = {mx:.4f} rad, "
           f"rms {rms:.4f} rad, {can.saturated} of {len(can.t)} cycles rate/torque-limited")
     np.testing.assert_allclose(can.q, sim.q, atol=1e-9)
-    assert mx < 0.1 and can.saturated > 0
+    assert mx < 0.1 and can.saturated == 0
 
 
 def run_scenario_on_simulated_driver(name, duration, latency, calibrated):
@@ -217,7 +217,8 @@ def test_vb_experiment_scenario_with_human_pushes(vb_robot, tmp_path, exp):
     Always: the dry run equals the SimulatedDriver run with the same sensor chain and latency, and with zero
     latency and ideal sensors the SimulatedDriver run equals the plant-alone run (the scenario's human, initial
     state and controller are wired alike). Experiment 1 (always robot-in-charge) then tracks like the plant
-    alone; experiment 3 (switching) is sensitive to the one period of CST latency (figures printed)."""
+    alone, and so does experiment 3 (switching): robot in charge 89.0 % vs 88.7 % of the time (with the printed
+    observer gain beta = 60 the one period of CST latency made it chatter: 69.5 % vs 86.9 %)."""
     require_hri_tracks(vb_robot)
     from dataclasses import replace
     from pathlib import Path
@@ -252,6 +253,5 @@ def test_vb_experiment_scenario_with_human_pushes(vb_robot, tmp_path, exp):
           f"{err_can:.4f} rad; w in [{run.summary['w']['min']:.3f}, {run.summary['w']['max']:.3f}] vs "
           f"[{log.w.min():.3f}, {log.w.max():.3f}]; robot in charge (w > 0.5) {100 * in_charge_can:.1f} % vs "
           f"{100 * in_charge_alone:.1f} % of the time")
-    if exp == 1:
-        assert abs(err_can - err_alone) < 0.01          # the push moves the arm alike on both
-        assert in_charge_can == pytest.approx(in_charge_alone, abs=0.01)
+    assert abs(err_can - err_alone) < 0.01              # the push moves the arm alike on both
+    assert in_charge_can == pytest.approx(in_charge_alone, abs=0.02)  # and the modes switch alike

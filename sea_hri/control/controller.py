@@ -212,6 +212,8 @@ class HRIController:
         self._limited = config.saturate and bool(np.any(np.isfinite(self.tau_max)))
         self._abs_tau = np.zeros(n)
         self._tau_max_min = float(np.min(self.tau_max))
+        self._minus_tau_max = -self.tau_max
+        self._tau_max_uniform = bool(np.all(self.tau_max == self.tau_max[0]))
         self.gain_report: GainReport = check_gains(g, self.K, config.D_q_lower_bound)
         if not self.gain_report.ok and not config.allow_unstable_gains:
             raise GainConditionError(
@@ -410,10 +412,14 @@ class HRIController:
         if self._limited:
             # cheap test on Python floats first (faster than numpy for n ≤ ~10)
             if max(map(abs, tau.tolist())) > self._tau_max_min:
-                np.abs(tau, out=self._abs_tau)
-                if (self._abs_tau > self.tau_max).any():
-                    np.clip(tau, -self.tau_max, self.tau_max, out=tau)
+                if self._tau_max_uniform:  # then the test above is exact
                     saturated = True
+                else:
+                    np.abs(tau, out=self._abs_tau)
+                    saturated = bool((self._abs_tau > self.tau_max).any())
+                if saturated:  # np.clip(tau, −τ_max, τ_max), without its Python wrapper
+                    np.maximum(tau, self._minus_tau_max, out=tau)
+                    np.minimum(tau, self.tau_max, out=tau)
         self.saturated = saturated
         # adaptation (16), (54); observer integration (49)-(50)
         tau_meas = np.add(self.tau_e, self.tau_o, out=self.tau_meas)

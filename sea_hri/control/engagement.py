@@ -126,6 +126,8 @@ class WeightShaper:
         self.dt = float(dt)
         self.w = 1.0
         self.dw = 0.0
+        self._decay_down = math.exp(-self.omega_down * self.dt)
+        self._decay_up = math.exp(-self.omega_up * self.dt)
 
     def reset(self, w: float) -> None:
         """Start at rest at ``w``."""
@@ -136,8 +138,17 @@ class WeightShaper:
         """Return ``(w_s, w_s')`` [1, 1/s] at the current sample, then advance one period
         towards ``w_raw`` (so ``w_s`` responds one sample after the raw weight)."""
         w_out, dw_out = self.w, self.dw
-        omega = self.omega_down if w_raw < self.w else self.omega_up
-        w, dw = critically_damped_step(self.w, self.dw, w_raw, omega, self.dt)
+        if w_raw == w_out and dw_out == 0.0:  # at rest on the target: a fixed point of the step
+            return w_out, dw_out
+        # critically_damped_step(w_out, dw_out, w_raw, omega, dt), with e^{−ω Δt} precomputed
+        if w_raw < w_out:
+            omega, decay = self.omega_down, self._decay_down
+        else:
+            omega, decay = self.omega_up, self._decay_up
+        dt = self.dt
+        e = w_out - w_raw
+        c = dw_out + omega * e
+        w, dw = w_raw + (e + c * dt) * decay, (dw_out - omega * c * dt) * decay
         if w >= 1.0:
             w, dw = 1.0, min(dw, 0.0)
         elif w <= 0.0:

@@ -42,6 +42,7 @@ class MotorLevel:
         self.ddtheta_r = np.zeros(n)
         self.tau = np.zeros(n)
         self._tmp = np.zeros(n)
+        self._minus_dt_L = -self.dt * self.L_theta
 
     def reset(self, psi_theta: np.ndarray | None = None) -> None:
         """Set ``ψ^_θ`` (default 0)."""
@@ -77,7 +78,6 @@ class MotorLevel:
     def adapt(self) -> None:
         """One Euler step of (54) with the last ``θ^_r'`` and ``s^_θ``."""
         np.multiply(self.dtheta_r, self.s_theta, out=self._tmp)
-        self._tmp *= self.L_theta
-        self._tmp *= -self.dt
+        self._tmp *= self._minus_dt_L
         self.psi_theta += self._tmp
         np.maximum(self.psi_theta, 0.0, out=self.psi_theta)  # projection: D_θ ≥ 0

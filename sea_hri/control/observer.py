@@ -44,7 +44,8 @@ class FilteredDerivative:
 
     * ``"filtered"``: ``N s/(s + N)`` by the bilinear rule,
       ``d_k = a d_{k−1} + b (u_k − u_{k−1})``, ``a = (2 − NΔt)/(2 + NΔt)``,
-      ``b = 2N/(2 + NΔt)``;
+      ``b = 2N/(2 + NΔt)``, run in the state form ``d_k = ζ_k + b u_k``,
+      ``ζ_{k+1} = a d_k − b u_k`` (no copy of ``u_{k−1}`` kept);
     * ``"backward_difference"``: ``(u_k − u_{k−1}) / Δt`` (what diverges in the printed law);
     * ``"none"``: 0.
 
@@ -59,6 +60,8 @@ class FilteredDerivative:
         if mode == "filtered" and not (0 < bandwidth < np.inf):
             raise ConfigError(f"theta_d_ddot_bandwidth_rad_s = {bandwidth!r} must be > 0")
         self.mode = mode
+        self._filtered = mode == "filtered"
+        self._none = mode == "none"
         self.N = float(bandwidth)
         self.dt = float(dt)
         nd = self.N * self.dt
@@ -66,24 +69,28 @@ class FilteredDerivative:
         self._b = 2.0 * self.N / (2.0 + nd)
         self.d = np.zeros(size)
         self._u_prev = np.zeros(size)
+        self._zeta = np.zeros(size)  # ζ_k = a d_{k−1} − b u_{k−1} (filtered mode)
         self._tmp = np.zeros(size)
 
     def reset(self, u: np.ndarray, d: np.ndarray | None = None) -> None:
         """Start at ``u`` with derivative ``d`` (default 0)."""
         self._u_prev[:] = u
         self.d[:] = 0.0 if d is None else d
+        np.multiply(self.d, self._a, out=self._zeta)
+        self._zeta -= self._b * self._u_prev
 
     def update(self, u: np.ndarray) -> np.ndarray:
         """Take sample ``u``; return the derivative estimate (array owned by this object)."""
-        if self.mode == "none":
+        if self._filtered:
+            bu = np.multiply(u, self._b, out=self._tmp)
+            d = np.add(self._zeta, bu, out=self.d)       # d_k = ζ_k + b u_k
+            np.multiply(d, self._a, out=self._zeta)
+            self._zeta -= bu                             # ζ_{k+1} = a d_k − b u_k
+            return d
+        if self._none:
             return self.d
         np.subtract(u, self._u_prev, out=self._tmp)
-        if self.mode == "filtered":
-            self.d *= self._a
-            self._tmp *= self._b
-            self.d += self._tmp
-        else:
-            np.multiply(self._tmp, 1.0 / self.dt, out=self.d)
+        np.multiply(self._tmp, 1.0 / self.dt, out=self.d)
         self._u_prev[:] = u
         return self.d
 
@@ -108,13 +115,16 @@ class DesiredInputObserver:
         self.L_o = np.asarray(L_o, dtype=float)
         self.dt = float(dt)
         self.theta_hat = np.zeros(n)
-        self.eta = np.zeros(n)
-        self.psi_o = np.zeros(n)
-        self.e_o = np.zeros(n)
+        # rows [η, e_o] and [ψ^_o, −K_e]: D^_θo η − K_e e_o is one product and one sum
+        self._state = np.zeros((2, n))
+        self.eta, self.e_o = self._state
+        self._gains = np.zeros((2, n))
+        self.psi_o = self._gains[0]
+        self._gains[1] = -self.K_e
         self.dtheta_hat = np.zeros(n)
         self._t1 = np.zeros(n)
         self._t2 = np.zeros(n)
-        self._t3 = np.zeros(n)
+        self._t3 = np.zeros((2, n))
         self._dt_B_inv = self.dt * self.B_inv
         self._minus_dt_L = -self.dt * self.L_o
 
@@ -150,10 +160,9 @@ class DesiredInputObserver:
             self._t2 *= self._minus_dt_L
         # η' = B⁻¹ (τ − τ_o − D^_θo η + K_e e_o)
         t1 = np.subtract(tau, tau_o, out=self._t1)
-        np.multiply(self.psi_o, self.eta, out=self._t3)
-        t1 -= self._t3
-        np.multiply(self.K_e, self.e_o, out=self._t3)
-        t1 += self._t3
+        t3 = np.multiply(self._gains, self._state, out=self._t3)  # [D^_θo η, −K_e e_o]
+        t1 -= t3[0]
+        t1 -= t3[1]
         t1 *= self._dt_B_inv
         self.eta += t1
         if adapt:

@@ -49,6 +49,8 @@ class WeightFactor:
         self.R = float(R)
         self.kappa = float(kappa)
         self._a = (kappa * R) ** 2 - R * R if math.isfinite(R) else -math.inf
+        self._R2 = self.R * self.R
+        self._quick = self.R > 0.0  # ρ − R² ≤ a  ⇒  w = 1 (R = ∞ included), tested first in __call__
 
     def of_norm_sq(self, rho: float) -> tuple[float, float, float]:
         """``(w, dw/dρ, d²w/dρ²)`` as functions of ``ρ = ‖f‖²`` [N²] (units 1, 1/N², 1/N⁴)."""
@@ -73,7 +75,10 @@ class WeightFactor:
 
     def __call__(self, f: np.ndarray) -> float:
         """``w(f)`` (10), dimensionless in ``[0, 1]``."""
-        return self.of_norm_sq(float(np.dot(f, f)))[0]
+        rho = float(np.dot(f, f))
+        if self._quick and rho - self._R2 <= self._a:  # the robot-in-charge branch of of_norm_sq
+            return 1.0
+        return self.of_norm_sq(rho)[0]
 
     def value_and_gradient(self, f: np.ndarray) -> tuple[float, np.ndarray]:
         """``(w(f), ∂w/∂f)``; the gradient is ``2 f dw/dρ`` [1/N]."""
