@@ -17,6 +17,7 @@ from typing import Protocol, Sequence, runtime_checkable
 import numpy as np
 
 from .errors import ConfigError
+from .validation import finite_number, finite_vector
 
 
 @runtime_checkable
@@ -29,16 +30,11 @@ class HumanModel(Protocol):
 
 
 def _vector(name: str, value: Sequence[float] | float) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float)).reshape(-1)
-    if arr.size == 0 or not np.all(np.isfinite(arr)):
-        raise ConfigError(f"human {name} = {value!r} must be finite numbers")
-    return arr
+    return finite_vector(f"human {name}", value)
 
 
-def _time(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not math.isfinite(value):
-        raise ConfigError(f"human {name} = {value!r} must be a finite number [s]")
-    return float(value)
+def _number(name: str, value: float, unit: str) -> float:
+    return finite_number(f"human {name}", value, unit)
 
 
 class NoHuman:
@@ -58,8 +54,8 @@ class RampHoldForce:
     """
 
     def __init__(self, t1: float, t2: float, ramp_s: float, magnitude: Sequence[float]) -> None:
-        self.t1, self.t2 = _time("t1", t1), _time("t2", t2)
-        self.ramp_s = _time("ramp_s", ramp_s)
+        self.t1, self.t2 = _number("t1", t1, "s"), _number("t2", t2, "s")
+        self.ramp_s = _number("ramp_s", ramp_s, "s")
         if self.ramp_s <= 0:
             raise ConfigError(f"human ramp_s = {ramp_s!r} must be > 0")
         if self.t2 < self.t1 + 2 * self.ramp_s:
@@ -90,8 +86,8 @@ class SinusoidForce:
 
     def __init__(self, amplitude: Sequence[float], omega: float, phase: float = 0.0) -> None:
         self.amplitude = _vector("amplitude", amplitude)
-        self.omega = _time("omega", omega)
-        self.phase = _time("phase", phase)
+        self.omega = _number("omega", omega, "rad/s")
+        self.phase = _number("phase", phase, "rad")
 
     def force(self, t: float, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
         return self.amplitude * math.sin(self.omega * t + self.phase)

@@ -19,6 +19,7 @@ from typing import Protocol, Sequence, runtime_checkable
 import numpy as np
 
 from .errors import ConfigError
+from .validation import finite_number, finite_vector
 
 
 @runtime_checkable
@@ -33,20 +34,11 @@ class Trajectory(Protocol):
 
 
 def _vector(name: str, value: Sequence[float] | np.ndarray | float, m: int | None = None) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float)).reshape(-1)
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError(f"trajectory {name} = {value!r} is not finite")
-    if m is not None and arr.size == 1 and m > 1:
-        arr = np.full(m, float(arr[0]))
-    if m is not None and arr.size != m:
-        raise ConfigError(f"trajectory {name} has {arr.size} entries, expected {m}")
-    return arr
+    return finite_vector(f"trajectory {name}", value, m)
 
 
 def _scalar(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not math.isfinite(value):
-        raise ConfigError(f"trajectory {name} = {value!r} must be a finite number")
-    return float(value)
+    return finite_number(f"trajectory {name}", value)
 
 
 class Circle:

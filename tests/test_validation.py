@@ -1,0 +1,26 @@
+"""Boundary validation helpers: they accept what they should and name the value when they refuse."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sea_hri.errors import ConfigError
+from sea_hri.validation import finite_number, finite_vector
+
+
+def test_finite_number():
+    assert finite_number("x", 3) == 3.0 and isinstance(finite_number("x", np.float32(2.5)), float)
+    for bad in (float("nan"), float("inf"), True, "1", None):
+        with pytest.raises(ConfigError, match=r"^human t1 = .* must be a finite number \[s\]$"):
+            finite_number("human t1", bad, "s")
+
+
+def test_finite_vector():
+    np.testing.assert_array_equal(finite_vector("v", [1, 2]), [1.0, 2.0])
+    np.testing.assert_array_equal(finite_vector("v", 0.5, size=3), [0.5, 0.5, 0.5])
+    with pytest.raises(ConfigError, match="trajectory u has 2 entries, expected 3"):
+        finite_vector("trajectory u", [1, 2], size=3)
+    for bad in ([], [1.0, np.nan], "abc", [[1], [2, 3]]):
+        with pytest.raises(ConfigError, match="^trajectory c = "):
+            finite_vector("trajectory c", bad)
