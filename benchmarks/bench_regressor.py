@@ -3,10 +3,12 @@
 Run: ``python benchmarks/bench_regressor.py``. Prints, for the two-link arm, UR5 and Panda
 (benchmark SEA parameters on every joint), the median time of
 
-* ``Y_q`` (Slotine–Li, (6)): three ``computeJointTorqueRegressor`` calls;
-* ``(Y_p, Y_n)``: two regressor calls, forward-kinematics derivatives and one
-  ``getJointVelocityDerivatives`` per joint;
-* one :class:`FilteredRegressor` update (W_q of (7));
+* ``Y_q`` (Slotine–Li, (6)): three ``computeJointTorqueRegressor`` calls (``Y_g`` kept), or two
+  (``keep_gravity=False``);
+* ``(Y_p, Y_n)``: one regressor call (``Y_g``), forward-kinematics derivatives and one
+  ``getJointVelocityDerivatives`` per joint; and as the controller calls it, with ``Y_g`` from
+  ``slotine_li`` and the joint kinematics of ``TaskKinematics.data``: the per-joint calls only;
+* one :class:`FilteredRegressor` update (W_q of (7)), standalone;
 
 each beside the time of the Pinocchio calls alone, and their ratio.
 """
@@ -19,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from sea_hri import load_robot
+from sea_hri.kinematics import TaskKinematics
 from sea_hri.regressor import FilteredRegressor, Regressors
 
 BENCH_SEA = dict(K=2000.0, B=0.5, D_theta=2.0, D_q=1.0)
@@ -49,21 +52,36 @@ def main() -> None:
         tau = np.zeros(robot.n)
         filt.reset(q, dq, tau)
 
-        def raw_slotine():
-            pin.computeJointTorqueRegressor(model, data, q, z, a)
-            pin.computeJointTorqueRegressor(model, data, q, dq + v, z)
-            pin.computeJointTorqueRegressor(model, data, q, dq - v, z)
+        h, hv = 0.5 * (dq + v), 0.5 * (dq - v)
+        kin = TaskKinematics(robot)
+        kin.update(q, dq)
+        reg.slotine_li(q, dq, v, a)
+        g = reg.last_gravity.copy()
 
-        def raw_momentum():
+        def raw_slotine():
             pin.computeJointTorqueRegressor(model, data, q, z, z)
-            pin.computeJointTorqueRegressor(model, data, q, z, dq)
-            pin.computeForwardKinematicsDerivatives(model, data, q, dq, z)
+            pin.computeJointTorqueRegressor(model, data, q, h, a)
+            pin.computeJointTorqueRegressor(model, data, q, hv, z)
+
+        def raw_slotine2():
+            pin.computeJointTorqueRegressor(model, data, q, h, a)
+            pin.computeJointTorqueRegressor(model, data, q, hv, z)
+
+        def raw_joint_derivatives():
             for j in range(1, model.njoints):
                 pin.getJointVelocityDerivatives(model, data, j, pin.LOCAL)
 
+        def raw_momentum():
+            pin.computeJointTorqueRegressor(model, data, q, z, z)
+            pin.computeForwardKinematicsDerivatives(model, data, q, dq, z)
+            raw_joint_derivatives()
+
+        pin.computeForwardKinematicsDerivatives(model, data, q, dq, z)
         rows = [
             ("Y_q (6)", lambda: reg.slotine_li(q, dq, v, a), raw_slotine),
+            ("Y_q, 2 calls", lambda: reg.slotine_li(q, dq, v, a, keep_gravity=False), raw_slotine2),
             ("Y_p, Y_n", lambda: reg.momentum_and_rest(q, dq), raw_momentum),
+            ("Y_p, Y_n (shared)", lambda: reg.momentum_and_rest(q, dq, g, kin.data), raw_joint_derivatives),
             ("W_q update (7)", lambda: filt.update(q, dq, tau), raw_momentum),
         ]
         for label, ours, raw in rows:

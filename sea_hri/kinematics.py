@@ -13,6 +13,8 @@ import pinocchio as pin
 
 from .robot import TASK_KINDS, SEARobot
 
+_LWA = pin.LOCAL_WORLD_ALIGNED
+
 
 class TaskKinematics:
     """Evaluates ``x``, ``J`` and ``J'`` of a robot's task, into preallocated arrays.
@@ -46,14 +48,14 @@ class TaskKinematics:
         """Compute ``x(q)``, ``J(q)``, ``J'(q, q')`` for joint coordinates ``q`` [rad], ``q'`` [rad/s]."""
         rows = self._rows
         if rows is None:
-            np.copyto(self.x, q)
+            self.x[...] = q
             return
         model, data, frame = self.model, self.data, self.frame_id
         qp = self.robot.configuration(q) if self._continuous else q
         pin.computeJointJacobiansTimeVariation(model, data, qp, dq)
-        np.copyto(self.x, pin.updateFramePlacement(model, data, frame).translation[rows])
-        np.copyto(self.J, pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[rows])
-        np.copyto(self.dJ, pin.getFrameJacobianTimeVariation(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[rows])
+        self.x[...] = pin.updateFramePlacement(model, data, frame).translation[rows]
+        self.J[...] = pin.getFrameJacobian(model, data, frame, _LWA)[rows]
+        self.dJ[...] = pin.getFrameJacobianTimeVariation(model, data, frame, _LWA)[rows]
 
     def position(self, q: np.ndarray) -> np.ndarray:
         """Task coordinates ``x = Γ(q)`` (1) (a copy)."""

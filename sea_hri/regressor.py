@@ -31,7 +31,7 @@ Identities (all exact, tested to 1e-9 against ``crba``, ``computeCoriolisMatrix`
 
 from __future__ import annotations
 
-from itertools import chain, repeat
+from itertools import chain, starmap
 
 import numpy as np
 import pinocchio as pin
@@ -85,6 +85,9 @@ _H_FLAT, _H_SRC, _H_SIGN = _momentum_regressor_pattern()
 _H_MAP = np.zeros((6, 60))
 _H_MAP[_H_SRC, _H_FLAT] = _H_SIGN
 _chain = chain.from_iterable
+_HALF = np.array(0.5)  # a 0-d array operand is cheaper than a Python float in a numpy call
+_TWO = np.array(2.0)
+_INV_2_SQRT2 = np.array(0.5 / np.sqrt(2.0))
 
 
 class _StackedViews:
@@ -148,6 +151,7 @@ class Regressors:
         self._zero = np.zeros(n)
         self._half = np.zeros(n)
         self._half_minus = np.zeros(n)
+        self._a_half = np.zeros(n)
         self._Y = np.zeros((n, self.p))
         # Pinocchio returns (p_inertial,) instead of (1, p_inertial) when nv = 1
         self._Y_inertial = self._Y[0, :pi] if self._single else self._Y[:, :pi]
@@ -168,33 +172,60 @@ class Regressors:
         self._H_flat = self._H.reshape(nb, 60)
         self._H_b = self._H[:, None]
         self._joints = tuple(range(1, robot.model.njoints))
+        self._vd_args = self._velocity_derivative_args(self.data)
+        self._vd_args_other: tuple = ()
+
+    def _velocity_derivative_args(self, data: pin.Data) -> tuple:
+        """Arguments of the ``getJointVelocityDerivatives`` calls, one tuple per joint."""
+        return tuple((self.model, data, j, pin.LOCAL) for j in self._joints)
 
     def _configuration(self, q: np.ndarray) -> np.ndarray:
         return self.robot.configuration(q) if self._continuous else q
 
-    def slotine_li(self, q: np.ndarray, dq: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    def slotine_li(self, q: np.ndarray, dq: np.ndarray, v: np.ndarray, a: np.ndarray,
+                   keep_gravity: bool = True) -> np.ndarray:
         """``Y_q(q, q', v, a)`` of (6): ``Y_q ψ = M(q) a + C(q, q') v + D_q v + g(q)``.
 
         With ``h = ½(q' + v)``: ``Y_q = Y(q, h, a) − Y(q, h − v, 0) + Y_g(q)`` (polarization,
-        see the module docstring); ``Y_g`` is kept in :attr:`last_gravity`.
+        see the module docstring); ``Y_g`` is kept in :attr:`last_gravity`. With
+        ``keep_gravity=False`` two regressor calls instead of three:
+        ``Y_q = 2 Y(q, (q'+v)/(2√2), a/2) − Y(q, (q'−v)/2, 0)`` (the ``C`` terms are
+        ``¼[C(q'+v)(q'+v) − C(q'−v)(q'−v)] = C(q')v``, ``g`` counts ``2 − 1 = 1`` time), and
+        :attr:`last_gravity` is ``None``.
 
         Args:
             q: Joint coordinates [rad]. dq: ``q'`` [rad/s]. v: e.g. ``q'_r`` [rad/s].
             a: e.g. ``q''_r`` [rad/s²].
+            keep_gravity: Compute ``Y_g(q)`` on the way (for :meth:`momentum_and_rest`).
         """
         qp = self.robot.configuration(q) if self._continuous else q
         model, data, zero = self.model, self.data, self._zero
         regressor = pin.computeJointTorqueRegressor  # returns a new array on each call
+        if not keep_gravity:
+            self.last_gravity = None
+            w1 = np.add(dq, v, self._half)
+            w1 *= _INV_2_SQRT2
+            w2 = np.subtract(dq, v, self._half_minus)
+            w2 *= _HALF
+            Y_plus = regressor(model, data, qp, w1, np.multiply(a, _HALF, self._a_half))
+            Y_plus *= _TWO
+            Y_plus -= regressor(model, data, qp, w2, zero)
+            self._Y_inertial[...] = Y_plus
+            self._Y_friction[...] = v
+            if self._Y_armature is not None:
+                self._Y_armature[...] = a
+            return self._Y
         g = regressor(model, data, qp, zero, zero)
         self.last_gravity = g
-        h = np.add(dq, v, out=self._half)
-        h *= 0.5
+        h = np.add(dq, v, self._half)
+        h *= _HALF
         Y_plus = regressor(model, data, qp, h, a)  # M a + C(h) h + g
-        Y_plus -= regressor(model, data, qp, np.subtract(h, v, out=self._half_minus), zero)
-        np.add(Y_plus, g, out=self._Y_inertial)
-        np.copyto(self._Y_friction, v)
+        Y_plus -= regressor(model, data, qp, np.subtract(h, v, self._half_minus), zero)
+        Y_plus += g  # on contiguous arrays, then one copy into the (strided) inertial columns
+        self._Y_inertial[...] = Y_plus
+        self._Y_friction[...] = v
         if self._Y_armature is not None:
-            np.copyto(self._Y_armature, a)
+            self._Y_armature[...] = a
         return self._Y
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
@@ -204,39 +235,49 @@ class Regressors:
             self.model, self.data, self._configuration(q), self._zero, self._zero)
         return G
 
-    def momentum_and_rest(self, q: np.ndarray, dq: np.ndarray,
-                          gravity: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def momentum_and_rest(self, q: np.ndarray, dq: np.ndarray, gravity: np.ndarray | None = None,
+                          kinematics: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``(Y_p, Y_n)``: ``Y_p ψ = M(q) q'`` and ``Y_n ψ = −C(q,q')ᵀ q' + D_q q' + g(q)``.
 
         Args:
             q: Joint coordinates [rad]. dq: ``q'`` [rad/s].
             gravity: Optional inertial columns of ``Y_g(q)`` at this very ``q`` (e.g.
                 :attr:`last_gravity` after ``slotine_li(q, …)``), to save one regressor call.
+            kinematics: Optional Pinocchio ``Data`` of the same model in which
+                ``computeJointJacobiansTimeVariation`` (or ``computeForwardKinematicsDerivatives``)
+                was just run at this very ``(q, q')`` (e.g. ``TaskKinematics.data`` after
+                ``update(q, q')``): the joint velocity derivatives are read from it, saving
+                ``computeForwardKinematicsDerivatives``.
         """
-        self._momentum_and_rest_into(self._views, q, dq, gravity)
+        self._momentum_and_rest_into(self._views, q, dq, gravity, kinematics)
         return self._Yp, self._Yn
 
     def _momentum_and_rest_into(self, views: _StackedViews, q: np.ndarray, dq: np.ndarray,
-                                gravity: np.ndarray | None) -> None:
+                                gravity: np.ndarray | None, kinematics: pin.Data | None = None) -> None:
         """Write ``Y_p, Y_n`` into the stacked buffer of ``views`` (columns of ``Y_p``'s
         friction block and of ``Y_n``'s armature block are left as they are: zero)."""
         model, data = self.model, self.data
-        qp = self.robot.configuration(q) if self._continuous else q
-        if gravity is None:
-            gravity = pin.computeJointTorqueRegressor(model, data, qp, self._zero, self._zero)
-        nb = self._nb
-        pin.computeForwardKinematicsDerivatives(model, data, qp, dq, self._zero)
-        np.concatenate(list(_chain(map(pin.getJointVelocityDerivatives, repeat(model, nb), repeat(data, nb),
-                                       self._joints, repeat(pin.LOCAL, nb)))), out=self._dvJ_rows)
-        np.matmul(self._jac, dq, out=self._vel)  # body spatial velocities (linear, angular), LOCAL
-        np.matmul(self._vel, _H_MAP, out=self._H_flat)  # I_b v_b = H_b π_b
+        if gravity is None or kinematics is None:
+            qp = self.robot.configuration(q) if self._continuous else q
+            if gravity is None:
+                gravity = pin.computeJointTorqueRegressor(model, data, qp, self._zero, self._zero)
+        if kinematics is None:
+            pin.computeForwardKinematicsDerivatives(model, data, qp, dq, self._zero)
+            args = self._vd_args
+        else:
+            args = self._vd_args_other
+            if not args or args[0][1] is not kinematics:
+                args = self._vd_args_other = self._velocity_derivative_args(kinematics)
+        np.concatenate(list(_chain(starmap(pin.getJointVelocityDerivatives, args))), out=self._dvJ_rows)
+        np.matmul(self._jac, dq, self._vel)  # body spatial velocities (linear, angular), LOCAL
+        np.matmul(self._vel, _H_MAP, self._H_flat)  # I_b v_b = H_b π_b
         # per body: (∂v_b/∂q)ᵀ H_b into Y_n's block (∂T/∂q = Σ_b (∂v_b/∂q)ᵀ I_b v_b) and J_bᵀ H_b
         # into Y_p's block (M q' = Σ_b J_bᵀ I_b v_b), in one batched product
-        np.matmul(self._dvJ_T, self._H_b, out=views.bodies)
-        np.subtract(gravity, views.Yn_inertial, out=views.Yn_inertial)
-        np.copyto(views.Yn_friction, dq)
+        np.matmul(self._dvJ_T, self._H_b, views.bodies)
+        np.subtract(gravity, views.Yn_inertial, views.Yn_inertial)
+        views.Yn_friction[...] = dq
         if views.Yp_armature is not None:
-            np.copyto(views.Yp_armature, dq)
+            views.Yp_armature[...] = dq
 
 
 class FilteredRegressor:
@@ -280,6 +321,9 @@ class FilteredRegressor:
         self._views = tuple(_StackedViews(regressors, buf[3:5]) for buf in self._bufs)
         self._inputs = tuple(buf[1:5].reshape(4, n * (p + 1)) for buf in self._bufs)
         self._outputs = tuple(buf[0:3].reshape(3, n * (p + 1)) for buf in self._bufs)
+        self._tau_in = tuple(buf[4, :, p] for buf in self._bufs)
+        self._W_out = tuple(buf[0, :, :p] for buf in self._bufs)
+        self._Ftau_out = tuple(buf[0, :, p] for buf in self._bufs)
         lam = self.lam
         self._M = np.array([[-lam, 1.0, lam * (1.0 - b), b],        # W = λ(1−b)Y_p + bY_n − λz_p + z_n
                             [a, 0.0, (1.0 + a) * b, 0.0],           # z_p' = a z_p + (1+a) b Y_p
@@ -304,21 +348,19 @@ class FilteredRegressor:
         np.multiply(buf[3:5], 1.0 - self._b, out=buf[1:3])
 
     def update(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray,
-               gravity: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+               gravity: np.ndarray | None = None,
+               kinematics: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Advance one sample; return ``(W_q, F[τ_meas])`` (arrays owned by this object,
-        overwritten by the next update but one). ``gravity``: see
+        overwritten by the next update but one). ``gravity``, ``kinematics``: see
         :meth:`Regressors.momentum_and_rest`."""
         k = self._k
-        buf = self._bufs[k]
-        self.regressors._momentum_and_rest_into(self._views[k], q, dq, gravity)
-        buf[4, :, self._p] = tau_meas
+        self.regressors._momentum_and_rest_into(self._views[k], q, dq, gravity, kinematics)
+        self._tau_in[k][...] = tau_meas
+        np.dot(self._M, self._inputs[k], self._outputs[1 - k])
         k = 1 - k
         self._k = k
-        np.dot(self._M, self._inputs[1 - k], out=self._outputs[k])
-        out = self._bufs[k]
-        self.W = out[0, :, : self._p]
-        self._y_tau = out[0, :, self._p]
-        return self.W, self._y_tau
+        self.W, self._y_tau = W, Ftau = self._W_out[k], self._Ftau_out[k]
+        return W, Ftau
 
 
 class BaseParameters:

@@ -217,3 +217,26 @@ def test_one_joint_robot():
     np.testing.assert_allclose(Yn @ psi, -C.T @ dq + robot.sea.D_q * dq + g, atol=TOL, rtol=0)
     np.testing.assert_allclose(reg.slotine_li(q, dq, dq, np.array([2.0])) @ psi,
                                M @ [2.0] + C @ dq + robot.sea.D_q * dq + g, atol=TOL, rtol=0)
+
+
+def test_slotine_li_two_call_form_and_shared_work(any_robot, rng):
+    """The two-call ``slotine_li(keep_gravity=False)`` and ``momentum_and_rest`` fed with the kept
+    gravity regressor and a TaskKinematics' data give the same identities to 1e-9."""
+    from sea_hri.kinematics import TaskKinematics
+
+    reg = Regressors(any_robot)
+    psi = true_parameters(any_robot)
+    kin = TaskKinematics(any_robot)
+    for _ in range(5):
+        q = any_robot.random_coordinates(rng)
+        dq, v, a = rng.normal(size=(3, any_robot.n))
+        M, C, g = _terms(any_robot, q, dq)
+        expected = M @ a + C @ v + any_robot.sea.D_q * v + g
+        np.testing.assert_allclose(reg.slotine_li(q, dq, v, a, keep_gravity=False) @ psi, expected,
+                                   atol=TOL, rtol=0)
+        assert reg.last_gravity is None
+        np.testing.assert_allclose(reg.slotine_li(q, dq, v, a) @ psi, expected, atol=TOL, rtol=0)
+        kin.update(q, dq)
+        Yp, Yn = reg.momentum_and_rest(q, dq, reg.last_gravity, kin.data)
+        np.testing.assert_allclose(Yp @ psi, M @ dq, atol=TOL, rtol=0)
+        np.testing.assert_allclose(Yn @ psi, -C.T @ dq + any_robot.sea.D_q * dq + g, atol=TOL, rtol=0)

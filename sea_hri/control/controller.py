@@ -281,6 +281,9 @@ class HRIController:
         self._safe = config.safe_reengagement
         self._robust = config.robust_adaptation
         self._joint_task = robot.task.kind == "joint"
+        # TaskKinematics.update(q, q') runs computeJointJacobiansTimeVariation on its own data
+        # (not for the joint task): the filtered regressor reads joint velocity derivatives there
+        self._kin_data = None if self.kin.rows is None else self.kin.data
 
     # -- helpers -----------------------------------------------------------------------------
     def _nominal_parameters(self) -> np.ndarray:
@@ -302,18 +305,18 @@ class HRIController:
         """Raw weight (10) from the intent measure; fills ``tau_o`` and ``tau_e``."""
         tau_o = self.tau_o
         if meas.tau_o is not None:
-            np.copyto(tau_o, meas.tau_o)
+            tau_o[...] = meas.tau_o
         else:
-            np.subtract(meas.theta, meas.q, out=tau_o)
+            np.subtract(meas.theta, meas.q, tau_o)
             tau_o *= self.K
         if self._force:
             f = meas.f_e
             if f is None:
                 raise MeasurementError("intent 'force' needs the measurement field 'f_e' (task force sensor)")
             if self._joint_task:
-                np.copyto(self.tau_e, f)
+                self.tau_e[...] = f
             else:
-                np.dot(f, self.kin.J, out=self.tau_e)  # Jᵀ f_e
+                np.dot(f, self.kin.J, self.tau_e)  # Jᵀ f_e
             return self.weight(f)
         self.tau_e[:] = 0.0  # not measured
         return self.weight(tau_o)
@@ -369,7 +372,7 @@ class HRIController:
         kin = self.kin
         kin.update(q, dq)
         x, J = kin.x, kin.J
-        dx = np.dot(J, dq, out=self.dx)
+        dx = np.dot(J, dq, self.dx)
         # intent and weight
         w_raw = self._intent(meas)
         self.w_raw = w_raw
@@ -384,20 +387,20 @@ class HRIController:
         self.w_r, self.dw_r = w_r, dw_r
         # reference
         x_d, dx_d, ddx_d = self.trajectory.evaluate(t)
-        np.copyto(self.x_d, x_d)
-        np.copyto(self.dx_d, dx_d)
+        self.x_d[...] = x_d
+        self.dx_d[...] = dx_d
         offset = self.offset
         if self._safe and (offset.mode != "engaged" or w_raw < 1.0):
-            np.subtract(x, x_d, out=self.e)
-            np.subtract(dx, dx_d, out=self.de)
+            np.subtract(x, x_d, self.e)
+            np.subtract(dx, dx_d, self.de)
             o, do, ddo = offset.update(t, self.e, self.de, w_raw < 1.0, min(w, w_r))
-            np.add(x_d, o, out=self.x_ref)
-            np.add(dx_d, do, out=self.dx_ref)
-            np.add(ddx_d, ddo, out=self.ddx_ref)
+            np.add(x_d, o, self.x_ref)
+            np.add(dx_d, do, self.dx_ref)
+            np.add(ddx_d, ddo, self.ddx_ref)
         else:  # printed law, or engaged with no human: o = 0
-            np.copyto(self.x_ref, x_d)
-            np.copyto(self.dx_ref, dx_d)
-            np.copyto(self.ddx_ref, ddx_d)
+            self.x_ref[...] = x_d
+            self.dx_ref[...] = dx_d
+            self.ddx_ref[...] = ddx_d
         # robot level (11)-(15)
         rl = self.robot_level
         rl.reference(q, dq, x, J, kin.dJ, self.x_ref, self.dx_ref, self.ddx_ref, w_r, dw_r, dx)
@@ -422,14 +425,14 @@ class HRIController:
                     np.minimum(tau, self.tau_max, out=tau)
         self.saturated = saturated
         # adaptation (16), (54); observer integration (49)-(50)
-        tau_meas = np.add(self.tau_e, self.tau_o, out=self.tau_meas)
+        tau_meas = np.add(self.tau_e, self.tau_o, self.tau_meas)
         rl.adapt(q, dq, tau_meas, w if self._robust else 1.0, 1.0 if self._force else w,
-                 enabled=not saturated, same_sample=True)
+                 enabled=not saturated, same_sample=True, kinematics=self._kin_data)
         if not saturated:
             self.motor.adapt()
-        np.copyto(self.theta_hat_used, theta_hat)
-        np.copyto(self.dtheta_hat_used, dtheta_hat)
-        np.copyto(self.ddtheta_hat_used, ddtheta_hat)
+        self.theta_hat_used[...] = theta_hat
+        self.dtheta_hat_used[...] = dtheta_hat
+        self.ddtheta_hat_used[...] = ddtheta_hat
         obs.advance(tau, self.tau_o, dtheta)
         return tau
 

@@ -43,6 +43,7 @@ class MotorLevel:
         self.tau = np.zeros(n)
         self._tmp = np.zeros(n)
         self._minus_dt_L = -self.dt * self.L_theta
+        self._minus_alpha0 = np.array(-self.alpha)  # cheaper numpy operand than a Python float
 
     def reset(self, psi_theta: np.ndarray | None = None) -> None:
         """Set ``ψ^_θ`` (default 0)."""
@@ -56,28 +57,24 @@ class MotorLevel:
             theta, dtheta: ``θ`` [rad], ``θ'`` [rad/s]. tau_o: ``K(θ − q)`` [N·m].
             theta_hat, dtheta_hat, ddtheta_hat: ``θ^_d``, ``θ^_d'``, ``θ^_d''``.
         """
-        a = self.alpha
+        minus_a, tmp = self._minus_alpha0, self._tmp
+        sub, mul = np.subtract, np.multiply
         # Δθ^ in tmp;  θ^_r' = θ^_d' − α Δθ^;  s^_θ = θ' − θ^_r'
-        np.subtract(theta, theta_hat, out=self._tmp)
-        np.multiply(self._tmp, -a, out=self.dtheta_r)
-        self.dtheta_r += dtheta_hat
-        np.subtract(dtheta, self.dtheta_r, out=self.s_theta)
+        dtheta_r = mul(sub(theta, theta_hat, tmp), minus_a, self.dtheta_r)
+        dtheta_r += dtheta_hat
+        s_theta = sub(dtheta, dtheta_r, self.s_theta)
         # θ^_r'' = θ^_d'' − α (θ' − θ^_d')
-        np.subtract(dtheta, dtheta_hat, out=self._tmp)
-        np.multiply(self._tmp, -a, out=self.ddtheta_r)
-        self.ddtheta_r += ddtheta_hat
-        tau = self.tau
-        np.multiply(self.B, self.ddtheta_r, out=tau)
+        ddtheta_r = mul(sub(dtheta, dtheta_hat, tmp), minus_a, self.ddtheta_r)
+        ddtheta_r += ddtheta_hat
+        tau = mul(self.B, ddtheta_r, self.tau)
         tau += tau_o
-        np.multiply(self.K_theta, self.s_theta, out=self._tmp)
-        tau -= self._tmp
-        np.multiply(self.dtheta_r, self.psi_theta, out=self._tmp)
-        tau += self._tmp
+        tau -= mul(self.K_theta, s_theta, tmp)
+        tau += mul(dtheta_r, self.psi_theta, tmp)
         return tau
 
     def adapt(self) -> None:
         """One Euler step of (54) with the last ``θ^_r'`` and ``s^_θ``."""
-        np.multiply(self.dtheta_r, self.s_theta, out=self._tmp)
-        self._tmp *= self._minus_dt_L
-        self.psi_theta += self._tmp
+        tmp = np.multiply(self.dtheta_r, self.s_theta, self._tmp)
+        tmp *= self._minus_dt_L
+        self.psi_theta += tmp
         np.maximum(self.psi_theta, 0.0, out=self.psi_theta)  # projection: D_θ ≥ 0

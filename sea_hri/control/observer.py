@@ -67,6 +67,7 @@ class FilteredDerivative:
         nd = self.N * self.dt
         self._a = (2.0 - nd) / (2.0 + nd)
         self._b = 2.0 * self.N / (2.0 + nd)
+        self._a0, self._b0 = np.array(self._a), np.array(self._b)  # cheaper numpy operands
         self.d = np.zeros(size)
         self._u_prev = np.zeros(size)
         self._zeta = np.zeros(size)  # ζ_k = a d_{k−1} − b u_{k−1} (filtered mode)
@@ -82,9 +83,9 @@ class FilteredDerivative:
     def update(self, u: np.ndarray) -> np.ndarray:
         """Take sample ``u``; return the derivative estimate (array owned by this object)."""
         if self._filtered:
-            bu = np.multiply(u, self._b, out=self._tmp)
-            d = np.add(self._zeta, bu, out=self.d)       # d_k = ζ_k + b u_k
-            np.multiply(d, self._a, out=self._zeta)
+            bu = np.multiply(u, self._b0, self._tmp)
+            d = np.add(self._zeta, bu, self.d)           # d_k = ζ_k + b u_k
+            np.multiply(d, self._a0, self._zeta)
             self._zeta -= bu                             # ζ_{k+1} = a d_k − b u_k
             return d
         if self._none:
@@ -127,6 +128,7 @@ class DesiredInputObserver:
         self._t3 = np.zeros((2, n))
         self._dt_B_inv = self.dt * self.B_inv
         self._minus_dt_L = -self.dt * self.L_o
+        self._beta0, self._dt0 = np.array(self.beta), np.array(self.dt)  # cheaper numpy operands
 
     def reset(self, theta_d: np.ndarray, dtheta: np.ndarray, psi_o: np.ndarray | None = None) -> None:
         """``θ^_d = θ_d`` (so ``e_o(0) = 0``), ``η = θ'`` (so ``z(0) = 0``), ``ψ^_o`` (default 0)."""
@@ -138,8 +140,7 @@ class DesiredInputObserver:
 
     def output(self, theta_d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(θ^_d, θ^_d', e_o)`` at the current sample for the algebraic ``θ_d`` of (15)."""
-        np.subtract(theta_d, self.theta_hat, out=self.e_o)
-        np.multiply(self.e_o, self.beta, out=self.dtheta_hat)
+        np.multiply(np.subtract(theta_d, self.theta_hat, self.e_o), self._beta0, self.dtheta_hat)
         self.dtheta_hat += self.eta
         return self.theta_hat, self.dtheta_hat, self.e_o
 
@@ -151,16 +152,15 @@ class DesiredInputObserver:
             adapt: Update ``ψ^_o`` (50).
         """
         # θ^_d ← θ^_d + Δt θ^_d'
-        np.multiply(self.dtheta_hat, self.dt, out=self._t1)
-        self.theta_hat += self._t1
+        self.theta_hat += np.multiply(self.dtheta_hat, self._dt0, self._t1)
         # ψ^_o' = −L_o η ⊙ (θ' − η)   (with η at the current sample)
         if adapt:
-            np.subtract(dtheta, self.eta, out=self._t2)
-            self._t2 *= self.eta
-            self._t2 *= self._minus_dt_L
+            t2 = np.subtract(dtheta, self.eta, self._t2)
+            t2 *= self.eta
+            t2 *= self._minus_dt_L
         # η' = B⁻¹ (τ − τ_o − D^_θo η + K_e e_o)
-        t1 = np.subtract(tau, tau_o, out=self._t1)
-        t3 = np.multiply(self._gains, self._state, out=self._t3)  # [D^_θo η, −K_e e_o]
+        t1 = np.subtract(tau, tau_o, self._t1)
+        t3 = np.multiply(self._gains, self._state, self._t3)  # [D^_θo η, −K_e e_o]
         t1 -= t3[0]
         t1 -= t3[1]
         t1 *= self._dt_B_inv

@@ -36,6 +36,9 @@ import numpy as np
 
 from ..regressor import FilteredRegressor, Regressors
 
+# hot path: module-level aliases and positional ``out`` (each numpy call costs ~0.3 µs here)
+_dot, _add, _subtract, _multiply = np.dot, np.add, np.subtract, np.multiply
+
 
 def _inverse_spd_small(A: np.ndarray, lam2: float, out: np.ndarray) -> np.ndarray:
     """``(A + λ² I)⁻¹`` for a symmetric ``A``: closed form (adjugate) for m ≤ 3, else LAPACK."""
@@ -92,12 +95,12 @@ class RobotLevel:
         n, p = regressors.n, regressors.p
         self.n, self.p = n, p
         self.K_inv = 1.0 / np.asarray(K, dtype=float)
-        self.alpha = float(alpha_q)
+        self.alpha = alpha_q
         self.K_q = np.asarray(K_q, dtype=float)
         self.L_q = np.asarray(L_q, dtype=float)
         self.dt = float(dt)
         self.lam2 = float(pinv_damping) ** 2
-        self.k_n = float(null_space_gain)
+        self.k_n = null_space_gain
         self.composite = bool(composite) and bool(np.any(self.L_q > 0))
         self.leakage = float(leakage)
         self.friction_columns = (np.arange(regressors.p_inertial, regressors.p_inertial + n)
@@ -124,7 +127,10 @@ class RobotLevel:
         self.W = np.zeros((n, p))
         m = regressors.robot.m
         self.m = m
-        self.J_pinv = np.zeros((n, m))
+        # P = A⁻¹ [J | J'] (m, 2n); J⁺ = Jᵀ A⁻¹ is the transpose of its first block (a view)
+        self._P = np.zeros((m, 2 * n))
+        self._P_J = self._P[:, :n]
+        self.J_pinv = self._P_J.T
         self._A = np.zeros((m, m))
         self._A_inv = np.zeros((m, m))
         # [J' | J | J'], so that [J | J'] and [J' | J] are both views (one product each)
@@ -138,16 +144,37 @@ class RobotLevel:
         self._R_rows, self._X_rows, self._UD_rows = tuple(self._R), tuple(self._X), tuple(self._UD)
         self._R_head, self._R_tail = self._R[:2], self._R[1:]
         self._tmp_m = np.zeros(m)
-        self._y = np.zeros(m)
         self._E2 = np.zeros(2 * n)  # [k_n e_n, −k_n q']
         self._BZ = np.zeros(2 * n)  # [J⁺v + k_n e_n, J'ᵀy − k_n q']
         self._BZ_halves = (self._BZ[:n], self._BZ[n:])
         self._E2_halves = (self._E2[:n], self._E2[n:])
         self._inner = np.zeros(n)
         self.w = 1.0
+        self._w0, self._dw0, self._c0 = np.array(1.0), np.array(0.0), np.array(0.0)
         self._psi_dot = np.zeros(p)
         self._psi_dot2 = np.zeros(p)
         self._tmp_n = np.zeros(n)
+
+    # α_q and k_n are kept as 0-d arrays too: a Python float operand costs a numpy call ~0.2 µs
+    @property
+    def alpha(self) -> float:
+        """``α_q`` [1/s]."""
+        return self._alpha
+
+    @alpha.setter
+    def alpha(self, value: float) -> None:
+        self._alpha = float(value)
+        self._alpha0 = np.array(self._alpha)
+
+    @property
+    def k_n(self) -> float:
+        """``k_n`` [1/s] of the null-space posture term."""
+        return self._k_n
+
+    @k_n.setter
+    def k_n(self, value: float) -> None:
+        self._k_n = float(value)
+        self._k_n0, self._minus_k_n0 = np.array(self._k_n), np.array(-self._k_n)
 
     def reset(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray, psi0: np.ndarray,
               q_rest: np.ndarray | None = None) -> None:
@@ -176,76 +203,85 @@ class RobotLevel:
         ``β = J'ᵀy − k_n q'``: ``q'_r = w b``, ``q''_r = w' b + w [J⁺ u'' + β]`` with
         ``u'' = x_ref'' − α_q (x' − x_ref') − J' b − J β``, which expands to the module
         docstring's ``q''_r`` (``(J⁺)'v = J'ᵀy − J⁺(J'Jᵀy + JJ'ᵀy)``, ``J⁺J q' = J⁺ x'``).
-        The inputs may be the object's own buffers (``_R`` rows, ``_X`` rows): then no copy.
+        ``P = A⁻¹[J | J']`` is formed once: ``[Jᵀy, J'ᵀy] = vᵀP`` and ``J⁺u'' = u''ᵀ P[:, :n]``
+        (``J_pinv`` is a view of ``P[:, :n]ᵀ``). For ``w = 1, w' = 0`` the products by ``w, w'``
+        are skipped (same values). The inputs may be the object's own buffers (``_R_rows``,
+        ``_X_rows``): then they are not copied.
         """
         # A = J Jᵀ + λ² I, factorized once (explicit inverse of an m×m matrix)
-        A = np.dot(J, J.T, out=self._A)
+        A = _dot(J, J.T, self._A)
         A_inv = _inverse_spd_small(A, self.lam2, self._A_inv)
-        J_pinv = np.dot(J.T, A_inv, out=self.J_pinv)
-        np.copyto(self._J, J)
-        np.copyto(self._dJ_left, dJ)
-        np.copyto(self._dJ_right, dJ)
+        self._J[...] = J
+        self._dJ_left[...] = dJ
+        self._dJ_right[...] = dJ
+        P = _dot(A_inv, self._J_dJ, self._P)             # A⁻¹ [J | J'], so J⁺ = P[:, :n]ᵀ
         R0, R1, R2 = self._R_rows
         X0, X1 = self._X_rows
         if x_ref is not R0:
-            np.copyto(R0, x_ref)
+            R0[...] = x_ref
         if dx_ref is not R1:
-            np.copyto(R1, dx_ref)
+            R1[...] = dx_ref
         if ddx_ref is not R2:
-            np.copyto(R2, ddx_ref)
+            R2[...] = ddx_ref
         if x is not X0:
-            np.copyto(X0, x)
+            X0[...] = x
         if dx is None:
-            np.dot(J, dq, out=X1)                        # x' = J q'
+            _dot(J, dq, X1)                              # x' = J q'
         elif dx is not X1:
-            np.copyto(X1, dx)
+            X1[...] = dx
         # [u; u'] = [x_ref'; x_ref''] − α ([x; x'] − [x_ref; x_ref'])
-        UD = np.subtract(self._R_head, self._X, out=self._UD)
-        UD *= self.alpha
+        UD = _subtract(self._R_head, self._X, self._UD)
+        UD *= self._alpha0
         UD += self._R_tail
         u, du = self._UD_rows
-        n = self.n
         BZ = self._BZ
-        y = self._y
-        k_n = self.k_n
-        if k_n > 0.0 and n > self.m:
-            E2 = self._E2                                # [k_n e_n, −k_n q']
-            kn_en, minus_kn_dq = self._E2_halves
-            np.subtract(self.q_rest, q, out=kn_en)
-            kn_en *= k_n
-            np.multiply(dq, -k_n, out=minus_kn_dq)
-            u -= np.dot(J, kn_en, out=self._tmp_m)        # v = u − J k_n e_n
-            np.dot(A_inv, u, out=y)
-            np.dot(y, self._J_dJ, out=BZ)                # [Jᵀy, J'ᵀy]
-            BZ += E2                                     # [b, β]
+        if self._k_n > 0.0 and self.n > self.m:
+            kn_en, minus_kn_dq = self._E2_halves        # E2 = [k_n e_n, −k_n q']
+            _subtract(self.q_rest, q, kn_en)
+            kn_en *= self._k_n0
+            _multiply(dq, self._minus_k_n0, minus_kn_dq)
+            u -= _dot(J, kn_en, self._tmp_m)            # v = u − J k_n e_n
+            _dot(u, P, BZ)                               # [Jᵀy, J'ᵀy], y = A⁻¹v
+            BZ += self._E2                               # [b, β]
         else:
-            np.dot(A_inv, u, out=y)
-            np.dot(y, self._J_dJ, out=BZ)                # [b, β] = [Jᵀy, J'ᵀy]
-        du -= np.dot(self._dJ_J, BZ, out=self._tmp_m)    # u'' = u' − J' b − J β
-        inner = np.dot(J_pinv, du, out=self._inner)
+            _dot(u, P, BZ)                               # [b, β] = [Jᵀy, J'ᵀy]
+        du -= _dot(self._dJ_J, BZ, self._tmp_m)          # u'' = u' − J' b − J β
+        inner = _dot(du, self._P_J, self._inner)         # J⁺u''
+
         bracket, beta = self._BZ_halves
         inner += beta
-        np.multiply(bracket, w, out=self.dq_r)
-        np.multiply(bracket, dw, out=self.ddq_r)
-        inner *= w
-        self.ddq_r += inner
+        if w == 1.0 and dw == 0.0:  # robot in charge: q'_r = b, q''_r = J⁺u'' + β (same values)
+            self.dq_r[...] = bracket
+            self.ddq_r[...] = inner
+        else:
+            w0 = self._w0
+            w0.fill(w)
+            self._dw0.fill(dw)
+            _multiply(bracket, w0, self.dq_r)
+            _multiply(bracket, self._dw0, self.ddq_r)
+            inner *= w0
+            self.ddq_r += inner
         self.w = w
         return self.dq_r, self.ddq_r
 
     def desired_input(self, q: np.ndarray, dq: np.ndarray, w: float) -> np.ndarray:
         """``s_q`` (11) and ``θ_d`` (15) [rad] from the last :meth:`reference` (owned array)."""
-        np.subtract(dq, self.dq_r, out=self.s_q)
-        self.Y = Y = self.regressors.slotine_li(q, dq, self.dq_r, self.ddq_r)
-        theta_d = np.dot(Y, self.psi, out=self.theta_d)
-        tmp = np.multiply(self.K_q, self.s_q, out=self._tmp_n)
-        tmp *= w
+        s_q = _subtract(dq, self.dq_r, self.s_q)
+        # Y_g is a by-product worth keeping only if the next adapt() runs the filtered regressor
+        keep = self.composite and self._count % self.every == 0
+        self.Y = Y = self.regressors.slotine_li(q, dq, self.dq_r, self.ddq_r, keep)
+        theta_d = _dot(Y, self.psi, self.theta_d)
+        tmp = _multiply(self.K_q, s_q, self._tmp_n)
+        if w != 1.0:
+            self._w0.fill(w)
+            tmp *= self._w0
         theta_d -= tmp
         theta_d *= self.K_inv
         theta_d += q
         return theta_d
 
     def adapt(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray, c_s: float, c_p: float,
-              enabled: bool = True, same_sample: bool = False) -> None:
+              enabled: bool = True, same_sample: bool = False, kinematics: object | None = None) -> None:
         """Update the filtered regressor with ``τ_meas = τ_e + K(θ − q)`` and step (16).
 
         Args:
@@ -254,6 +290,8 @@ class RobotLevel:
             enabled: False freezes ``ψ^_q`` (the filters still run).
             same_sample: ``q`` is the sample of the last :meth:`desired_input`: its gravity
                 regressor is reused by the filtered regressor (one Pinocchio call less).
+            kinematics: Pinocchio ``Data`` with the joint kinematics of ``(q, q')`` computed
+                (see :meth:`sea_hri.regressor.Regressors.momentum_and_rest`), or None.
         """
         composite_step = False
         if self.composite:
@@ -261,9 +299,9 @@ class RobotLevel:
             self._count += 1
             if composite_step:
                 W, F_tau = self.filtered.update(
-                    q, dq, tau_meas, self.regressors.last_gravity if same_sample else None)
+                    q, dq, tau_meas, self.regressors.last_gravity if same_sample else None, kinematics)
                 self.W = W
-                np.dot(W, self.psi, out=self.e_p)
+                _dot(W, self.psi, self.e_p)
                 self.e_p -= F_tau
         if not enabled:
             return
@@ -272,11 +310,12 @@ class RobotLevel:
         weighted = self._tmp_n
         if ell is not None and self.leakage == 0.0:
             # ψ^ += Yᵀ(−Δt L c_s s_q) + Wᵀ(−Δt L c_p every e_p)
-            np.multiply(self.s_q, ell * c_s, out=weighted)
-            np.dot(weighted, self.Y, out=psi_dot)
+            c0 = self._c0
+            c0.fill(ell * c_s)
+            _dot(_multiply(self.s_q, c0, weighted), self.Y, psi_dot)
             if composite_step and c_p != 0.0:
-                np.multiply(self.e_p, ell * c_p * self.every, out=weighted)
-                psi_dot += np.dot(weighted, self.W, out=self._psi_dot2)
+                c0.fill(ell * c_p * self.every)
+                psi_dot += _dot(_multiply(self.e_p, c0, weighted), self.W, self._psi_dot2)
         else:
             np.dot(self.s_q, self.Y, out=psi_dot)  # Yᵀ s_q
             if c_s != 1.0:
