@@ -124,6 +124,13 @@ class NoiseConfig:
         return not any((self.q_rad, self.dq_rad_s, self.theta_rad, self.dtheta_rad_s, self.force_N))
 
 
+def integer_substeps(control_dt_s: float, dt_s: float) -> int | None:
+    """``control_dt_s / dt_s`` [s/s] if it is a positive integer (to 1e-9 relative), else ``None``."""
+    ratio = control_dt_s / dt_s
+    k = round(ratio)
+    return k if k >= 1 and abs(ratio - k) <= 1e-9 * ratio else None
+
+
 @dataclass(frozen=True)
 class PlantConfig:
     """Rates and integrator of :class:`ElasticJointPlant`.
@@ -151,11 +158,10 @@ class PlantConfig:
                     or value <= 0:
                 raise ConfigError(f"PlantConfig.{key} must be a finite time > 0 [s], got {value!r}")
             object.__setattr__(self, key, float(value))
-        ratio = self.control_dt_s / self.dt_s
-        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        if integer_substeps(self.control_dt_s, self.dt_s) is None:
             raise ConfigError(
                 f"PlantConfig.control_dt_s ({self.control_dt_s!r} s) must be a positive integer multiple "
-                f"of PlantConfig.dt_s ({self.dt_s!r} s); the ratio is {ratio!r}"
+                f"of PlantConfig.dt_s ({self.dt_s!r} s); the ratio is {self.control_dt_s / self.dt_s!r}"
             )
         if self.integrator not in METHODS:
             raise ConfigError(f"PlantConfig.integrator {self.integrator!r} is unknown; known: {sorted(METHODS)}")
@@ -167,7 +173,7 @@ class PlantConfig:
     @property
     def substeps(self) -> int:
         """Internal steps per control period, ``control_dt_s / dt_s``."""
-        return int(round(self.control_dt_s / self.dt_s))
+        return integer_substeps(self.control_dt_s, self.dt_s)
 
 
 @runtime_checkable

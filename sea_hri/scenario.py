@@ -109,7 +109,8 @@ import numpy as np
 
 from .errors import ConfigError, SeaHriError
 from .obstacles import SHAPES, Obstacle
-from .plant import NoiseConfig
+from .integrators import METHODS as INTEGRATORS
+from .plant import NoiseConfig, integer_substeps
 from .robot import TASK_KINDS, SEA_KEYS, SEARobot, list_shipped_robots, shipped_robots_dir
 
 if sys.version_info >= (3, 11):
@@ -120,7 +121,6 @@ else:  # pragma: no cover
 CONTROLLER_KINDS = ("proposed", "impedance_switch", "hard_switch")
 HUMAN_KINDS = ("none", "ramp_hold", "sinusoid", "pushes", "hand_pushes", "virtual_hand")
 TRAJECTORY_KINDS = ("circle", "sinusoid", "constant")
-INTEGRATORS = ("rk4", "heun", "symplectic_euler")
 
 #: Unit suffixes of task quantities: (Cartesian task, joint task).
 TASK_UNITS: dict[str, tuple[str, str]] = {
@@ -557,11 +557,11 @@ class SimulationSection:
             value = getattr(self, key)
             if not (_is_number(value) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"simulation.{key} must be a finite number > 0, got {value!r}")
-        ratio = self.control_dt_s / self.plant_dt_s
-        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+        if integer_substeps(self.control_dt_s, self.plant_dt_s) is None:
             raise ConfigError(
                 f"simulation.plant_dt_s = {self.plant_dt_s!r} s must divide the control period "
-                f"1/simulation.control_rate_hz = {self.control_dt_s!r} s (ratio {ratio:.6g})"
+                f"1/simulation.control_rate_hz = {self.control_dt_s!r} s "
+                f"(ratio {self.control_dt_s / self.plant_dt_s:.6g})"
             )
         if self.integrator not in INTEGRATORS:
             raise ConfigError(f"simulation.integrator = {self.integrator!r} is unknown; known: {list(INTEGRATORS)}")
@@ -792,7 +792,6 @@ def _dataclass_from_table(cls: type, t: _Table, extra: Mapping[str, Any] | None 
     for name in list(t.doc):
         if name not in known:
             continue
-        f = known[name]
         hint = hints.get(name)
         nested = _dataclass_type(hint)
         if nested is not None and isinstance(t.doc[name], Mapping):
