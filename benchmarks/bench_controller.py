@@ -32,9 +32,9 @@ import pinocchio as pin
 
 from sea_hri import ElasticJointPlant, Measurement, NoHuman, PlantConfig, load_robot, simulate
 from sea_hri.control import ControllerConfig, Gains, HRIController
-from sea_hri.kinematics import TaskKinematics
-from sea_hri.regressor import Regressors, true_parameters
-from sea_hri.trajectory import Circle, Sinusoid
+from sea_hri.model.kinematics import TaskKinematics
+from sea_hri.model.regressor import Regressors, true_parameters
+from sea_hri.control.trajectory import Circle, Sinusoid
 
 def arm_gains(robot, q0: np.ndarray) -> Gains:
     """Gains meeting (34)/(62) for K = 2000 N·m/rad, D_q >= 1 (the ur5 and panda SEAs), with

@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/bench_loop.py [--seconds S]``. Prints, for each setup, the wake-up
 lateness (jitter = actual − scheduled cycle start) p50 / p99 / max, the compute time per cycle,
-overruns and skipped periods (policy: skip to the next period, see sea_hri.drivers.loop):
+overruns and skipped periods (policy: skip to the next period, see sea_hri.drivers.rt.loop):
 
 0. the machine's floor: a plain ``time.sleep``-until-deadline loop doing nothing, 1 kHz;
 1. bare loop (a driver and controller that do nothing) at 1 kHz, real clock;
@@ -31,8 +31,8 @@ from sea_hri import Measurement, load_robot
 from sea_hri.drivers import (ArmCalibration, CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig,
                              DriverHealth, DriverInfo, EmulatedArm, JointCalibration, LoopConfig, MotorPDController,
                              RealTimeLoop, SafetyLimits, SafetySupervisor, SimulatedDriver, SimulatedDriverConfig)
-from sea_hri.plant import ElasticJointPlant, PlantConfig
-from sea_hri.trajectory import Sinusoid
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.control.trajectory import Sinusoid
 
 _count = itertools.count()
 
@@ -151,7 +151,7 @@ def main() -> int:
         print("5. skipped: python-can's udp_multicast interface needs msgpack (pip install msgpack)")
         return 0
     group = "239.74.163.7"
-    emu = subprocess.Popen([sys.executable, "-W", "ignore::RuntimeWarning", "-m", "sea_hri.drivers.emulated_drive", "--robot", "one_joint",
+    emu = subprocess.Popen([sys.executable, "-W", "ignore::RuntimeWarning", "-m", "sea_hri.drivers.emulation.emulated_drive", "--robot", "one_joint",
                             "--nodes", "3", "--interface", "udp_multicast", "--channel", group],
                            stdout=subprocess.PIPE, text=True)
     try:

@@ -1,4 +1,4 @@
-"""Benchmark of the elastic-joint plant (sea_hri.plant) against raw Pinocchio calls and MuJoCo.
+"""Benchmark of the elastic-joint plant (sea_hri.sim.plant) against raw Pinocchio calls and MuJoCo.
 
 Run: ``/work/venv/bin/python benchmarks/bench_plant.py [--robots two_link ur5 panda]`` (about
 2-3 min for the three). Robots two_link, ur5, panda, with the benchmark SEA parameters on every
@@ -39,8 +39,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from mujoco_sea import MujocoSEA  # noqa: E402
 
 from sea_hri import load_robot  # noqa: E402
-from sea_hri.plant import ElasticJointPlant, PlantConfig  # noqa: E402
-from sea_hri.robot import TASK_KINDS  # noqa: E402
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig  # noqa: E402
+from sea_hri.model.robot import TASK_KINDS  # noqa: E402
 
 BENCH_SEA = {"K": 2000.0, "B": 0.5, "D_theta": 2.0, "D_q": 1.0}
 CONTROL_DT = 1e-3

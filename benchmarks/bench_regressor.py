@@ -21,8 +21,8 @@ import numpy as np
 import pinocchio as pin
 
 from sea_hri import load_robot
-from sea_hri.kinematics import TaskKinematics
-from sea_hri.regressor import FilteredRegressor, Regressors
+from sea_hri.model.kinematics import TaskKinematics
+from sea_hri.model.regressor import FilteredRegressor, Regressors
 
 BENCH_SEA = dict(K=2000.0, B=0.5, D_theta=2.0, D_q=1.0)
 

@@ -8,10 +8,10 @@ Usage: python bench_viz.py [two_link|panda ...] [--duration 3] [--repeats 2]
 import argparse, time
 import numpy as np
 from sea_hri import load_robot
-from sea_hri.plant import ElasticJointPlant, PlantConfig
-from sea_hri.human import SinusoidForce
-from sea_hri.simulation import simulate
-from sea_hri.kinematics import TaskKinematics
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.interaction.human import SinusoidForce
+from sea_hri.sim.simulation import simulate
+from sea_hri.model.kinematics import TaskKinematics
 from sea_hri.viz import LiveView, open_viewer
 
 
@@ -35,7 +35,7 @@ def controller_for(robot):
     if robot.name == "two_link":
         try:
             from sea_hri.control.controller import HRIController
-            from sea_hri.trajectory import Circle
+            from sea_hri.control.trajectory import Circle
             return HRIController(robot, Circle([0.2, 0.4], 0.2, 0.5)), "HRIController (paper V-A gains)"
         except Exception as exc:  # controller still in progress
             print("HRIController unavailable:", type(exc).__name__, exc)

@@ -38,7 +38,7 @@ import pinocchio as pin
 
 import mujoco
 
-from sea_hri.robot import TASK_KINDS, SEARobot
+from sea_hri.model.robot import TASK_KINDS, SEARobot
 
 _AXES = {"RX": (1.0, 0.0, 0.0), "RY": (0.0, 1.0, 0.0), "RZ": (0.0, 0.0, 1.0)}
 

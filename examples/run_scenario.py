@@ -13,7 +13,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from sea_hri.run import format_summary, run_scenario
+from sea_hri.app.run import run_scenario
+from sea_hri.app.summary import format_summary
 from sea_hri.scenario import build, load_scenario
 
 

@@ -3,7 +3,7 @@
 
 The script opens the viewer (its URL is printed: open it in a browser on this machine), draws
 an obstacle and a circular desired path, then sweeps the joints for ``--seconds`` while a
-:class:`sea_hri.viz.LiveView` shows the arm, a made-up push of the human (the force arrow at
+:class:`sea_hri.viz.viewer.LiveView` shows the arm, a made-up push of the human (the force arrow at
 the end effector) and the mode colour (blue: robot in charge, w = 1; orange: human in charge,
 w = 0). With ``--html FILE`` the same motion is written as a self-contained page that plays
 offline.

@@ -15,10 +15,10 @@ from sea_hri.control.baselines import (
     ImpedanceSwitchController,
     SwitchCommon,
 )
-from sea_hri.errors import ConfigError
-from sea_hri.run import run_scenario
+from sea_hri.core.errors import ConfigError
+from sea_hri.app.run import run_scenario
 from sea_hri.scenario import parse_scenario
-from sea_hri.trajectory import Circle, Sinusoid
+from sea_hri.control.trajectory import Circle, Sinusoid
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,7 @@ def test_impedance_law_and_sea_mapping(two_link) -> None:
     ctrl.reset(m0)
     m1 = meas(two_link, t=0.001, dq=(0.1, -0.2))
     tau = ctrl.step(m1)
-    from sea_hri.kinematics import TaskKinematics
+    from sea_hri.model.kinematics import TaskKinematics
 
     kin = TaskKinematics(two_link)
     kin.update(m1.q, m1.dq)

@@ -15,7 +15,8 @@ import pinocchio as pin
 import pytest
 
 from sea_hri import TaskKinematics, load_robot
-from sea_hri.viz import Viewer, _frame_rows, export_html
+from sea_hri.viz import Viewer, export_html
+from sea_hri.viz.replay import _frame_rows
 
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = [

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from sea_hri.cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE, build_parser, main
+from sea_hri.app.cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE, build_parser, main
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 

@@ -11,13 +11,13 @@ import pytest
 import sea_hri.control as control
 from sea_hri import Measurement, load_robot
 from sea_hri.control import FIG7_SETTINGS, ControllerConfig, Gains, HRIController
-from sea_hri.errors import ConfigError, GainConditionError, MeasurementError
-from sea_hri.human import RampHoldForce
-from sea_hri.kinematics import TaskKinematics
-from sea_hri.plant import ElasticJointPlant, PlantConfig
-from sea_hri.regressor import true_parameters
-from sea_hri.simulation import simulate
-from sea_hri.trajectory import Constant, paper_circle
+from sea_hri.core.errors import ConfigError, GainConditionError, MeasurementError
+from sea_hri.interaction.human import RampHoldForce
+from sea_hri.model.kinematics import TaskKinematics
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.model.regressor import true_parameters
+from sea_hri.sim.simulation import simulate
+from sea_hri.control.trajectory import Constant, paper_circle
 
 Q0 = np.array([0.776, 1.057])
 

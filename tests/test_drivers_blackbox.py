@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 
 from sea_hri.drivers import BlackBox, read_blackbox
-from sea_hri.errors import ConfigError
+from sea_hri.core.errors import ConfigError
 
 CHILD = r"""
 import math, os, signal, sys
 import numpy as np
 from sea_hri import load_robot
 from sea_hri.drivers import *
-from sea_hri.plant import ElasticJointPlant, PlantConfig
-from sea_hri.trajectory import Sinusoid
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.control.trajectory import Sinusoid
 path, mode = sys.argv[1], sys.argv[2]
 robot = load_robot("one_joint")
 T = 1e-3

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sea_hri.drivers.calibration import ArmCalibration, JointCalibration
-from sea_hri.errors import ConfigError
+from sea_hri.core.errors import ConfigError
 
 
 def test_hand_computed_conversions():

@@ -16,8 +16,8 @@ from sea_hri import load_robot
 from sea_hri.drivers import (ArmCalibration, CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig, Driver,
                              EmulatedArm, EStop, JointCalibration, LoopConfig, MotorPDController, RealTimeLoop,
                              SafetyLimits, SafetySupervisor, State, StopReason)
-from sea_hri.drivers.od import build_eds
-from sea_hri.errors import DriverError
+from sea_hri.drivers.canopen.od import build_eds
+from sea_hri.core.errors import DriverError
 
 T = 1e-3
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from sea_hri.drivers.cia402 import (CW_DISABLE_VOLTAGE, CW_ENABLE_OPERATION, CW_FAULT_RESET, CW_QUICK_STOP,
+from sea_hri.drivers.canopen.cia402 import (CW_DISABLE_VOLTAGE, CW_ENABLE_OPERATION, CW_FAULT_RESET, CW_QUICK_STOP,
                                     CW_SHUTDOWN, DriveStateMachine, State, decode_state, enable_step)
 
 

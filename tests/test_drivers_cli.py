@@ -6,7 +6,7 @@ from pathlib import Path
 
 
 from sea_hri.drivers import read_blackbox
-from sea_hri.drivers.cli import main, register
+from sea_hri.app.drive import main, register
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -70,7 +70,7 @@ def test_sigterm_is_the_emergency_stop(tmp_path):
     import time
 
     out = tmp_path / "o"
-    proc = subprocess.Popen([sys.executable, "-m", "sea_hri.drivers.cli", "drive",
+    proc = subprocess.Popen([sys.executable, "-m", "sea_hri.app.drive", "drive",
                              str(ROOT / "drives" / "one_joint_pd_emulated.toml"), "--dry-run", "--duration", "60",
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     bb = out / "blackbox.bin"

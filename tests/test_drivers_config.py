@@ -7,7 +7,7 @@ import pytest
 
 from sea_hri import load_robot
 from sea_hri.drivers.config import assemble, load_drive_config, parse_drive_config
-from sea_hri.errors import ConfigError
+from sea_hri.core.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVES = sorted((ROOT / "drives").glob("*.toml"))

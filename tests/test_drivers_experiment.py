@@ -24,8 +24,8 @@ from sea_hri import load_robot
 from sea_hri.drivers import (ArmCalibration, CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig,
                              EmulatedArm, JointCalibration, LoopConfig, MotorPDController, RealTimeLoop, SafetyLimits,
                              SafetySupervisor, SimulatedDriver, SimulatedDriverConfig)
-from sea_hri.plant import ElasticJointPlant, PlantConfig
-from sea_hri.trajectory import Sinusoid
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.control.trajectory import Sinusoid
 
 T = 1e-3
 DURATION = 3.0
@@ -187,7 +187,7 @@ def test_vb_with_hri_controller_and_the_default_rate_limit(vb_robot):
 
 def run_scenario_on_simulated_driver(name, duration, latency, calibrated):
     """A shipped scenario on SimulatedDriver (its human applied to the plant), supervisor rate limit off."""
-    from sea_hri.kinematics import TaskKinematics
+    from sea_hri.model.kinematics import TaskKinematics
     from sea_hri.scenario import build, load_scenario
 
     st = build(load_scenario(name))
@@ -212,7 +212,7 @@ def run_scenario_on_simulated_driver(name, duration, latency, calibrated):
 @pytest.mark.parametrize("exp", [1, 3])
 def test_vb_experiment_scenario_with_human_pushes(vb_robot, tmp_path, exp):
     """scenarios/paper_exp{1,3}.toml (V-B experiments 1 and 3: R = 14.3 and 1.17 N·m, a human push at 2-3 s)
-    through drives/paper_exp{1,3}_emulated.toml --dry-run, vs the plant alone (sea_hri.simulation.simulate).
+    through drives/paper_exp{1,3}_emulated.toml --dry-run, vs the plant alone (sea_hri.sim.simulation.simulate).
 
     Always: the dry run equals the SimulatedDriver run with the same sensor chain and latency, and with zero
     latency and ideal sensors the SimulatedDriver run equals the plant-alone run (the scenario's human, initial
@@ -224,10 +224,10 @@ def test_vb_experiment_scenario_with_human_pushes(vb_robot, tmp_path, exp):
     from pathlib import Path
 
     from sea_hri.drivers import read_blackbox
-    from sea_hri.drivers.cli import run_drive
+    from sea_hri.app.drive import run_drive
     from sea_hri.drivers.config import load_drive_config
     from sea_hri.scenario import build, load_scenario
-    from sea_hri.simulation import simulate
+    from sea_hri.sim.simulation import simulate
 
     duration = 3.5
     setup = build(load_scenario(f"paper_exp{exp}"))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sea_hri.drivers.filters import DifferenceFilter
-from sea_hri.errors import ConfigError
+from sea_hri.core.errors import ConfigError
 
 
 def test_ramp_converges_to_its_slope():

@@ -10,9 +10,9 @@ from sea_hri import Measurement, load_robot
 from sea_hri.drivers import (BlackBox, DriverHealth, DriverInfo, LoopConfig, MotorPDController, RealTimeLoop,
                              SafetyLimits, SafetySupervisor, SimulatedDriver, SimulatedDriverConfig, StopReason,
                              blackbox_fields, read_blackbox)
-from sea_hri.errors import ConfigError
-from sea_hri.plant import ElasticJointPlant, PlantConfig
-from sea_hri.trajectory import Sinusoid
+from sea_hri.core.errors import ConfigError
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.control.trajectory import Sinusoid
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,8 @@ import pytest
 
 from sea_hri import load_robot
 from sea_hri.drivers import ArmCalibration, Driver, JointCalibration, SimulatedDriver, SimulatedDriverConfig
-from sea_hri.errors import ConfigError
-from sea_hri.plant import ElasticJointPlant, PlantConfig
+from sea_hri.core.errors import ConfigError
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +89,7 @@ def test_injected_faults(robot):
 
 
 def test_motor_hold_keeps_the_arm_up_where_zero_torque_lets_it_fall(robot):
-    """The safe-state choice of sea_hri.drivers.safe_state, checked on the one-joint arm at 0.8 rad."""
+    """The safe-state choice of sea_hri.drivers.safety.safe_state, checked on the one-joint arm at 0.8 rad."""
     q0 = 0.8
     held = make(robot, q0=q0, latency_cycles=0)
     held.open()

@@ -8,9 +8,9 @@ import pytest
 from sea_hri import Measurement, load_robot
 from sea_hri.drivers import (DriverHealth, EStop, LoopConfig, MotorPDController, RealTimeLoop, SafetyLimits,
                              SafetySupervisor, SimulatedDriver, SimulatedDriverConfig, StopReason)
-from sea_hri.errors import ConfigError
-from sea_hri.plant import ElasticJointPlant, PlantConfig
-from sea_hri.trajectory import Sinusoid
+from sea_hri.core.errors import ConfigError
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.control.trajectory import Sinusoid
 
 T = 1e-3
 

@@ -7,7 +7,7 @@ import pytest
 
 from sea_hri.control.engagement import (CAPTURE, ENGAGED, RETURN, EngagementConfig, ReferenceOffset, WeightShaper,
                                         critically_damped_step, quintic_coefficients)
-from sea_hri.errors import ConfigError
+from sea_hri.core.errors import ConfigError
 
 DT = 1e-3
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sea_hri.control.gains import FIG7_SETTINGS, Gains, check_gains, p_matrices
-from sea_hri.errors import ConfigError
+from sea_hri.core.errors import ConfigError
 
 K_PAPER = 50.0
 D_Q_TWO_LINK = 2.5

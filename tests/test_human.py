@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sea_hri.errors import ConfigError
-from sea_hri.human import HumanModel, NoHuman, PiecewiseForce, RampHoldForce, SinusoidForce, paper_push
+from sea_hri.core.errors import ConfigError
+from sea_hri.interaction.human import HumanModel, NoHuman, PiecewiseForce, RampHoldForce, SinusoidForce, paper_push
 
 X = np.zeros(2)
 

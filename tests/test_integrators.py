@@ -1,4 +1,4 @@
-"""Tests of sea_hri.integrators: the compiled Runge-Kutta maps on a linear elastic joint.
+"""Tests of sea_hri.sim.integrators: the compiled Runge-Kutta maps on a linear elastic joint.
 
 With a rigid link of inertia ``I`` and no gravity, eqs (3)-(4) are linear,
 ``y' = A y + b τ``, so the exact solution over a step with ``τ`` held is a matrix
@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sea_hri.errors import ConfigError
-from sea_hri.integrators import HEUN, METHODS, RK4, compile_step, substep
+from sea_hri.core.errors import ConfigError
+from sea_hri.sim.integrators import HEUN, METHODS, RK4, compile_step, substep
 
 K, B, DTH, DQ, INERTIA = 50.0, 0.2, 0.3, 0.1, 0.5
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sea_hri import TaskKinematics, damped_pinv, load_robot
-from sea_hri.kinematics import damped_pinv_dot_times
+from sea_hri.model.kinematics import damped_pinv_dot_times
 
 
 def test_jacobian_is_derivative_of_task_map(any_robot, rng):

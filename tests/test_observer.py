@@ -6,12 +6,12 @@ import pytest
 from sea_hri import load_robot
 from sea_hri.control import ControllerConfig, HRIController
 from sea_hri.control.observer import DesiredInputObserver, FilteredDerivative
-from sea_hri.errors import ConfigError
-from sea_hri.human import NoHuman
-from sea_hri.plant import ElasticJointPlant, PlantConfig
-from sea_hri.regressor import true_parameters
-from sea_hri.simulation import simulate
-from sea_hri.trajectory import paper_circle
+from sea_hri.core.errors import ConfigError
+from sea_hri.interaction.human import NoHuman
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.model.regressor import true_parameters
+from sea_hri.sim.simulation import simulate
+from sea_hri.control.trajectory import paper_circle
 
 DT = 1e-3
 

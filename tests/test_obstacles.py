@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from sea_hri import load_robot
-from sea_hri.errors import ConfigError
-from sea_hri.kinematics import TaskKinematics
-from sea_hri.obstacles import ClearanceMonitor, Obstacle, task_point
+from sea_hri.core.errors import ConfigError
+from sea_hri.model.kinematics import TaskKinematics
+from sea_hri.interaction.obstacles import ClearanceMonitor, Obstacle, task_point
 
 # two_link: link i is a cylinder of radius 0.02 m and length 0.42 m along its x axis, link 1 from the
 # origin, link 2 from the elbow; joint axes -y, so q1 = pi/2 points link 1 up (+z).

@@ -22,12 +22,12 @@ import pytest
 
 from sea_hri import load_robot
 from sea_hri.control import ControllerConfig, Gains, HRIController, check_gains
-from sea_hri.human import RampHoldForce
-from sea_hri.kinematics import TaskKinematics, damped_pinv
-from sea_hri.plant import ElasticJointPlant, PlantConfig
-from sea_hri.regressor import true_parameters
-from sea_hri.simulation import simulate
-from sea_hri.trajectory import Circle
+from sea_hri.interaction.human import RampHoldForce
+from sea_hri.model.kinematics import TaskKinematics, damped_pinv
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.model.regressor import true_parameters
+from sea_hri.sim.simulation import simulate
+from sea_hri.control.trajectory import Circle
 
 T1, T2 = 3.0, 3.5  # push (0, 6, 0) N with 4 ms ramps
 

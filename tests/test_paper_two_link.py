@@ -14,11 +14,11 @@ import pytest
 
 from sea_hri import load_robot
 from sea_hri.control import ControllerConfig, Gains, HRIController
-from sea_hri.human import NoHuman, paper_push
-from sea_hri.plant import ElasticJointPlant, PlantConfig
-from sea_hri.regressor import true_parameters
-from sea_hri.simulation import SimulationLog, simulate
-from sea_hri.trajectory import paper_circle
+from sea_hri.interaction.human import NoHuman, paper_push
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.model.regressor import true_parameters
+from sea_hri.sim.simulation import SimulationLog, simulate
+from sea_hri.control.trajectory import paper_circle
 
 T1, T2 = 8.5, 11.6
 #: Adaptation gains that converge from 50 % estimates (the paper's L_q, L_θ barely move).
@@ -71,7 +71,7 @@ def printed():
 
 def test_start_configuration():
     robot = load_robot("two_link")
-    from sea_hri.kinematics import TaskKinematics
+    from sea_hri.model.kinematics import TaskKinematics
 
     x = TaskKinematics(robot).position(ik_two_link(0.19, 0.7))
     np.testing.assert_allclose(x, [0.19, 0.7], atol=1e-12)

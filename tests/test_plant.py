@@ -1,4 +1,4 @@
-"""Tests of sea_hri.plant: the elastic-joint plant of eqs (3)-(4).
+"""Tests of sea_hri.sim.plant: the elastic-joint plant of eqs (3)-(4).
 
 Measured tolerances (RK4, dt_s = 1e-4 s unless said; ``python -m pytest tests/test_plant.py``):
 
@@ -23,8 +23,9 @@ import pinocchio as pin
 import pytest
 
 from sea_hri import ConfigError, MeasurementError, TaskKinematics, load_robot
-from sea_hri.integrators import compile_step, substep
-from sea_hri.plant import ElasticJointPlant, NoiseConfig, Plant, PlantConfig
+from sea_hri.sim.integrators import compile_step, substep
+from sea_hri.core.protocols import Plant
+from sea_hri.sim import ElasticJointPlant, NoiseConfig, PlantConfig
 
 
 @pytest.fixture(scope="module")
@@ -325,7 +326,7 @@ def test_zero_order_hold(robots):
         np.testing.assert_allclose(ms.dtheta, mf.dtheta, rtol=0, atol=1e-13)
         np.testing.assert_array_equal(ms.f_e, f_e)
         assert ms.t == pytest.approx(mf.t, abs=1e-15)
-    # reference: sea_hri.integrators.substep with the held τ and an ABA + Jᵀ f_e callback
+    # reference: sea_hri.sim.integrators.substep with the held τ and an ABA + Jᵀ f_e callback
     sea = robot.sea
     maps = compile_step("rk4", 1e-4, sea.K, sea.B, sea.D_theta, sea.D_q)
     Z = maps.new_work_vector()
@@ -464,11 +465,11 @@ def test_noise_statistics(robots):
 
 
 def test_module_docstring_examples_run():
-    """The usage examples of sea_hri.plant and sea_hri.integrators run as written."""
-    import sea_hri.integrators
-    import sea_hri.plant
+    """The usage examples of sea_hri.sim.plant and sea_hri.sim.integrators run as written."""
+    import sea_hri.sim.integrators
+    import sea_hri.sim.plant
 
-    for module in (sea_hri.plant, sea_hri.integrators):
+    for module in (sea_hri.sim.plant, sea_hri.sim.integrators):
         block = module.__doc__.split("Example::\n", 1)[1].split("\n")[1:]
         lines = []
         for line in block:

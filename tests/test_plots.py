@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sea_hri.errors import ConfigError
-from sea_hri.plots import plot_clearance, plot_joint_space, plot_run, plot_task_space, plot_torque
+from sea_hri.core.errors import ConfigError
+from sea_hri.app.plots import plot_clearance, plot_joint_space, plot_run, plot_task_space, plot_torque
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

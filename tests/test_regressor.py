@@ -6,8 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sea_hri.regressor import FilteredRegressor, Regressors, true_parameters
-from sea_hri.errors import ConfigError
+from sea_hri.model.regressor import FilteredRegressor, Regressors, true_parameters
+from sea_hri.core.errors import ConfigError
 
 TOL = 1e-9
 
@@ -133,7 +133,7 @@ def test_filtered_regressor_bad_config(two_link):
 
 def test_base_parameters(any_robot, rng):
     """Y_q[:, base] ψ_b = Y_q ψ at states not used to find the base, and the base is minimal."""
-    from sea_hri.regressor import BaseParameters
+    from sea_hri.model.regressor import BaseParameters
 
     reg = Regressors(any_robot)
     basis = BaseParameters(reg, seed=1)
@@ -159,7 +159,7 @@ def test_two_link_base_parameter_count(two_link):
     link 1 (with m₂l₁ folded in). The paper's ψ_q ∈ R⁵ assumes the centres of mass on the link
     axes (no cross moments) and keeps m₂l₁l_c2 and m₂l_c2 apart although they are proportional.
     """
-    from sea_hri.regressor import BaseParameters
+    from sea_hri.model.regressor import BaseParameters
 
     assert BaseParameters(Regressors(two_link)).r == 6 + 2
 
@@ -173,8 +173,8 @@ def test_filtered_regressor_on_the_elastic_plant(name, request):
     1.5e-4 (Panda) of the largest filtered torque, the zero-order hold of the force being the
     main source.
     """
-    from sea_hri.kinematics import TaskKinematics
-    from sea_hri.plant import ElasticJointPlant, PlantConfig
+    from sea_hri.model.kinematics import TaskKinematics
+    from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 
     robot = request.getfixturevalue(name)
     plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=1e-3, dt_s=1e-4))
@@ -222,7 +222,7 @@ def test_one_joint_robot():
 def test_slotine_li_two_call_form_and_shared_work(any_robot, rng):
     """The two-call ``slotine_li(keep_gravity=False)`` and ``momentum_and_rest`` fed with the kept
     gravity regressor and a TaskKinematics' data give the same identities to 1e-9."""
-    from sea_hri.kinematics import TaskKinematics
+    from sea_hri.model.kinematics import TaskKinematics
 
     reg = Regressors(any_robot)
     psi = true_parameters(any_robot)

@@ -10,7 +10,8 @@ import pinocchio as pin
 import pytest
 
 from sea_hri import RobotModelError, SEAParameterError, load_robot
-from sea_hri.robot import SEAParameters, list_shipped_robots
+from sea_hri.model.loading import list_shipped_robots
+from sea_hri.model.robot import SEAParameters
 
 ONE_LINK = """<?xml version="1.0"?>
 <robot name="arm">

@@ -5,8 +5,8 @@ import pytest
 
 from sea_hri import load_robot
 from sea_hri.control.robot_level import RobotLevel
-from sea_hri.kinematics import TaskKinematics
-from sea_hri.regressor import Regressors, true_parameters
+from sea_hri.model.kinematics import TaskKinematics
+from sea_hri.model.regressor import Regressors, true_parameters
 
 
 @pytest.fixture(scope="module", params=["two_link", "panda"])

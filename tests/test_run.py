@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sea_hri.run import json_safe, run_scenario
+from sea_hri.app.run import run_scenario
+from sea_hri.app.summary import json_safe
 from sea_hri.scenario import load_scenario, parse_scenario
 
 

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sea_hri.errors import ConfigError
-from sea_hri.kinematics import TaskKinematics
+from sea_hri.core.errors import ConfigError
+from sea_hri.model.kinematics import TaskKinematics
 from sea_hri.scenario import (
     Scenario,
     build,
@@ -20,8 +20,8 @@ from sea_hri.scenario import (
     load_scenario,
     parse_scenario,
     shipped_scenarios_dir,
-    solve_ik,
 )
+from sea_hri.model.ik import solve_ik
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 REQUIRED = {
@@ -212,7 +212,7 @@ def test_frozen_and_with_duration() -> None:
 
 
 def test_initial_estimates_are_fractions_of_the_truth() -> None:
-    from sea_hri.regressor import true_parameters
+    from sea_hri.model.regressor import true_parameters
 
     scenario = parse_scenario(doc(**{"estimates.psi_q_fraction": 0.5, "estimates.psi_theta_fraction": 0.25,
                                      "initial.q0_rad": [0.5, 1.0]}))
@@ -231,7 +231,7 @@ def test_gain_errors_name_the_scenario_key() -> None:
 def test_robot_sources(tmp_path: Path) -> None:
     import shutil
 
-    from sea_hri.robot import shipped_robots_dir
+    from sea_hri.model.loading import shipped_robots_dir
 
     shutil.copy(shipped_robots_dir() / "two_link.urdf", tmp_path / "arm.urdf")
     (tmp_path / "s.toml").write_text(

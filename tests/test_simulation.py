@@ -5,12 +5,12 @@ import pytest
 
 from sea_hri import load_robot
 from sea_hri.control import HRIController
-from sea_hri.errors import ConfigError
-from sea_hri.human import RampHoldForce
-from sea_hri.plant import ElasticJointPlant, NoiseConfig, PlantConfig
-from sea_hri.regressor import true_parameters
-from sea_hri.simulation import NPZ_KEYS, SimulationLog, simulate
-from sea_hri.trajectory import paper_circle
+from sea_hri.core.errors import ConfigError
+from sea_hri.interaction.human import RampHoldForce
+from sea_hri.sim import ElasticJointPlant, NoiseConfig, PlantConfig
+from sea_hri.model.regressor import true_parameters
+from sea_hri.sim.simulation import NPZ_KEYS, SimulationLog, simulate
+from sea_hri.control.trajectory import paper_circle
 
 Q0 = np.array([0.776, 1.057])
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sea_hri.errors import ConfigError
-from sea_hri.trajectory import Circle, Constant, Sinusoid, Trajectory, paper_circle
+from sea_hri.core.errors import ConfigError
+from sea_hri.control.trajectory import Circle, Constant, Sinusoid, Trajectory, paper_circle
 
 
 def fd_check(traj, times, eps=1e-6):

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sea_hri.errors import ConfigError
-from sea_hri.validation import finite_number, finite_vector
+from sea_hri.core.errors import ConfigError
+from sea_hri.core.validation import finite_number, finite_vector
 
 
 def test_finite_number():

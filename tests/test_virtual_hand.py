@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from sea_hri.errors import ConfigError
-from sea_hri.trajectory import Circle, Sinusoid
-from sea_hri.virtual_hand import VirtualHand, VirtualHandConfig
+from sea_hri.core.errors import ConfigError
+from sea_hri.control.trajectory import Circle, Sinusoid
+from sea_hri.interaction.virtual_hand import VirtualHand, VirtualHandConfig
 
 # a 3-D path along y, y(t) = -0.5 + sin(0.1 t) m (~0.09 m/s near the obstacle), through it at t = 5.24 s
 LINE = Sinusoid(offset=(0.4, -0.5, 0.3), amplitude=(0.0, 1.0, 0.0), omega=0.1)
@@ -101,7 +101,7 @@ def test_config_errors_name_keys() -> None:
 
 
 # -- hand pushes ----------------------------------------------------------------------------------
-from sea_hri.virtual_hand import HandPush, HandPushes  # noqa: E402
+from sea_hri.interaction.virtual_hand import HandPush, HandPushes  # noqa: E402
 
 Q_D = Sinusoid(offset=0.0, amplitude=0.28, omega=math.pi)
 

@@ -1,4 +1,4 @@
-"""Tests of the meshcat viewer (sea_hri.viz, sea_hri.viz_server) that need no browser."""
+"""Tests of the meshcat viewer (sea_hri.viz, sea_hri.viz.server) that need no browser."""
 
 from __future__ import annotations
 
@@ -14,6 +14,9 @@ from meshcat.commands import SetTransform
 from meshcat.path import Path as MeshcatPath
 
 from sea_hri import ConfigError, Measurement, load_robot
+from sea_hri.viz.live import _Trail
+from sea_hri.viz.replay import _frame_rows
+from sea_hri.viz.viewer import _arrow_poses, _rotation_y_to
 from sea_hri.viz import (
     BLUE,
     ORANGE,
@@ -21,16 +24,13 @@ from sea_hri.viz import (
     Viewer,
     ViewerConfig,
     ViewerError,
-    _arrow_poses,
-    _frame_rows,
-    _rotation_y_to,
     export_html,
     load_log,
     mode_color,
     open_viewer,
     replay,
 )
-from sea_hri.viz_server import LoopbackServer, pack_batch, pack_set_transform, unpack_batch
+from sea_hri.viz.server import LoopbackServer, pack_batch, pack_set_transform, unpack_batch
 
 
 # ---------------------------------------------------------------------------------------------
@@ -122,7 +122,7 @@ def synthetic_log(robot, duration=1.0, dt=1e-3):
 
 
 # ---------------------------------------------------------------------------------------------
-# loopback server and its client (sea_hri.viz_server)
+# loopback server and its client (sea_hri.viz.server)
 # ---------------------------------------------------------------------------------------------
 def test_server_listens_on_loopback_only():
     server = LoopbackServer.start(0)
@@ -326,7 +326,7 @@ def test_draw_obstacle_errors(viewer, kind, size, match):
 
 
 def test_draw_obstacles_from_scenario_obstacles(viewer):
-    from sea_hri.obstacles import Obstacle
+    from sea_hri.interaction.obstacles import Obstacle
 
     rec = Recorder(viewer)
     viewer.draw_obstacles([
@@ -384,9 +384,9 @@ def test_live_view_throttles_in_wall_time(viewer, two_link_robot):
 
 
 def test_live_view_in_simulate(viewer, two_link_robot):
-    from sea_hri.human import RampHoldForce
-    from sea_hri.plant import ElasticJointPlant, PlantConfig
-    from sea_hri.simulation import simulate
+    from sea_hri.interaction.human import RampHoldForce
+    from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+    from sea_hri.sim.simulation import simulate
 
     class HoldStill:  # a controller that holds theta at the static equilibrium
         def __init__(self, robot):
@@ -512,7 +512,7 @@ def test_export_html_is_self_contained(two_link_robot, tmp_path):
 
 
 def test_live_view_shows_obstacles_when_present(two_link_robot):
-    from sea_hri.obstacles import Obstacle
+    from sea_hri.interaction.obstacles import Obstacle
 
     v = Viewer(two_link_robot, port=0)
     try:
@@ -536,7 +536,7 @@ def test_server_exits_with_its_parent():
     import sys
     import time
 
-    code = ("import os, sys; from sea_hri.viz_server import LoopbackServer; s = LoopbackServer.start(0); "
+    code = ("import os, sys; from sea_hri.viz.server import LoopbackServer; s = LoopbackServer.start(0); "
             "print(s.process.pid, flush=True); os._exit(0)")  # no cleanup: the parent just dies
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     pid = int(out.stdout.split()[0])
@@ -557,8 +557,6 @@ def test_server_exits_with_its_parent():
 
 
 def test_trail_thins_when_full():
-    from sea_hri.viz import _Trail
-
     trail = _Trail(4)
     for i in range(10):
         trail.append(np.array([i, 0.0, 0.0]))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sea_hri.control.weight import WeightFactor, force_region
-from sea_hri.errors import ConfigError
+from sea_hri.core.errors import ConfigError
 
 R, KAPPA = 2.0, 0.7
 

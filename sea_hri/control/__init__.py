@@ -4,7 +4,8 @@ Public API: :class:`Controller` (protocol), :class:`HRIController`, :class:`Cont
 :func:`check_gains`, :class:`GainReport`, :class:`EngagementConfig`, :class:`WeightFactor`.
 """
 
-from .controller import Controller, ControllerConfig, HRIController
+from ..core.protocols import Controller
+from .controller import ControllerConfig, HRIController
 from .engagement import EngagementConfig, ReferenceOffset, WeightShaper
 from .gains import FIG7_SETTINGS, Condition, GainReport, Gains, check_gains, p_matrices
 from .motor_level import MotorLevel

@@ -48,11 +48,11 @@ from typing import Mapping
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ConfigError
-from ..kinematics import TaskKinematics
-from ..measurement import Measurement
-from ..robot import SEARobot
-from ..trajectory import Trajectory
+from ..core.errors import ConfigError
+from ..model.kinematics import TaskKinematics
+from ..core.measurement import Measurement
+from ..model.robot import SEARobot
+from .trajectory import Trajectory
 
 INTENT_MEASURES = ("force", "tau_o")
 

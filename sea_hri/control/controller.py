@@ -24,10 +24,10 @@ Example (the paper's two-link scenario, section V-A)::
     import numpy as np
     from sea_hri import load_robot
     from sea_hri.control import ControllerConfig, HRIController
-    from sea_hri.human import paper_push
-    from sea_hri.plant import ElasticJointPlant, PlantConfig
-    from sea_hri.simulation import simulate
-    from sea_hri.trajectory import paper_circle
+    from sea_hri.interaction.human import paper_push
+    from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+    from sea_hri.sim.simulation import simulate
+    from sea_hri.control.trajectory import paper_circle
 
     robot = load_robot("two_link")                  # D_q = 2.5 meets (62) with the paper gains
     plant = ElasticJointPlant(robot, PlantConfig())  # RK4 at 0.1 ms, control at 1 kHz
@@ -41,16 +41,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Mapping, Protocol, Sequence, runtime_checkable
+from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ConfigError, GainConditionError, MeasurementError
-from ..kinematics import TaskKinematics
-from ..measurement import Measurement
-from ..regressor import Regressors, true_parameters
-from ..robot import SEARobot
-from ..trajectory import Trajectory
+from ..core.errors import ConfigError, GainConditionError, MeasurementError
+from ..model.kinematics import TaskKinematics
+from ..core.measurement import Measurement
+from ..model.regressor import Regressors, true_parameters
+from ..model.robot import SEARobot
+from .trajectory import Trajectory
 from .engagement import EngagementConfig, ReferenceOffset, WeightShaper
 from .gains import GainReport, Gains, check_gains
 from .motor_level import MotorLevel
@@ -60,24 +60,6 @@ from .weight import WeightFactor
 
 INTENTS = ("force", "tau_o")
 W_FILTERS = ("second_order", "none")
-
-
-@runtime_checkable
-class Controller(Protocol):
-    """What plants, drivers and the CLI rely on: Measurement in, motor torque out."""
-
-    def reset(self, measurement: Measurement) -> None:
-        """Reset every internal state from a measurement."""
-        ...
-
-    def step(self, measurement: Measurement) -> np.ndarray:
-        """The motor torque ``τ`` (n,) [N·m] to hold until the next sample."""
-        ...
-
-    @property
-    def signals(self) -> Mapping[str, np.ndarray | float]:
-        """Last step's signals for logging (at least ``w, x, x_d, theta_d, theta_d_hat, e_o, s_q``)."""
-        ...
 
 
 def _positive(name: str, value: object, allow_zero: bool = False) -> float:

@@ -56,7 +56,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 
 CAPTURE, RETURN, ENGAGED = "capture", "return", "engaged"
 

@@ -28,7 +28,7 @@ from typing import Sequence, Union
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 
 #: A gain that is the same on every joint (float) or one value per joint / parameter.
 GainValue = Union[float, tuple[float, ...]]

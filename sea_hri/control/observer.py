@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 
 DERIVATIVE_MODES = ("filtered", "none", "backward_difference")
 

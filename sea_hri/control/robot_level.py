@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..regressor import FilteredRegressor, Regressors
+from ..model.regressor import FilteredRegressor, Regressors
 
 # hot path: module-level aliases and positional ``out`` (each numpy call costs ~0.3 µs here)
 _dot, _add, _subtract, _multiply = np.dot, np.add, np.subtract, np.multiply
@@ -71,7 +71,7 @@ class RobotLevel:
     """Computes ``q'_r, q''_r, s_q, θ_d`` (11)-(15) and updates ``ψ^_q`` (16).
 
     Args:
-        regressors: The robot's :class:`sea_hri.regressor.Regressors`.
+        regressors: The robot's :class:`sea_hri.model.regressor.Regressors`.
         K: SEA stiffness [N·m/rad] (n,).
         alpha_q: ``α_q`` [1/s]. K_q: (n,) [N·m·s/rad]. L_q: (p,) adaptation gains.
         dt: Control period [s].
@@ -291,7 +291,7 @@ class RobotLevel:
             same_sample: ``q`` is the sample of the last :meth:`desired_input`: its gravity
                 regressor is reused by the filtered regressor (one Pinocchio call less).
             kinematics: Pinocchio ``Data`` with the joint kinematics of ``(q, q')`` computed
-                (see :meth:`sea_hri.regressor.Regressors.momentum_and_rest`), or None.
+                (see :meth:`sea_hri.model.regressor.Regressors.momentum_and_rest`), or None.
         """
         composite_step = False
         if self.composite:

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 
 
 def force_region(f: np.ndarray, R: float) -> float:

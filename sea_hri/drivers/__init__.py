@@ -1,23 +1,24 @@
 """Driver layer for real SEA joints: driver protocol, simulated and CANopen (CiA 402 CST) drivers,
 calibration of the SEA sensor chain, emulated drives, real-time loop, safety supervisor, black box.
 
-Modules: :mod:`~.base` (protocol), :mod:`~.simulated`, :mod:`~.canopen_driver`, :mod:`~.cia402`,
-:mod:`~.calibration`, :mod:`~.emulated_drive`, :mod:`~.loop`, :mod:`~.supervisor`,
-:mod:`~.safe_state`, :mod:`~.blackbox`, :mod:`~.config`, :mod:`~.cli`, :mod:`~.standin`.
+Subpackages and modules: :mod:`~.canopen` (CiA 402 driver and state machine, object dictionary), :mod:`~.safety` (supervisor,
+safe state), :mod:`~.rt` (loop, black box), :mod:`~.emulation` (emulated and simulated drives, stand-in
+controller), :mod:`~.calibration`, :mod:`~.filters`, :mod:`~.config`. The protocol is
+:class:`sea_hri.core.protocols.Driver`; the ``sea-hri drive`` command is :mod:`sea_hri.app.drive`.
 """
 
-from .base import Driver, DriverHealth, DriverInfo
-from .blackbox import BlackBox, BlackBoxLog, read_blackbox
+from ..core.protocols import Driver, DriverHealth, DriverInfo
+from .rt.blackbox import BlackBox, BlackBoxLog, read_blackbox
 from .calibration import ArmCalibration, JointCalibration
-from .canopen_driver import CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig
-from .cia402 import DriveStateMachine, State, decode_state, enable_step
+from .canopen.driver import CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig
+from .canopen.cia402 import DriveStateMachine, State, decode_state, enable_step
 from .config import DriveSystemConfig, load_drive_config, parse_drive_config
-from .emulated_drive import EmulatedArm
-from .loop import LoopConfig, LoopResult, LoopStats, RealTimeLoop, blackbox_fields
-from .safe_state import MotorHold
-from .simulated import SimulatedDriver, SimulatedDriverConfig
-from .standin import MotorPDController
-from .supervisor import EStop, SafetyLimits, SafetySupervisor, StopReason
+from .emulation.emulated_drive import EmulatedArm
+from .rt.loop import LoopConfig, LoopResult, LoopStats, RealTimeLoop, blackbox_fields
+from .safety.safe_state import MotorHold
+from .emulation.simulated import SimulatedDriver, SimulatedDriverConfig
+from .emulation.standin import MotorPDController
+from .safety.supervisor import EStop, SafetyLimits, SafetySupervisor, StopReason
 
 __all__ = [
     "ArmCalibration", "BlackBox", "BlackBoxLog", "CanBusConfig", "CanopenDriver",

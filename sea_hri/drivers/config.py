@@ -1,7 +1,7 @@
 """Drive configuration files (TOML): drives, node ids, calibration, limits, loop, controller.
 
 Schema (units in the key names where they are not SI-obvious; every unknown key is a
-:class:`~sea_hri.errors.ConfigError` naming the dotted key)::
+:class:`~sea_hri.core.errors.ConfigError` naming the dotted key)::
 
     robot = "one_joint"              # shipped robot name or robot .toml / URDF path (relative to this file)
     scenario = "paper_exp1"          # optional: a sea_hri.scenario file (path or shipped name) gives robot, trajectory,
@@ -59,12 +59,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from .calibration import JointCalibration
-from .canopen_driver import CanBusConfig, CanopenDriverConfig, DriveConfig
-from .loop import LoopConfig
-from .safe_state import MotorHold
-from .supervisor import SafetyLimits
+from .canopen.driver import CanBusConfig, CanopenDriverConfig, DriveConfig
+from .rt.loop import LoopConfig
+from .safety.safe_state import MotorHold
+from .safety.supervisor import SafetyLimits
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -221,7 +221,7 @@ class Assembly:
 
 
 def _trajectory(spec: Mapping[str, Any], m: int):
-    from ..trajectory import Constant, Sinusoid
+    from ..control.trajectory import Constant, Sinusoid
 
     kind = spec.get("kind")
     try:
@@ -236,7 +236,7 @@ def _trajectory(spec: Mapping[str, Any], m: int):
 
 def assemble(cfg: DriveSystemConfig) -> Assembly:
     """Load the robot and build the controller (from the scenario, or the inline [controller])."""
-    from ..robot import load_robot
+    from ..model.loading import load_robot
 
     if cfg.scenario is not None:
         try:
@@ -259,12 +259,12 @@ def assemble(cfg: DriveSystemConfig) -> Assembly:
     traj = _trajectory(c.get("trajectory", {}), robot.m)
     kind = c.get("kind", "proposed")
     if kind == "pd":
-        from .standin import MotorPDController
+        from .emulation.standin import MotorPDController
 
         ctrl = MotorPDController(robot, traj, kp=float(c.get("kp", 200.0)), kd=float(c.get("kd", 10.0)))
     elif kind == "proposed":
         from ..control import ControllerConfig, Gains, HRIController
-        from ..regressor import true_parameters
+        from ..model.regressor import true_parameters
 
         try:
             gains = Gains(**dict(c.get("gains", {})))

@@ -1,0 +1,162 @@
+"""Run a scenario: build it, simulate it, and write ``log.npz``, ``summary.json`` and plots.
+
+:func:`run_scenario` is what ``sea-hri run`` calls; the figures are those of :mod:`sea_hri.app.summary`.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..core.errors import ConfigError
+from ..scenario import Scenario, Setup, build
+from .summary import json_safe, summarize
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_scenario` returns.
+
+    Attributes:
+        setup: The built scenario (robot, plant, controller, ...).
+        log: The :class:`sea_hri.sim.simulation.SimulationLog`.
+        summary: The headline figures (also in ``summary.json``).
+        out_dir: Output directory (``None`` if nothing was written).
+        files: Files written, by role (``log``, ``summary``, ``plots``, ``html``, ...).
+        clearance: The :class:`sea_hri.interaction.obstacles.Clearance` (``None`` without obstacles).
+    """
+
+    setup: Setup
+    log: Any
+    summary: dict[str, Any]
+    out_dir: Path | None
+    files: dict[str, Any] = field(default_factory=dict)
+    clearance: Any = None
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the run diverged."""
+        return bool(self.summary.get("diverged"))
+
+
+def default_out_dir(scenario: Scenario) -> Path:
+    """``runs/<scenario name>`` (relative to the working directory)."""
+    return Path("runs") / scenario.name
+
+
+class _Progress:
+    """A tqdm progress bar fed from the ``simulate`` callback, in chunks (cheap per step)."""
+
+    def __init__(self, total: int, description: str, enabled: bool) -> None:
+        self.bar = None
+        self.chunk = max(1, total // 200)
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc=description, unit="step", unit_scale=True, leave=False,
+                            dynamic_ncols=True)
+
+    def __call__(self, k: int, *_: Any) -> None:
+        if self.bar is not None and (k + 1) % self.chunk == 0:
+            self.bar.update(self.chunk)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _chain(callbacks: Sequence[Callable[..., Any] | None]) -> Callable[..., Any] | None:
+    active = [c for c in callbacks if c is not None]
+    if not active:
+        return None
+    if len(active) == 1:
+        return active[0]
+
+    def call(k: int, measurement: Any, tau: np.ndarray, signals: Mapping[str, Any]) -> bool:
+        stop = False
+        for c in active:
+            stop = bool(c(k, measurement, tau, signals)) or stop
+        return stop
+
+    return call
+
+
+def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, write: bool = True,
+                 plot: bool = False, progress: bool | None = None,
+                 callback: Callable[..., Any] | None = None, setup: Setup | None = None) -> RunResult:
+    """Simulate a scenario and write its results.
+
+    Args:
+        scenario: The scenario (truncate with :meth:`Scenario.with_duration`).
+        out_dir: Output directory (default ``runs/<name>``).
+        write: Write ``log.npz``, ``summary.json`` (and a copy of the scenario file).
+        plot: Also write PNG figures (:func:`sea_hri.app.plots.plot_run`).
+        progress: Show a tqdm progress bar (default: only when stdout is a terminal).
+        callback: Extra ``simulate`` callback (e.g. :class:`sea_hri.viz.viewer.LiveView`).
+        setup: An already built scenario (default: :func:`sea_hri.scenario.schema.build`).
+
+    Returns:
+        The :class:`RunResult`.
+
+    Raises:
+        ConfigError: the scenario cannot be built (names the key).
+    """
+    from ..interaction.obstacles import ClearanceMonitor
+    from ..sim.simulation import simulate
+
+    setup = setup if setup is not None else build(scenario)
+    if progress is None:
+        progress = sys.stdout.isatty()
+    steps = int(round(scenario.simulation.duration_s / scenario.control_dt_s))
+    bar = _Progress(steps, scenario.name, bool(progress))
+    measurement = setup.plant.reset(setup.q0)
+    start = time.perf_counter()
+    try:
+        log = simulate(setup.plant, setup.controller, setup.human, scenario.simulation.duration_s,
+                       callback=_chain([bar if bar.bar is not None else None, callback]), measurement=measurement)
+    finally:
+        bar.close()
+    wall = time.perf_counter() - start
+    clearance = None
+    if scenario.obstacles and len(log.t):
+        monitor = ClearanceMonitor(setup.robot, scenario.obstacles)
+        clearance = monitor.over_log(log.t, log.q, stride=scenario.report.clearance_stride)
+    summary = summarize(setup, log, wall_time_s=wall, clearance=clearance)
+    result = RunResult(setup=setup, log=log, summary=summary, out_dir=None, clearance=clearance)
+    if not write:
+        return result
+    out = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot create the output directory: {exc}") from exc
+    result.out_dir = out
+    log.save_npz(out / "log.npz")
+    result.files["log"] = out / "log.npz"
+    if clearance is not None:
+        # clearance_m: smallest arm-obstacle distance [m] every `stride` steps (inf: not evaluated / no obstacle)
+        np.savez_compressed(out / "clearance.npz", t=np.asarray(log.t), clearance_m=clearance.series_m,
+                            stride=np.array(scenario.report.clearance_stride))
+        result.files["clearance"] = out / "clearance.npz"
+    if scenario.path is not None and scenario.path.is_file():
+        target = out / "scenario.toml"
+        if target.resolve() != scenario.path.resolve():
+            shutil.copyfile(scenario.path, target)
+        result.files["scenario"] = target
+    if plot:
+        from .plots import plot_run
+
+        result.files["plots"] = plot_run(log, out, robot=setup.robot, summary=summary,
+                                         clearance=None if clearance is None else clearance.series_m,
+                                         obstacles_present=bool(scenario.obstacles))
+        summary["plots"] = [p.name for p in result.files["plots"]]
+    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
+    result.files["summary"] = out / "summary.json"
+    return result

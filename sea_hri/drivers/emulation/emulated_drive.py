@@ -1,0 +1,462 @@
+"""CiA 402 SEA drives emulated on a CAN bus, with the SEA physics of the plant behind them.
+
+:class:`EmulatedArm` puts one canopen :class:`~canopen.LocalNode` per joint (object dictionary:
+the shipped ``od/sea_drive.eds``) on a python-can bus (the ``virtual`` interface by default) and
+one :class:`~sea_hri.sim.plant.ElasticJointPlant` for the whole arm behind them: each node exposes
+its joint. The nodes speak the protocol a real drive speaks: NMT (pre-operational / operational),
+SDO (the configuration the master writes, PDO mapping included, is stored in the node and read
+back when the node goes operational), the CiA 402 state machine (:mod:`sea_hri.drivers.canopen.cia402`,
+through SDO or RPDO controlwords), cyclic synchronous torque mode and SYNC-driven PDOs.
+
+One SYNC is one drive cycle, for every node at once:
+
+1. the plant is advanced by the periods that were skipped since the previous SYNC (read from
+   the SYNC counter; the last torque is held over them, as a drive holds its target);
+2. every node samples its sensors (encoder, spring and joint potentiometers, quantised by the
+   :class:`~sea_hri.drivers.calibration.ArmCalibration`) and sends its TPDOs;
+3. every node latches the last RPDO (controlword, target torque); a node that received no RPDO
+   for ``rx_timeout_cycles`` SYNCs quick-stops by itself (abort connection option code 3), and so
+   does every node when no SYNC at all arrives for ``sync_timeout_s`` of wall time (a SYNC
+   watchdog thread: physics is clocked by SYNC, so it freezes in that state);
+4. the plant is advanced one period (0x1006) with the latched torques: OPERATION ENABLED applies
+   the target torque (clipped at 0x6072), every other state holds the motor
+   (:mod:`sea_hri.drivers.safety.safe_state`).
+
+So the torque the master sends after SYNC k acts over ``[t_{k+1}, t_{k+2})``. Physics time is
+the SYNC count times the period, not the wall clock: runs are deterministic even when Python is
+slower than real time. Fault injection: :meth:`inject_fault`, :meth:`cut_bus`, :meth:`drop_tpdos`.
+"""
+
+from __future__ import annotations
+
+import struct
+import threading
+from pathlib import Path
+from typing import Callable, Sequence
+
+import canopen
+import numpy as np
+
+from ...core.errors import ConfigError, DriverError
+from ...sim.plant import ElasticJointPlant, PlantConfig
+from ..calibration import ArmCalibration
+from ..canopen.cia402 import MODE_CST, DriveStateMachine, State
+from ..safety.safe_state import MotorHold
+from ..canopen.od import EDS_PATH
+
+
+_FMT = {(8, False): "B", (8, True): "b", (16, False): "H", (16, True): "h", (32, False): "I", (32, True): "i"}
+_SIGNED = {canopen.objectdictionary.INTEGER8, canopen.objectdictionary.INTEGER16, canopen.objectdictionary.INTEGER32}
+
+
+def _layout(node: canopen.LocalNode, pdo_map) -> tuple[int, struct.Struct, list[int]]:
+    """(COB-ID, struct, [index, ...]) of a byte-aligned PDO map."""
+    fmt, indices = "<", []
+    for var in pdo_map.map:
+        if var.length not in (8, 16, 32) or var.offset % 8:
+            raise DriverError(f"node {node.id}: unsupported PDO mapping of 0x{var.index:04X} ({var.length} bits)")
+        fmt += _FMT[(var.length, var.od.data_type in _SIGNED)]
+        indices.append(var.index)
+    return pdo_map.cob_id, struct.Struct(fmt), indices
+
+
+class _Drive:
+    """State of one emulated node."""
+
+    def __init__(self, node: canopen.LocalNode, joint: str) -> None:
+        self.node = node
+        self.joint = joint
+        self.sm = DriveStateMachine()
+        self.mode = 0
+        self.rx: dict[int, int] = {}        # latest RPDO values by object index
+        self.rx_fresh = False
+        self.missed = 0
+        self.target_raw = 0
+        self.max_torque = 32767                # 0x6072 [per mille], written by the master
+        self.tpdos: list[tuple[int, struct.Struct, list[int]]] = []
+        self.rpdos: dict[int, tuple[struct.Struct, list[int]]] = {}
+        self.values: dict[int, int] = {}     # sampled raw objects for TPDO / SDO reads
+
+
+class EmulatedArm:
+    """Emulated CANopen SEA drives for every joint of ``robot``; see the module docstring.
+
+    Args:
+        robot: The robot; one plant for the whole arm.
+        node_ids: CANopen node id of each joint's drive, in joint order.
+        calibration: Sensor chain of each joint (raw readings are produced through its inverse).
+        channel: python-can channel; interface: python-can interface (``"virtual"``).
+        period_s: Drive cycle used before the master writes 0x1006.
+        plant_config: Plant integration (its ``control_dt_s`` is overridden by the cycle period).
+        q0: Initial joint angles (default ``robot.q0``); the motors start at static equilibrium.
+        hold: Motor hold gains (safe state).
+        rx_timeout_cycles: SYNCs without RPDO before a drive quick-stops by itself.
+        external_force: ``f(t, plant) -> f_e`` (a human) or None.
+        sync_timeout_s: Wall time without SYNC after which every drive quick-stops (None: never).
+            Generous by default (0.5 s) because a lock-step master in Python may legitimately be slow;
+            a real drive would use a few communication cycles.
+    """
+
+    def __init__(self, robot, node_ids: Sequence[int], calibration: ArmCalibration, *, channel: str = "sea-hri",
+                 interface: str = "virtual", period_s: float = 1e-3, plant_config: PlantConfig | None = None,
+                 q0: np.ndarray | None = None, hold: MotorHold = MotorHold(), rx_timeout_cycles: int = 2,
+                 external_force: Callable[[float, object], np.ndarray | None] | None = None,
+                 eds: str | Path = EDS_PATH, sync_timeout_s: float | None = 0.5) -> None:
+        if len(node_ids) != robot.n:
+            raise ConfigError(f"EmulatedArm: {len(node_ids)} node ids for {robot.n} joints")
+        if calibration.n != robot.n:
+            raise ConfigError(f"EmulatedArm: calibration has {calibration.n} joints, robot {robot.n}")
+        self.robot = robot
+        self.cal = calibration
+        self.channel, self.interface = channel, interface
+        self.node_ids = tuple(int(i) for i in node_ids)
+        self.period_s = period_s
+        self._plant_config = plant_config or PlantConfig()
+        self._q0 = robot.q0 if q0 is None else np.asarray(q0, dtype=float)
+        self.hold = hold
+        self.rx_timeout_cycles = rx_timeout_cycles
+        self.external_force = external_force
+        self.eds = str(eds)
+        self.network: canopen.Network | None = None
+        self.plant: ElasticJointPlant | None = None
+        self.drives: list[_Drive] = []
+        self.lock = threading.RLock()
+        self.sync_count = 0
+        self.cycles = 0
+        self.k = -1                                   # period index of the current SYNC (0 at the first)
+        self.hold_since: list[int | None] = [None] * robot.n  # period index from which each motor is held
+        self._last_counter: int | None = None
+        self._tau = np.zeros(robot.n)
+        self._theta_hold = np.zeros(robot.n)
+        self._holding = np.ones(robot.n, dtype=bool)
+        self._cut = False
+        self._drop_tpdos = 0
+        self._drop_only: int | None = None
+        self._pending_faults: list[tuple[int, int]] = []
+        self.state_log: list[tuple[int, tuple[str, ...]]] = []   # (sync count, states) on every change
+        self.exception: BaseException | None = None
+        self.sync_timeout_s = sync_timeout_s
+        self._last_sync_wall: float | None = None
+        self._stop_watchdog = threading.Event()
+        self._watchdog: threading.Thread | None = None
+
+    # --- life cycle -----------------------------------------------------------------------------
+    def start(self) -> "EmulatedArm":
+        """Connect to the bus and bring up the nodes (NMT pre-operational, CiA 402 SWITCH ON DISABLED)."""
+        self.plant = ElasticJointPlant(self.robot, PlantConfig(
+            control_dt_s=self.period_s, dt_s=self._dt_for(self.period_s), integrator=self._plant_config.integrator))
+        self.plant.reset(self._q0)
+        self._theta_hold[:] = self.plant.theta
+        self.network = canopen.Network()
+        self.network.connect(interface=self.interface, channel=self.channel, receive_own_messages=False)
+        for j, (nid, name) in enumerate(zip(self.node_ids, self.robot.joint_names)):
+            node = canopen.LocalNode(nid, self.eds)
+            self.network.add_node(node)
+            d = _Drive(node, name)
+            node.add_read_callback(self._make_read_cb(d))
+            node.add_write_callback(self._make_write_cb(d))
+            node.nmt.state = "PRE-OPERATIONAL"
+            self.drives.append(d)
+        self.network.subscribe(0, self._on_nmt)
+        self.network.subscribe(0x80, self._on_sync)
+        self._sample()
+        self._log_states()
+        if self.sync_timeout_s is not None:
+            self._watchdog = threading.Thread(target=self._sync_watchdog, daemon=True, name="emulated-sync-watchdog")
+            self._watchdog.start()
+        return self
+
+    def _sync_watchdog(self) -> None:
+        """Quick-stop every operating drive when SYNCs stop for ``sync_timeout_s`` (wall time)."""
+        import time
+
+        tick = min(0.01, self.sync_timeout_s / 4)
+        while not self._stop_watchdog.wait(tick):
+            last = self._last_sync_wall
+            if last is None or time.monotonic() - last <= self.sync_timeout_s:
+                continue
+            with self.lock:
+                if any(d.sm.state is State.OPERATION_ENABLED for d in self.drives):
+                    for d in self.drives:
+                        d.sm.quick_stop()
+                    self._update_hold()
+                    self._log_states()
+
+    def stop(self) -> None:
+        """Stop the SYNC watchdog and disconnect from the bus."""
+        self._stop_watchdog.set()
+        if self._watchdog is not None:
+            self._watchdog.join()
+            self._watchdog = None
+        if self.network is not None:
+            try:
+                self.network.disconnect()
+            finally:
+                self.network = None
+
+    def __enter__(self) -> "EmulatedArm":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def _dt_for(self, period: float) -> float:
+        dt = min(self._plant_config.dt_s, period)
+        steps = max(1, round(period / dt))
+        return period / steps
+
+    # --- fault injection ------------------------------------------------------------------------
+    def inject_fault(self, joint: str, code: int = 0x2310) -> None:
+        """The drive of ``joint`` faults at the next SYNC (0x2310: continuous over-current)."""
+        names = list(self.robot.joint_names)
+        if joint not in names:
+            raise ConfigError(f"unknown joint {joint!r}")
+        with self.lock:
+            self._pending_faults.append((names.index(joint), code))
+
+    def cut_bus(self, cut: bool = True) -> None:
+        """Cut (or restore) the wire between master and drives: nothing sent, no RPDO heard.
+
+        SYNC frames still clock the physics (the arm keeps moving while the master is deaf).
+        """
+        self._cut = cut
+
+    def drop_tpdos(self, cycles: int, joint: str | None = None) -> None:
+        """Drop the TPDOs of the next ``cycles`` SYNCs, of every drive or of ``joint``'s only
+        (stale measurements at the master; dropping every drive's looks like a lost bus)."""
+        names = list(self.robot.joint_names)
+        if joint is not None and joint not in names:
+            raise ConfigError(f"unknown joint {joint!r}")
+        with self.lock:
+            self._drop_tpdos = int(cycles)
+            self._drop_only = None if joint is None else names.index(joint)
+
+    # --- views ----------------------------------------------------------------------------------
+    def states(self) -> tuple[State, ...]:
+        """CiA 402 state of each drive."""
+        return tuple(d.sm.state for d in self.drives)
+
+    @property
+    def holding(self) -> np.ndarray:
+        """Per joint: True when the motor is held (any state but OPERATION ENABLED)."""
+        return self._holding.copy()
+
+    # --- callbacks (notifier thread) ------------------------------------------------------------
+    def _make_read_cb(self, d: _Drive):
+        def cb(index, subindex, od):
+            if index == 0x6041:
+                return d.sm.statusword()
+            if index == 0x6061:
+                return d.mode
+            if index == 0x603F:
+                return d.sm.error_code
+            if index in d.values:
+                return d.values[index]
+            return None
+        return cb
+
+    def _make_write_cb(self, d: _Drive):
+        def cb(index, subindex, od, data):
+            value = od.decode_raw(data)
+            with self.lock:
+                if index == 0x6040:
+                    d.sm.controlword(value)
+                    self._update_hold()
+                    self._log_states()
+                elif index == 0x6060:
+                    d.mode = value
+                elif index == 0x605A:
+                    d.sm.quick_stop_option = value
+                elif index == 0x6072:
+                    d.max_torque = value
+                elif index == 0x1006 and value > 0:
+                    self._set_period(value * 1e-6)
+        return cb
+
+    def _set_period(self, period: float) -> None:
+        if abs(period - self.period_s) > 1e-12:
+            st = (self.plant.q, self.plant.dq, self.plant.theta, self.plant.dtheta)
+            self.period_s = period
+            self.plant = ElasticJointPlant(self.robot, PlantConfig(
+                control_dt_s=period, dt_s=self._dt_for(period), integrator=self._plant_config.integrator))
+            self.plant.reset(*st)
+
+    def _on_nmt(self, can_id, data, timestamp) -> None:
+        try:
+            for d in self.drives:
+                if d.node.nmt.state == "INITIALISING":
+                    d.node.nmt.state = "PRE-OPERATIONAL"  # a device enters pre-operational by itself
+                if d.node.nmt.state == "OPERATIONAL" and not d.tpdos:
+                    self._configure_pdos(d)
+                elif d.node.nmt.state != "OPERATIONAL" and d.tpdos:
+                    for cob in d.rpdos:
+                        self.network.unsubscribe(cob)
+                    d.tpdos, d.rpdos = [], {}
+        except BaseException as exc:  # noqa: BLE001 - surfaced through .exception
+            self.exception = exc
+
+    def _configure_pdos(self, d: _Drive) -> None:
+        """Read the PDO configuration the master wrote (SDO -> this node's store) and subscribe."""
+        d.node.tpdo.read()
+        d.node.rpdo.read()
+        d.tpdos = [_layout(d.node, m) for m in d.node.tpdo.map.values() if m.enabled and m.map]
+        for m in d.node.rpdo.map.values():
+            if m.enabled and m.map:
+                cob, st, idx = _layout(d.node, m)
+                d.rpdos[cob] = (st, idx)
+                self.network.subscribe(cob, self._make_rpdo_cb(d))
+
+    def _make_rpdo_cb(self, d: _Drive):
+        def cb(can_id, data, timestamp):
+            if self._cut:
+                return
+            st, idx = d.rpdos[can_id]
+            if len(data) < st.size:
+                return
+            with self.lock:
+                for i, v in zip(idx, st.unpack_from(data)):
+                    d.rx[i] = v
+                d.rx_fresh = True
+        return cb
+
+    def _on_sync(self, can_id, data, timestamp) -> None:
+        try:
+            with self.lock:
+                self._sync(bytes(data))
+        except BaseException as exc:  # noqa: BLE001 - surfaced through .exception
+            self.exception = exc
+
+    # --- the drive cycle ------------------------------------------------------------------------
+    def _sync(self, data: bytes) -> None:
+        import time
+
+        self._last_sync_wall = time.monotonic()
+        self.sync_count += 1
+        elapsed = 1
+        if data:
+            c = data[0]
+            if self._last_counter is not None:
+                elapsed = (c - self._last_counter) % 240 or 240
+            self._last_counter = c
+        self.k = 0 if self.k < 0 else self.k + elapsed
+        for _ in range(elapsed - 1):       # periods the master skipped: hold the last torque
+            self._step()
+        for j, code in self._pending_faults:
+            self.drives[j].sm.fault(code)
+            if not self._cut:
+                self.drives[j].node.emcy.send(code, 0x01)  # EMCY: error code, error register "generic"
+        self._pending_faults.clear()
+        self._update_hold()
+        self._sample()
+        for d in self.drives:
+            d.values[0x2003] = self._last_counter or 0
+        if not self._cut:
+            for j, d in enumerate(self.drives):
+                if self._drop_tpdos > 0 and self._drop_only in (None, j):
+                    continue
+                if self.network is not None and d.node.nmt.state == "OPERATIONAL":
+                    for cob, st, idx in d.tpdos:
+                        self.network.send_message(cob, st.pack(*(d.values.get(i, 0) for i in idx)))
+        self._drop_tpdos -= 1
+        for d in self.drives:              # latch the RPDOs received since the previous SYNC
+            if d.rx_fresh:
+                d.missed = 0
+                if 0x6040 in d.rx:
+                    d.sm.controlword(d.rx[0x6040])
+                d.target_raw = d.rx.get(0x6071, d.target_raw)
+                d.rx_fresh = False
+            elif d.node.nmt.state == "OPERATIONAL":
+                d.missed += 1
+                if d.missed >= self.rx_timeout_cycles:
+                    d.sm.quick_stop()      # abort connection option code 3: quick stop
+            d.sm.tick()
+        self._update_hold()
+        self._log_states()
+        self._step()
+
+    def _update_hold(self) -> None:
+        for j, d in enumerate(self.drives):
+            run = d.sm.torque_enabled and d.mode == MODE_CST
+            if not run and not self._holding[j]:
+                self._theta_hold[j] = self.plant.theta[j]
+                self.hold_since[j] = self.k
+            if run:
+                self.hold_since[j] = None
+            self._holding[j] = not run
+
+    def _step(self) -> None:
+        p = self.plant
+        raw = np.array([max(-d.max_torque, min(d.max_torque, d.target_raw)) for d in self.drives], dtype=float)
+        tau = self.cal.torque_from_raw(raw)
+        if self._holding.any():
+            theta, dtheta = p.theta, p.dtheta
+            tau_o_meas = self.cal.tau_o(self.cal.spring_raw(self.robot.sea.K * (theta - p.q)))
+            hold = self.hold.torque(theta, dtheta, tau_o_meas, self._theta_hold)
+            tau = np.where(self._holding, hold, tau)
+        self._tau[:] = tau
+        f_e = self.external_force(p.t, p) if self.external_force is not None else None
+        p.step(tau, f_e)
+        self.cycles += 1
+
+    def _sample(self) -> None:
+        p = self.plant
+        q, theta, dtheta = p.q, p.theta, p.dtheta
+        self.sampled = (p.t, q, p.dq, theta, dtheta)  # true state behind the last TPDOs
+        counts = self.cal.counts(theta)
+        vel = self.cal.velocity_raw(dtheta)
+        spring = self.cal.spring_raw(self.robot.sea.K * (theta - q))
+        joint = self.cal.joint_raw(q)
+        torque = self.cal.torque_raw(self._tau)
+        for j, d in enumerate(self.drives):
+            v = d.values
+            v[0x6041] = d.sm.statusword()
+            v[0x6061] = d.mode
+            v[0x603F] = d.sm.error_code
+            v[0x6064] = int(counts[j])
+            v[0x606C] = int(vel[j])
+            v[0x2001] = int(spring[j])
+            v[0x2002] = int(joint[j])
+            v[0x6077] = int(torque[j])
+
+    def _log_states(self) -> None:
+        s = tuple(d.sm.state.value for d in self.drives)
+        if not self.state_log or self.state_log[-1][1] != s:
+            self.state_log.append((self.sync_count, s))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run emulated drives in their own process until SIGTERM / SIGINT (or ``--duration``).
+
+    ``python -m sea_hri.drivers.emulation.emulated_drive --robot one_joint --nodes 3 --interface udp_multicast
+    --channel 239.74.163.2`` puts the drives on a bus other processes can reach (python-can's
+    ``udp_multicast`` needs ``msgpack``); prints ``ready`` once the nodes answer.
+    """
+    import argparse
+    import signal
+
+    from ...model.loading import load_robot
+    from ..calibration import JointCalibration
+
+    ap = argparse.ArgumentParser(prog="python -m sea_hri.drivers.emulation.emulated_drive")
+    ap.add_argument("--robot", default="one_joint")
+    ap.add_argument("--nodes", type=int, nargs="+", default=None, help="node id per joint (default 3, 4, ...)")
+    ap.add_argument("--interface", default="udp_multicast")
+    ap.add_argument("--channel", default="239.74.163.2")
+    ap.add_argument("--duration", type=float, default=None, help="exit after this many seconds")
+    a = ap.parse_args(argv)
+    robot = load_robot(a.robot)
+    nodes = a.nodes or list(range(3, 3 + robot.n))
+    arm = EmulatedArm(robot, nodes, ArmCalibration([JointCalibration()] * robot.n), channel=a.channel,
+                      interface=a.interface).start()
+    done = threading.Event()
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, lambda *_: done.set())
+    print("ready", flush=True)
+    done.wait(a.duration)
+    arm.stop()
+    print(f"emulated {arm.sync_count} SYNCs, states {[s.value for s in arm.states()]}", flush=True)
+    return 0 if arm.exception is None else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

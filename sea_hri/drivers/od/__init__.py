@@ -1,1 +1,0 @@
-"""The shipped object dictionary of the SEA drive (``sea_drive.eds``) and its builder (:mod:`.build_eds`)."""

@@ -1,0 +1,270 @@
+"""Building a scenario into objects: robot, plant, controller, human, trajectory."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..core.errors import ConfigError, SeaHriError
+from ..interaction.obstacles import Obstacle
+from ..model.robot import SEARobot
+from ..core.tables import Table
+from ..model.ik import solve_ik
+from .reading import dataclass_from_table
+from .schema import GAIN_KEYS, Scenario, thaw
+
+if sys.version_info >= (3, 11):
+    pass
+else:  # pragma: no cover
+    pass
+
+
+@dataclass
+class Setup:
+    """What :func:`build` makes from a scenario.
+
+    Attributes:
+        scenario: The scenario.
+        robot: The SEA robot.
+        trajectory: Desired trajectory.
+        human: Human model.
+        controller: The controller (proposed or baseline).
+        plant: The simulated plant.
+        obstacles: The obstacles.
+        q0: Initial joint coordinates [rad].
+        gains: The ``Gains`` in effect.
+        hand: The virtual hand (``None`` unless ``human.kind = virtual_hand``).
+    """
+
+    scenario: Scenario
+    robot: SEARobot
+    trajectory: Any
+    human: Any
+    controller: Any
+    plant: Any
+    obstacles: tuple[Obstacle, ...]
+    q0: np.ndarray
+    gains: Any
+    hand: Any = None
+
+
+def build_robot(scenario: Scenario) -> SEARobot:
+    """Load the scenario's robot.
+
+    Raises:
+        ConfigError: the robot cannot be loaded (message names ``robot.source`` and the cause).
+    """
+    from ..model.loading import load_robot
+
+    r = scenario.robot
+    try:
+        return load_robot(r.source, sea_file=r.sea_file, sea_overrides=r.sea_overrides(),
+                          locked_joints=list(r.locked_joints) if r.locked_joints is not None else None,
+                          task_frame=r.task_frame, task=r.task)
+    except SeaHriError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"robot.source = {r.source!r}: {exc}") from exc
+
+
+def initial_configuration(scenario: Scenario, robot: SEARobot) -> np.ndarray:
+    """Initial joint coordinates [rad]: ``initial.q0_rad``, the IK solution of ``initial.x0``,
+    or the robot's ``q0``.
+
+    Raises:
+        ConfigError: wrong length (names the key) or IK failure.
+    """
+    init = scenario.initial
+    n = robot.n
+    if init.q0_rad is not None:
+        if len(init.q0_rad) != n:
+            raise ConfigError(f"initial.q0_rad has {len(init.q0_rad)} entries; robot {robot.name!r} has {n} joints")
+        return np.array(init.q0_rad)
+    if init.x0 is not None:
+        if len(init.x0) != robot.m:
+            unit = "rad" if robot.task.kind == "joint" else "m"
+            raise ConfigError(f"initial.x0_{unit} has {len(init.x0)} entries; the task has {robot.m} coordinates")
+        seed = init.ik_seed_q_rad if init.ik_seed_q_rad is not None else robot.q0
+        if len(seed) != n:
+            raise ConfigError(f"initial.ik_seed_q_rad has {len(seed)} entries; robot {robot.name!r} has {n} joints")
+        return solve_ik(robot, init.x0, seed)
+    return np.array(robot.q0)
+
+
+def _name_gain_keys(message: str) -> str:
+    """Rewrite ``gain K_q`` (a ``Gains`` field) as the scenario key ``controller.gains.K_q_Nms_per_rad``."""
+    for file_key, fld in GAIN_KEYS.items():
+        message = message.replace(f"gain {fld} ", f"controller.gains.{file_key} ")
+    return message.replace("gain R ", "controller.intent.R ").replace("gain kappa ", "controller.intent.kappa ")
+
+
+def build_gains(scenario: Scenario, robot: SEARobot | None = None) -> Any:
+    """The :class:`sea_hri.control.gains.Gains` of the scenario.
+
+    Args:
+        scenario: The scenario.
+        robot: If given, per-joint gains must have 1 or ``n`` entries (``L_q``: 1 or ``p``, the
+            number of parameters of ``ψ_q``).
+
+    Raises:
+        ConfigError: invalid gain; the message names the ``controller.gains`` key.
+    """
+    from ..control.gains import Gains
+
+    if robot is not None:
+        inverse = {fld: key for key, fld in GAIN_KEYS.items()}
+        for fld, value in scenario.controller.gains:
+            if not isinstance(value, tuple) or len(value) == 1:
+                continue
+            if fld == "L_q":
+                from ..model.regressor import Regressors
+
+                allowed = (Regressors(robot).p,)  # one per parameter of ψ_q
+            else:
+                allowed = (robot.n,)
+            if len(value) not in allowed:
+                raise ConfigError(
+                    f"controller.gains.{inverse[fld]} has {len(value)} entries; give 1 or "
+                    f"{' or '.join(map(str, allowed))} (robot {robot.name!r} has {robot.n} joints)"
+                )
+
+    try:
+        return Gains(**scenario.controller.gain_values())
+    except ConfigError as exc:
+        raise type(exc)(_name_gain_keys(str(exc))) from exc
+
+
+def build_human(scenario: Scenario, robot: SEARobot, trajectory: Any) -> tuple[Any, Any]:
+    """``(human model, virtual hand or None)``.
+
+    Raises:
+        ConfigError: force vectors of the wrong dimension (names the key).
+    """
+    from ..interaction import human as hm
+
+    h = scenario.human
+    m = robot.m
+    unit = "Nm" if robot.task.kind == "joint" else "N"
+    for i, push in enumerate(h.pushes):
+        if len(push.magnitude) not in (1, m):
+            raise ConfigError(f"{push.key}.magnitude_{unit} has {len(push.magnitude)} entries; the task has {m}")
+    if h.kind == "none":
+        return hm.NoHuman(), None
+    if h.kind == "ramp_hold":
+        p = h.pushes[0]
+        return hm.RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,))), None
+    if h.kind == "pushes":
+        return hm.PiecewiseForce([hm.RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,)))
+                                  for p in h.pushes]), None
+    if h.kind == "hand_pushes":
+        from ..interaction.virtual_hand import HandPushes
+
+        return HandPushes(trajectory, h.hand_pushes, h.hand_stiffness, h.hand_damping, h.hand_max_force), None
+    if h.kind == "sinusoid":
+        if len(h.amplitude) not in (1, m):
+            raise ConfigError(f"human.amplitude_{unit} has {len(h.amplitude)} entries; the task has {m}")
+        return hm.SinusoidForce(np.broadcast_to(h.amplitude, (m,)), h.omega_rad_s, h.phase_rad), None
+    from ..interaction.obstacles import task_point
+    from ..interaction.virtual_hand import VirtualHand
+
+    obstacle = next(o for o in scenario.obstacles if h.obstacle in (None, o.name))
+    hand = VirtualHand(trajectory, task_point(robot, obstacle.position_m), obstacle.bounding_radius_m, h.hand,
+                       appears_at_s=obstacle.appears_at_s, disappears_at_s=obstacle.disappears_at_s,
+                       horizon_s=scenario.simulation.duration_s)
+    return hand, hand
+
+
+def _controller_config(scenario: Scenario, gains: Any, robot: SEARobot) -> Any:
+    """``ControllerConfig`` from ``[controller.config]`` plus the gains, rate and intent.
+
+    ``D_q_lower_bound`` (the friction bound of the gain conditions) defaults to the robot's
+    link damping ``D_q`` from its SEA parameters (the simulated truth).
+    """
+    from ..control import ControllerConfig
+
+    c = scenario.controller
+    t = Table(thaw(c.config) if c.config else {}, "controller.config")
+    extra: dict[str, Any] = {"gains": gains, "control_dt_s": scenario.control_dt_s, "intent": c.intent,
+                             "saturate": c.saturate}
+    if not t.has("D_q_lower_bound"):
+        extra["D_q_lower_bound"] = tuple(float(v) for v in robot.sea.D_q)
+    for reserved in ("gains", "control_dt_s", "intent"):
+        if t.has(reserved):
+            raise ConfigError(f"controller.config.{reserved} is set elsewhere in the scenario "
+                              f"({'controller.gains' if reserved == 'gains' else 'simulation.control_rate_hz' if reserved == 'control_dt_s' else 'controller.intent.measure'})")
+    return dataclass_from_table(ControllerConfig, t, extra=extra)
+
+
+def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Any, gains: Any) -> Any:
+    """The controller the scenario asks for (proposed: ``HRIController``; baselines of
+    :mod:`sea_hri.control.baselines`)."""
+    c = scenario.controller
+    est = scenario.estimates
+    if c.kind == "proposed":
+        from ..control import HRIController
+        from ..model.regressor import true_parameters
+
+        config = _controller_config(scenario, gains, robot)
+        psi_q0 = est.psi_q_fraction * true_parameters(robot)
+        psi_theta0 = est.psi_theta_fraction * np.array(robot.sea.D_theta)
+        try:
+            return HRIController(robot, trajectory, config, psi_q0=psi_q0, psi_theta0=psi_theta0)
+        except ConfigError as exc:  # GainConditionError included: keep the type
+            raise type(exc)(_name_gain_keys(str(exc))) from exc
+    from ..control.baselines import HardSwitchController, ImpedanceSwitchController, SwitchCommon
+
+    if c.config:
+        raise ConfigError("controller.config applies to the proposed controller only "
+                          f"(controller.kind = {c.kind!r})")
+    alpha_theta = float(gains.alpha_theta)
+    K_theta = float(np.max(gains.vector("K_theta", robot.n)))
+    common = SwitchCommon(intent=c.intent, R=c.R, alpha_theta_per_s=alpha_theta, K_theta_Nms_per_rad=K_theta,
+                          gravity_scale=est.psi_q_fraction, derivative_filter_rad_s=c.derivative_filter_rad_s,
+                          control_dt_s=scenario.control_dt_s, saturate=c.saturate)
+    if c.kind == "impedance_switch":
+        return ImpedanceSwitchController(robot, trajectory, common, c.impedance)
+    return HardSwitchController(robot, trajectory, common, c.hard)
+
+
+def build_plant(scenario: Scenario, robot: SEARobot) -> Any:
+    """The :class:`sea_hri.sim.plant.ElasticJointPlant` of the scenario."""
+    from ..sim.plant import ElasticJointPlant, PlantConfig
+
+    s, nz = scenario.simulation, scenario.noise
+    noise = None if nz.is_zero else nz
+    try:
+        config = PlantConfig(control_dt_s=s.control_dt_s, dt_s=s.plant_dt_s, integrator=s.integrator, noise=noise,
+                             saturate_torque=s.saturate_torque)
+    except ConfigError as exc:
+        raise ConfigError(f"simulation: {exc}") from exc
+    return ElasticJointPlant(robot, config)
+
+
+def build(scenario: Scenario, robot: SEARobot | None = None) -> Setup:
+    """Build everything a run needs.
+
+    Args:
+        scenario: The scenario.
+        robot: An already loaded robot (skips loading).
+
+    Raises:
+        ConfigError: anything inconsistent with the loaded robot (names the key).
+    """
+    robot = robot if robot is not None else build_robot(scenario)
+    trajectory = scenario.trajectory.build()
+    unit = "rad" if robot.task.kind == "joint" else "m"
+    if trajectory.m != robot.m:
+        raise ConfigError(
+            f"trajectory: the {scenario.trajectory.kind} has {trajectory.m} coordinates (trajectory.*_{unit}); "
+            f"the task {robot.task.kind!r} of {robot.name!r} has {robot.m}"
+        )
+    q0 = initial_configuration(scenario, robot)
+    gains = build_gains(scenario, robot)
+    human, hand = build_human(scenario, robot, trajectory)
+    controller = build_controller(scenario, robot, trajectory, gains)
+    plant = build_plant(scenario, robot)
+    return Setup(scenario=scenario, robot=robot, trajectory=trajectory, human=human, controller=controller,
+                 plant=plant, obstacles=scenario.obstacles, q0=q0, gains=gains, hand=hand)

@@ -1,0 +1,572 @@
+"""Scenarios: one closed-loop run described in a TOML file, validated, and built into objects.
+
+A scenario names the robot, its task, the desired trajectory, the controller and its gains, the
+human (a force profile or a virtual hand), obstacles, the rates and duration, measurement noise,
+the controller's initial parameter estimates and the initial configuration. :func:`load_scenario`
+parses and validates a file into a frozen :class:`Scenario` (every unknown key and bad value is a
+:class:`~sea_hri.core.errors.ConfigError` naming the full dotted key, e.g. ``human.t1_s``);
+:func:`build` turns it into a robot, plant, controller, human and trajectory.
+
+Units are in the key names. Keys of *task quantities* take the unit of the robot's task: for a
+Cartesian task (``position``, ``xy``, ``xz``, ``yz``) lengths end in ``_m``, forces in ``_N``,
+stiffnesses in ``_N_per_m``, dampings in ``_Ns_per_m``; for a ``joint`` task (``x = q``) in
+``_rad``, ``_Nm``, ``_Nm_per_rad``, ``_Nms_per_rad``. Using the other unit is an error.
+
+Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
+
+    name = "paper_fig6"            # optional, default: the file name
+    description = "..."            # optional
+
+    [robot]
+    source = "two_link"            # shipped name | example-robot-data name | URDF or robot .toml path
+    sea_file = "x.sea.toml"        # optional SEA sidecar (paths relative to the scenario file)
+    task = "xz"                    # optional: position | xy | xz | yz | joint
+    task_frame = "end_effector"    # optional
+    locked_joints = ["..."]        # optional
+    [robot.sea.defaults]           # optional SEA overrides, keys of sea_hri.model.robot (with units)
+    link_damping_Nms_per_rad = 2.5
+    [robot.sea.joints.joint1]      # optional, per joint
+    stiffness_Nm_per_rad = 50.0
+
+    [initial]                      # optional; give q0_rad OR x0_m / x0_rad (then solved by IK)
+    q0_rad = [0.0, 1.0]
+    x0_m = [0.19, 0.7]             # task-space start
+    ik_seed_q_rad = [0.5, 1.5]     # IK seed (default: the robot's q0)
+
+    [trajectory]
+    kind = "circle"                # circle: center_m, radius_m, omega_rad_s, u, v, phase_rad
+                                   # sinusoid: offset_m, amplitude_m, omega_rad_s, phase_rad
+                                   # constant: x_m   (x_rad, offset_rad, ... for a joint task)
+
+    [controller]
+    kind = "proposed"              # proposed | impedance_switch | hard_switch
+    saturate = true                # clip τ at the robot's torque limits (every controller)
+    derivative_filter_rad_s = 50   # baselines only: filter of dθ_d/dt
+    [controller.gains]             # the paper's symbols (defaults: section V-A)
+    alpha_q_per_s, K_q_Nms_per_rad, L_q, alpha_theta_per_s, K_theta_Nms_per_rad, L_theta,
+    beta_per_s, K_e_Nm_per_rad, L_o
+    [controller.intent]
+    measure = "force"              # force (R_N) | tau_o (R_Nm, SEA output torque, eq. 65)
+    R_N = 2.0                      # radius of the region (9); inf: always robot-in-charge
+    kappa = 0.7                    # (10)
+    [controller.config]            # optional: other fields of ControllerConfig, by name (nested
+                                   # tables for nested configs, e.g. [controller.config.engagement]);
+                                   # D_q_lower_bound defaults to the robot's link damping D_q
+    [controller.impedance_switch]  # kind = impedance_switch (Fig. 9)
+    stiffness_high_N_per_m, damping_high_Ns_per_m, stiffness_low_N_per_m, damping_low_Ns_per_m
+    [controller.hard_switch]       # kind = hard_switch (Fig. 14)
+    proxy_stiffness_N_per_m, proxy_integral_N_per_ms, proxy_damping_Ns_per_m,
+    proxy_time_constant_s, proxy_force_limit_N, damping_Ns_per_m
+    # joint task: ..._Nm_per_rad, ..._Nm_per_rads, ..._Nms_per_rad, ..._Nm (same for the impedances)
+
+    [human]
+    kind = "ramp_hold"             # none | ramp_hold | sinusoid | pushes | virtual_hand
+    # ramp_hold (64): t1_s, t2_s, ramp_s, magnitude_N
+    # sinusoid:       amplitude_N, omega_rad_s, phase_rad
+    # pushes:         [[human.pushes]] t1_s, t2_s, ramp_s, magnitude_N
+    # hand_pushes:    stiffness_N_per_m, damping_Ns_per_m, max_force_N,
+    #                 [[human.pushes]] t1_s, t2_s, ramp_s, offset_m  (a hand pushing the arm off its
+    #                 path: sea_hri.interaction.virtual_hand.HandPushes)
+    # virtual_hand:   obstacle (name), stiffness_N_per_m, damping_Ns_per_m, max_force_N,
+    #                 reaction_time_s, grip_ramp_s, margin_m, zone_factor, release_hold_s,
+    #                 detour_direction
+
+    [[obstacles]]                  # optional, any number
+    name = "box"; shape = "sphere" # sphere | box | cylinder | capsule
+    position_m = [0.5, 0.0, 0.4]; radius_m = 0.05; size_m = [..]; length_m = ..; rpy_rad = [..]
+    appears_at_s = 2.0; disappears_at_s = inf
+
+    [simulation]
+    duration_s = 20.0
+    control_rate_hz = 1000.0       # the controller's rate (plant's zero-order-hold period)
+    plant_dt_s = 1e-4              # integration step (1/control_rate_hz must be a multiple)
+    integrator = "rk4"             # rk4 | heun | symplectic_euler
+    saturate_torque = false        # clip τ at the SEA torque limits
+
+    [noise]                        # optional, standard deviations
+    q_rad, dq_rad_s, theta_rad, dtheta_rad_s, force_N, seed
+
+    [estimates]                    # optional, initial estimates as fractions of the truth
+    psi_q_fraction = 1.0           # ψ̂_q(0) = fraction · ψ_q (inertial parameters, D_q)
+    psi_theta_fraction = 1.0       # ψ̂_θ(0) = fraction · D_θ
+
+    [report]                       # optional
+    path_tolerance_m = 0.01        # "on the path" / converged threshold (_rad for joint tasks)
+    clearance_stride = 10          # clearance series every k-th step (the minimum is exact over all)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+
+from ..core.errors import ConfigError
+from ..interaction.obstacles import Obstacle
+from ..sim.integrators import METHODS as INTEGRATORS
+from ..sim.noise import NoiseConfig
+from ..sim.plant import integer_substeps
+from ..model.robot import TASK_KINDS, SEA_KEYS
+
+if sys.version_info >= (3, 11):
+    pass
+else:  # pragma: no cover
+    pass
+
+
+CONTROLLER_KINDS = ("proposed", "impedance_switch", "hard_switch")
+HUMAN_KINDS = ("none", "ramp_hold", "sinusoid", "pushes", "hand_pushes", "virtual_hand")
+TRAJECTORY_KINDS = ("circle", "sinusoid", "constant")
+
+#: ``[controller.gains]`` keys -> :class:`sea_hri.control.gains.Gains` fields.
+GAIN_KEYS: dict[str, str] = {
+    "alpha_q_per_s": "alpha_q",
+    "K_q_Nms_per_rad": "K_q",
+    "L_q": "L_q",
+    "alpha_theta_per_s": "alpha_theta",
+    "K_theta_Nms_per_rad": "K_theta",
+    "L_theta": "L_theta",
+    "beta_per_s": "beta",
+    "K_e_Nm_per_rad": "K_e",
+    "L_o": "L_o",
+}
+VECTOR_GAINS = {"K_q", "L_q", "K_theta", "L_theta", "K_e", "L_o"}
+
+
+
+def freeze(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return tuple(sorted((k, freeze(v)) for k, v in value.items()))
+    if isinstance(value, list):
+        return tuple(freeze(v) for v in value)
+    return value
+
+
+def thaw(value: Any) -> Any:
+    if isinstance(value, tuple) and value and all(isinstance(v, tuple) and len(v) == 2 and isinstance(v[0], str)
+                                                  for v in value):
+        return {k: thaw(v) for k, v in value}
+    return value
+
+
+# ---------------------------------------------------------------------------------------------
+# sections
+# ---------------------------------------------------------------------------------------------
+def _is_number(value: Any) -> bool:
+    """A real number (not a bool), finite or not."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True)
+class RobotSection:
+    """``[robot]``: which robot and task.
+
+    Attributes:
+        source: Shipped name, example-robot-data name, or a URDF / robot ``.toml`` path (resolved
+            against the scenario's directory).
+        sea_file: Optional SEA sidecar path.
+        sea_defaults: ``[robot.sea.defaults]`` overrides as ``((key, value), ...)`` (SI keys of
+            :mod:`sea_hri.model.robot`).
+        sea_joints: ``[robot.sea.joints.NAME]`` overrides as ``((joint, ((key, value), ...)), ...)``.
+        task: Task kind override (``None``: the robot description's).
+        task_frame: Task frame override.
+        locked_joints: Joints to lock (``None``: the description's).
+        task_kind: The task kind in effect (resolved without loading the robot).
+    """
+
+    source: str
+    sea_file: str | None = None
+    sea_defaults: tuple[tuple[str, float], ...] = ()
+    sea_joints: tuple[tuple[str, tuple[tuple[str, float], ...]], ...] = ()
+    task: str | None = None
+    task_frame: str | None = None
+    locked_joints: tuple[str, ...] | None = None
+    task_kind: str = "position"
+
+    def __post_init__(self) -> None:
+        if not self.source:
+            raise ConfigError("robot.source must name a robot")
+        if self.task is not None and self.task not in TASK_KINDS:
+            raise ConfigError(f"robot.task = {self.task!r} is unknown; known: {sorted(TASK_KINDS)}")
+        if self.task_kind not in TASK_KINDS:
+            raise ConfigError(f"robot.task: task kind {self.task_kind!r} is unknown; known: {sorted(TASK_KINDS)}")
+        for key, value in self.sea_defaults:
+            if key not in SEA_KEYS:
+                raise ConfigError(f"robot.sea.defaults.{key} is unknown; known: {sorted(SEA_KEYS)}")
+        for joint, values in self.sea_joints:
+            for key, value in values:
+                if key not in SEA_KEYS:
+                    raise ConfigError(f"robot.sea.joints.{joint}.{key} is unknown; known: {sorted(SEA_KEYS)}")
+
+    @property
+    def m_cartesian(self) -> int | None:
+        """Task dimension for a Cartesian task (``None`` for a joint task: it is ``n``)."""
+        rows = TASK_KINDS[self.task_kind]
+        return None if rows is None else len(rows)
+
+    def sea_overrides(self) -> dict[str, dict[str, float]] | None:
+        """Overrides in the form :func:`sea_hri.model.robot.load_robot` takes."""
+        if not self.sea_defaults and not self.sea_joints:
+            return None
+        out: dict[str, dict[str, float]] = {"defaults": dict(self.sea_defaults)}
+        for joint, values in self.sea_joints:
+            out[joint] = dict(values)
+        return out
+
+
+@dataclass(frozen=True)
+class InitialSection:
+    """``[initial]``: initial configuration (at rest, motors at static equilibrium).
+
+    Attributes:
+        q0_rad: Joint coordinates [rad] (``None``: the robot's ``q0`` or the IK solution).
+        x0: Task-space start (task units), solved by IK from ``ik_seed_q_rad``.
+        ik_seed_q_rad: IK seed [rad] (``None``: the robot's ``q0``).
+    """
+
+    q0_rad: tuple[float, ...] | None = None
+    x0: tuple[float, ...] | None = None
+    ik_seed_q_rad: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.q0_rad is not None and self.x0 is not None:
+            raise ConfigError("initial: give either initial.q0_rad or a task-space start initial.x0_m, not both")
+
+
+@dataclass(frozen=True)
+class TrajectorySection:
+    """``[trajectory]``: the desired path (task units; see :mod:`sea_hri.control.trajectory`).
+
+    Attributes:
+        kind: ``circle`` | ``sinusoid`` | ``constant``.
+        center, radius, omega_rad_s, u, v, phase_rad: circle ``x_d = c + r(sin(ωt+φ)u + cos(ωt+φ)v)``.
+        offset, amplitude: sinusoid ``x_d = offset + amplitude sin(ωt + φ)``.
+        x: constant point.
+    """
+
+    kind: str
+    center: tuple[float, ...] | None = None
+    radius: float | None = None
+    omega_rad_s: float = 0.0
+    u: tuple[float, ...] | None = None
+    v: tuple[float, ...] | None = None
+    phase_rad: float = 0.0
+    offset: tuple[float, ...] | None = None
+    amplitude: tuple[float, ...] | None = None
+    x: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in TRAJECTORY_KINDS:
+            raise ConfigError(f"trajectory.kind = {self.kind!r} is unknown; known: {list(TRAJECTORY_KINDS)}")
+        if self.kind == "circle" and (self.center is None or self.radius is None or self.radius <= 0):
+            raise ConfigError("trajectory: a circle needs trajectory.center_m and trajectory.radius_m > 0")
+        if self.kind == "sinusoid" and (self.offset is None or self.amplitude is None):
+            raise ConfigError("trajectory: a sinusoid needs trajectory.offset_m and trajectory.amplitude_m")
+        if self.kind == "constant" and self.x is None:
+            raise ConfigError("trajectory: a constant needs trajectory.x_m")
+
+    def build(self) -> Any:
+        """The :mod:`sea_hri.control.trajectory` object."""
+        from ..control import trajectory as tr
+
+        if self.kind == "circle":
+            return tr.Circle(center=self.center, radius=self.radius, omega=self.omega_rad_s, u=self.u, v=self.v,
+                             phase=self.phase_rad)
+        if self.kind == "sinusoid":
+            return tr.Sinusoid(offset=self.offset, amplitude=self.amplitude, omega=self.omega_rad_s,
+                               phase=self.phase_rad)
+        return tr.Constant(self.x)
+
+
+@dataclass(frozen=True)
+class ControllerSection:
+    """``[controller]``: controller kind, gains, intent and baseline parameters.
+
+    Attributes:
+        kind: ``proposed`` | ``impedance_switch`` | ``hard_switch``.
+        gains: ``Gains`` fields given in the file, as ``((field, value), ...)`` (others: defaults).
+        intent: ``force`` | ``tau_o``.
+        R: Region radius (9)/(65) [N or N·m], ≥ 0 (``inf`` allowed).
+        kappa: ``κ`` of (10), in (0, 1).
+        config: Other ``ControllerConfig`` fields, ``((field, value), ...)``.
+        impedance: Fig. 9 baseline parameters (``impedance_switch`` only).
+        hard: Fig. 14 baseline parameters (``hard_switch`` only).
+        derivative_filter_rad_s: Baselines: bandwidth of the filtered ``θ_d'`` [rad/s].
+        saturate: Clip ``τ`` at the robot's ``tau_max`` (``ControllerConfig.saturate`` of the
+            proposed controller, ``SwitchCommon.saturate`` of the baselines).
+    """
+
+    kind: str = "proposed"
+    gains: tuple[tuple[str, Any], ...] = ()
+    intent: str = "force"
+    R: float = 2.0
+    kappa: float = 0.7
+    config: tuple[tuple[str, Any], ...] = ()
+    impedance: Any = None
+    hard: Any = None
+    derivative_filter_rad_s: float = 50.0
+    saturate: bool = True
+
+    def __post_init__(self) -> None:
+        if self.kind not in CONTROLLER_KINDS:
+            raise ConfigError(f"controller.kind = {self.kind!r} is unknown; known: {list(CONTROLLER_KINDS)}")
+        if self.intent not in ("force", "tau_o"):
+            raise ConfigError(f"controller.intent.measure = {self.intent!r} is unknown; known: ['force', 'tau_o']")
+        unit = "R_N" if self.intent == "force" else "R_Nm"
+        if not (self.R >= 0):
+            raise ConfigError(f"controller.intent.{unit} must be >= 0, got {self.R!r}")
+        if not (0.0 < self.kappa < 1.0):
+            raise ConfigError(f"controller.intent.kappa must satisfy 0 < kappa < 1, got {self.kappa!r}")
+        if not (self.derivative_filter_rad_s > 0 and math.isfinite(self.derivative_filter_rad_s)):
+            raise ConfigError(
+                f"controller.derivative_filter_rad_s must be a finite number > 0, got {self.derivative_filter_rad_s!r}"
+            )
+        fields_ = set(GAIN_KEYS.values())
+        for name, _ in self.gains:
+            if name not in fields_:
+                raise ConfigError(f"controller.gains: unknown gain {name!r}")
+
+    def gain_values(self) -> dict[str, Any]:
+        """``Gains`` keyword arguments (file values plus ``R``, ``kappa``)."""
+        values = {k: (tuple(v) if isinstance(v, tuple) else v) for k, v in self.gains}
+        values["R"] = self.R
+        values["kappa"] = self.kappa
+        return values
+
+
+@dataclass(frozen=True)
+class Push:
+    """One ramp-hold push of ``[[human.pushes]]`` or the ``ramp_hold`` human (paper (64)).
+
+    Attributes:
+        t1_s: Start of the push [s]. t2_s: End of the release ramp [s]. ramp_s: Ramp duration [s].
+        magnitude: Held force (task units: N, or N·m for a joint task).
+    """
+
+    t1_s: float
+    t2_s: float
+    ramp_s: float
+    magnitude: tuple[float, ...]
+    key: str = field(default="human", compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.ramp_s > 0:
+            raise ConfigError(f"{self.key}.ramp_s must be > 0, got {self.ramp_s!r}")
+        if self.t1_s < 0:
+            raise ConfigError(f"{self.key}.t1_s must be >= 0, got {self.t1_s!r}")
+        if self.t2_s < self.t1_s + 2 * self.ramp_s:
+            raise ConfigError(
+                f"{self.key}.t2_s = {self.t2_s!r} must be >= t1_s + 2 ramp_s = {self.t1_s + 2 * self.ramp_s!r}"
+            )
+
+
+@dataclass(frozen=True)
+class HumanSection:
+    """``[human]``: the human model.
+
+    Attributes:
+        kind: ``none`` | ``ramp_hold`` | ``sinusoid`` | ``pushes`` | ``hand_pushes`` | ``virtual_hand``.
+        pushes: The pushes (``ramp_hold``: one; ``pushes``: one or more).
+        hand_pushes: The :class:`~sea_hri.interaction.virtual_hand.HandPush` es of ``hand_pushes``.
+        hand_stiffness, hand_damping, hand_max_force: ``K_h``, ``D_h``, ``F_max`` of ``hand_pushes``
+            (task units: N/m, N·s/m, N; N·m/rad, N·m·s/rad, N·m for a joint task).
+        amplitude: Sinusoid amplitude (task units: N or N·m).
+        omega_rad_s, phase_rad: Sinusoid ``ω`` [rad/s] and ``φ`` [rad].
+        hand: Virtual hand parameters (``virtual_hand``).
+        obstacle: Name of the obstacle the hand guides around (``None``: the first one).
+    """
+
+    kind: str = "none"
+    pushes: tuple[Push, ...] = ()
+    amplitude: tuple[float, ...] | None = None
+    omega_rad_s: float = 0.0
+    phase_rad: float = 0.0
+    hand: Any = None
+    obstacle: str | None = None
+    hand_pushes: tuple[Any, ...] = ()
+    hand_stiffness: float = 0.0
+    hand_damping: float = 0.0
+    hand_max_force: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in HUMAN_KINDS:
+            raise ConfigError(f"human.kind = {self.kind!r} is unknown; known: {list(HUMAN_KINDS)}")
+        if self.kind in ("ramp_hold", "pushes") and not self.pushes:
+            raise ConfigError(f"human: kind {self.kind!r} needs at least one push")
+        if self.kind == "sinusoid" and self.amplitude is None:
+            raise ConfigError("human.amplitude_N is required for a sinusoid")
+        if self.kind == "virtual_hand" and self.hand is None:
+            raise ConfigError("human: kind 'virtual_hand' needs the hand parameters")
+        if self.kind == "hand_pushes" and not self.hand_pushes:
+            raise ConfigError("human: kind 'hand_pushes' needs at least one [[human.pushes]]")
+
+    @property
+    def force_dim(self) -> int | None:
+        """Dimension of the force vectors given (``None`` for none / virtual hand)."""
+        if self.pushes:
+            return len(self.pushes[0].magnitude)
+        if self.hand_pushes:
+            return len(self.hand_pushes[0].offset)
+        if self.amplitude is not None:
+            return len(self.amplitude)
+        return None
+
+
+@dataclass(frozen=True)
+class SimulationSection:
+    """``[simulation]``: duration, rates, integrator.
+
+    Attributes:
+        duration_s: Simulated time [s], > 0.
+        control_rate_hz: Control rate [Hz], > 0 (period ``1/control_rate_hz``).
+        plant_dt_s: Plant integration step [s], > 0, dividing the control period.
+        integrator: ``rk4`` | ``heun`` | ``symplectic_euler``.
+        saturate_torque: Clip ``τ`` at the SEA torque limits in the plant.
+    """
+
+    duration_s: float = 10.0
+    control_rate_hz: float = 1000.0
+    plant_dt_s: float = 1e-4
+    integrator: str = "rk4"
+    saturate_torque: bool = False
+
+    def __post_init__(self) -> None:
+        for key in ("duration_s", "control_rate_hz", "plant_dt_s"):
+            value = getattr(self, key)
+            if not (_is_number(value) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"simulation.{key} must be a finite number > 0, got {value!r}")
+        if integer_substeps(self.control_dt_s, self.plant_dt_s) is None:
+            raise ConfigError(
+                f"simulation.plant_dt_s = {self.plant_dt_s!r} s must divide the control period "
+                f"1/simulation.control_rate_hz = {self.control_dt_s!r} s "
+                f"(ratio {self.control_dt_s / self.plant_dt_s:.6g})"
+            )
+        if self.integrator not in INTEGRATORS:
+            raise ConfigError(f"simulation.integrator = {self.integrator!r} is unknown; known: {list(INTEGRATORS)}")
+
+    @property
+    def control_dt_s(self) -> float:
+        """Control period [s]."""
+        return 1.0 / self.control_rate_hz
+
+
+@dataclass(frozen=True)
+class EstimatesSection:
+    """``[estimates]``: initial parameter estimates as fractions of the truth.
+
+    Attributes:
+        psi_q_fraction: ``ψ̂_q(0) = fraction · ψ_q`` (inertial parameters and link friction), ≥ 0.
+        psi_theta_fraction: ``ψ̂_θ(0) = fraction · D_θ``, ≥ 0.
+    """
+
+    psi_q_fraction: float = 1.0
+    psi_theta_fraction: float = 1.0
+
+    def __post_init__(self) -> None:
+        for key in ("psi_q_fraction", "psi_theta_fraction"):
+            value = getattr(self, key)
+            if not (_is_number(value) and math.isfinite(value) and value >= 0):
+                raise ConfigError(f"estimates.{key} must be a finite number >= 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class ReportSection:
+    """``[report]``: how the run is summarized.
+
+    Attributes:
+        path_tolerance: Tracking-error norm below which the arm is "on the path" (task units:
+            m, or rad for a joint task), > 0.
+        clearance_stride: The clearance series (``clearance.npz``, plot) is evaluated every
+            ``k``-th control step, ≥ 1; the smallest clearance is exact over every step anyway
+            (:meth:`sea_hri.interaction.obstacles.ClearanceMonitor.over_log`).
+    """
+
+    path_tolerance: float = 0.01
+    clearance_stride: int = 10
+
+    def __post_init__(self) -> None:
+        if not (_is_number(self.path_tolerance) and math.isfinite(self.path_tolerance) and self.path_tolerance > 0):
+            raise ConfigError(f"report.path_tolerance must be > 0, got {self.path_tolerance!r}")
+        if isinstance(self.clearance_stride, bool) or not isinstance(self.clearance_stride, int) \
+                or self.clearance_stride < 1:
+            raise ConfigError(f"report.clearance_stride must be >= 1, got {self.clearance_stride!r}")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario (see the module doc for the file format).
+
+    Attributes:
+        name: Scenario name (default: file stem).
+        description: Free text.
+        robot, initial, trajectory, controller, human, simulation, noise, estimates, report: Sections.
+        obstacles: The obstacles.
+        path: The file it was read from (``None`` if built in code).
+    """
+
+    name: str
+    robot: RobotSection
+    trajectory: TrajectorySection
+    description: str = ""
+    initial: InitialSection = InitialSection()
+    controller: ControllerSection = ControllerSection()
+    human: HumanSection = HumanSection()
+    obstacles: tuple[Obstacle, ...] = ()
+    simulation: SimulationSection = SimulationSection()
+    noise: NoiseConfig = NoiseConfig()
+    estimates: EstimatesSection = EstimatesSection()
+    report: ReportSection = ReportSection()
+    path: Path | None = None
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            raise ConfigError("name must be a non-empty string")
+        names = [o.name for o in self.obstacles]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"obstacles: names must be unique, got {names}")
+        kind = self.robot.task_kind
+        if kind == "joint" and self.obstacles:
+            raise ConfigError("obstacles: a joint-space task (robot.task = 'joint') cannot have Cartesian obstacles")
+        if self.human.kind == "virtual_hand":
+            if kind == "joint":
+                raise ConfigError("human.kind = 'virtual_hand' needs a Cartesian task, the robot's task is 'joint'")
+            if not self.obstacles:
+                raise ConfigError("human.kind = 'virtual_hand' guides around an obstacle: add an [[obstacles]] table")
+            if self.human.obstacle is not None and self.human.obstacle not in names:
+                raise ConfigError(f"human.obstacle = {self.human.obstacle!r} is not an obstacle; obstacles: {names}")
+        m = self.robot.m_cartesian
+        if m is not None:
+            self._check_dim("trajectory", self.trajectory, m)
+            dim = self.human.force_dim
+            if dim is not None and dim not in (1, m):
+                key = {"sinusoid": "human.amplitude_N", "hand_pushes": "human.pushes[0].offset_m"}.get(
+                    self.human.kind, "human.magnitude_N" if self.human.kind == "ramp_hold"
+                    else "human.pushes[0].magnitude_N")
+                raise ConfigError(f"{key} has {dim} entries; the task {kind!r} has {m} coordinates")
+            if self.initial.x0 is not None and len(self.initial.x0) != m:
+                raise ConfigError(f"initial.x0_m has {len(self.initial.x0)} entries; the task {kind!r} has {m}")
+
+    @staticmethod
+    def _check_dim(section: str, obj: Any, m: int) -> None:
+        for name in ("center", "u", "v", "offset", "amplitude", "x"):
+            value = getattr(obj, name, None)
+            if value is not None and len(value) not in (m,) and not (name in ("offset", "amplitude") and len(value) == 1):
+                unit = "_m" if name in ("center", "offset", "amplitude", "x") else ""
+                raise ConfigError(f"{section}.{name}{unit} has {len(value)} entries; the task has {m} coordinates")
+
+    @property
+    def control_dt_s(self) -> float:
+        """Control period [s]."""
+        return self.simulation.control_dt_s
+
+    def with_duration(self, duration_s: float) -> "Scenario":
+        """A copy with another duration (e.g. truncated for a test)."""
+        return dataclasses.replace(self, simulation=dataclasses.replace(self.simulation, duration_s=duration_s))
+
+    def replace(self, **changes: Any) -> "Scenario":
+        """A copy with top-level sections replaced (validated again)."""
+        return dataclasses.replace(self, **changes)

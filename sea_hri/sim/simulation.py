@@ -1,0 +1,190 @@
+"""Closed-loop runner: a plant, a controller and a human, one row of log per control step.
+
+At each control sample ``k`` (time ``t_k``):
+
+1. the human force ``f_k = human.force(t_k, x_k, x'_k)`` is evaluated from the *true* plant
+   state (``x, x'`` by :class:`sea_hri.model.kinematics.TaskKinematics`);
+2. the controller gets the plant's measurement at ``t_k``, whose ``f_e`` is replaced by
+   ``f_k`` plus the plant's force-sensor noise (the plant reports the force applied over the
+   *previous* period; a sensor at ``t_k`` reads the current one), and returns ``τ_k``;
+3. the row ``k`` is logged, and the plant advances one period under ``τ_k`` and ``f_k`` held.
+
+The run stops early, recording ``diverged_at_s``, if the state or the torque becomes
+non-finite or ``|q|`` or ``|q'|`` exceed :data:`DIVERGENCE_LIMITS`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from ..core.errors import ConfigError, MeasurementError, SeaHriError
+from ..model.kinematics import TaskKinematics
+from ..core.measurement import Measurement
+
+#: ``(|q| [rad], |q'| [rad/s])`` beyond which a run counts as diverged.
+DIVERGENCE_LIMITS = (1e3, 1e4)
+
+#: Keys of :meth:`SimulationLog.save_npz` (and of the arrays of the log).
+NPZ_KEYS = ("t", "q", "dq", "theta", "dtheta", "theta_d", "tau", "e_o", "x", "x_d", "f_e", "w")
+
+
+@dataclass
+class SimulationLog:
+    """One row per control step, SI units.
+
+    Attributes:
+        t (N,), q, dq, theta, dtheta, theta_d, tau, e_o (N, n), x, x_d, f_e (N, m), w (N,).
+        signals: Every other controller signal, stacked (``{name: (N, ...)}``).
+        diverged_at_s: Time of divergence, or ``None``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    theta: np.ndarray
+    dtheta: np.ndarray
+    theta_d: np.ndarray
+    tau: np.ndarray
+    e_o: np.ndarray
+    x: np.ndarray
+    x_d: np.ndarray
+    f_e: np.ndarray
+    w: np.ndarray
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
+    diverged_at_s: float | None = None
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the run stopped on divergence."""
+        return self.diverged_at_s is not None
+
+    def save_npz(self, path: str | Path) -> None:
+        """Write exactly the keys :data:`NPZ_KEYS` (compressed)."""
+        np.savez_compressed(path, **{k: getattr(self, k) for k in NPZ_KEYS})
+
+    @classmethod
+    def load_npz(cls, path: str | Path) -> "SimulationLog":
+        """Read a log written by :meth:`save_npz` (``signals`` empty)."""
+        with np.load(path) as data:
+            missing = [k for k in NPZ_KEYS if k not in data]
+            if missing:
+                raise ConfigError(f"{path}: not a simulation log, missing keys {missing}")
+            return cls(**{k: np.array(data[k]) for k in NPZ_KEYS})
+
+
+def _measurement_now(plant: Any, robot: Any) -> Measurement:
+    """The measurement of the plant's current true state (used when nothing was stepped yet)."""
+    q, theta = plant.q, plant.theta
+    return Measurement(t=float(plant.t), q=q, dq=plant.dq, theta=theta, dtheta=plant.dtheta,
+                       f_e=np.zeros(robot.m), tau_o=np.asarray(robot.sea.K) * (theta - q))
+
+
+def simulate(plant: Any, controller: Any, human: Any, duration_s: float, *,
+             callback: Callable[[int, Measurement, np.ndarray, Mapping[str, Any]], Any] | None = None,
+             measurement: Measurement | None = None, reset_controller: bool = True) -> SimulationLog:
+    """Run ``plant`` under ``controller`` and ``human`` for ``duration_s``.
+
+    Args:
+        plant: An :class:`sea_hri.sim.plant.ElasticJointPlant` (or anything with ``robot``,
+            ``t``, ``q``, ``dq``, ``theta``, ``dtheta``, ``control_dt_s`` and ``step``), already
+            reset to the initial state.
+        controller: Anything with ``reset(measurement)``, ``step(measurement) -> τ`` and
+            ``signals``.
+        human: Anything with ``force(t, x, dx) -> f_e``.
+        duration_s: Simulated duration [s] (``round(duration_s / control_dt_s)`` steps).
+        callback: ``callback(k, measurement, tau, signals)`` after each step (progress,
+            live viewer). A truthy return value stops the run.
+        measurement: The measurement at the current plant time (default: the plant's true
+            state, no noise); pass the one ``plant.reset`` returned to keep its noise.
+        reset_controller: Call ``controller.reset`` with the first measurement.
+
+    Returns:
+        The :class:`SimulationLog` (truncated at the divergence, if any).
+    """
+    if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s) and duration_s > 0):
+        raise ConfigError(f"duration_s = {duration_s!r} must be a finite number > 0")
+    robot = plant.robot
+    n, m = robot.n, robot.m
+    dt = float(plant.control_dt_s)
+    steps = int(round(duration_s / dt))
+    kin = TaskKinematics(robot)
+    cols: dict[str, np.ndarray] = {
+        "t": np.zeros(steps), "q": np.zeros((steps, n)), "dq": np.zeros((steps, n)),
+        "theta": np.zeros((steps, n)), "dtheta": np.zeros((steps, n)), "theta_d": np.zeros((steps, n)),
+        "tau": np.zeros((steps, n)), "e_o": np.zeros((steps, n)), "x": np.zeros((steps, m)),
+        "x_d": np.zeros((steps, m)), "f_e": np.zeros((steps, m)), "w": np.zeros(steps),
+    }
+    extra: dict[str, list[Any]] = {}
+    meas = measurement if measurement is not None else _measurement_now(plant, robot)
+    with np.errstate(over="ignore", invalid="ignore"):
+        k_done, diverged = _loop(plant, controller, human, kin, steps, meas, cols, extra, callback,
+                                 reset_controller)
+    arrays = {key: value[:k_done] for key, value in cols.items()}
+    signals = {key: np.array(values[:k_done]) for key, values in extra.items()}
+    return SimulationLog(**arrays, signals=signals, diverged_at_s=diverged)
+
+
+def _loop(plant: Any, controller: Any, human: Any, kin: TaskKinematics, steps: int, meas: Measurement,
+          cols: dict[str, np.ndarray], extra: dict[str, list[Any]],
+          callback: Callable[..., Any] | None, reset_controller: bool) -> tuple[int, float | None]:
+    """The stepping loop of :func:`simulate`; returns ``(rows written, diverged_at_s)``."""
+    m = kin.x.size
+    f_applied = np.zeros(m)  # the force the plant applied over the last period
+    diverged: float | None = None
+    k_done = 0
+    for k in range(steps):
+        q_true, dq_true = plant.q, plant.dq
+        kin.update(q_true, dq_true)
+        f = np.asarray(human.force(float(plant.t), kin.x.copy(), kin.J @ dq_true), dtype=float)
+        if meas.f_e is not None:
+            f_meas = f + (np.asarray(meas.f_e) - f_applied)  # keep the sensor noise
+        else:
+            f_meas = f
+        meas = dataclasses.replace(meas, f_e=f_meas)
+        if k == 0 and reset_controller:
+            controller.reset(meas)
+        try:
+            tau = np.array(controller.step(meas), dtype=float)
+        except MeasurementError:
+            if np.all(np.isfinite(meas.q)) and np.all(np.isfinite(meas.dq)):
+                raise
+            return k_done, float(meas.t)  # the state went non-finite
+        sig = controller.signals
+        cols["t"][k] = meas.t
+        cols["q"][k] = q_true
+        cols["dq"][k] = dq_true
+        cols["theta"][k] = plant.theta
+        cols["dtheta"][k] = plant.dtheta
+        cols["tau"][k] = tau
+        cols["x"][k] = kin.x
+        cols["f_e"][k] = f
+        for key in ("theta_d", "e_o", "x_d", "w"):
+            if key in sig:
+                cols[key][k] = sig[key]
+        for key, value in sig.items():
+            if key not in cols:
+                extra.setdefault(key, []).append(np.array(value, dtype=float))
+        k_done = k + 1
+        if callback is not None and callback(k, meas, tau, sig):
+            break
+        if not np.all(np.isfinite(tau)):
+            diverged = float(meas.t)
+            break
+        try:
+            meas = plant.step(tau, f)
+        except (SeaHriError, FloatingPointError, ValueError):  # non-finite state inside the plant
+            diverged = float(plant.t)
+            break
+        f_applied = f
+        qn, dqn = plant.q, plant.dq
+        if (not np.all(np.isfinite(qn)) or not np.all(np.isfinite(dqn))
+                or np.max(np.abs(qn)) > DIVERGENCE_LIMITS[0] or np.max(np.abs(dqn)) > DIVERGENCE_LIMITS[1]):
+            diverged = float(plant.t)
+            break
+    return k_done, diverged

@@ -1,0 +1,127 @@
+"""Live display of a running simulation in the viewer, throttled to a frame rate."""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from ..core.errors import ConfigError
+from .viewer import Viewer, _positive
+
+
+class _Trail:
+    """Points of a growing polyline in a fixed buffer; halves its density when full."""
+
+    def __init__(self, capacity: int) -> None:
+        self.buffer = np.empty((capacity, 3), dtype=np.float32)
+        self.size = 0
+        self.stride = 1
+        self._skip = 0
+
+    def append(self, p: np.ndarray) -> None:
+        self._skip += 1
+        if self._skip < self.stride:
+            return
+        self._skip = 0
+        if self.size == len(self.buffer):
+            kept = self.buffer[0:self.size:2]
+            self.size = len(kept)
+            self.buffer[: self.size] = kept
+            self.stride *= 2
+        self.buffer[self.size] = p
+        self.size += 1
+
+    @property
+    def points(self) -> np.ndarray:
+        return self.buffer[: self.size]
+
+
+class LiveView:
+    """A ``simulate()`` callback that shows the run in a :class:`Viewer`, throttled in wall time.
+
+    ``view(k, measurement, tau, signals)`` costs one clock read when no frame is due; at most
+    ``rate_hz`` times per wall-clock second it shows the arm at ``measurement.q``, the mode
+    ``signals["w"]``, the force ``measurement.f_e``, the obstacles present at ``measurement.t``
+    (:meth:`Viewer.show_time`) and, every ``trail_every`` frames, the travelled path (task frame)
+    and the desired path (``signals["x_d"]``) so far. Call :meth:`flush` after the run to show
+    its last state (the last steps are usually between two frames).
+
+    Args:
+        viewer: The viewer.
+        rate_hz: Display frames per wall-clock second (> 0).
+        trail: Draw the travelled path.
+        desired: Draw the desired path as it is reached (off if you drew the whole path yourself).
+        trail_every: Redraw the paths every this many frames (≥ 1).
+        max_points: Points kept per path (older ones are thinned by 2 when full).
+        clock: Wall clock [s] (``time.perf_counter``).
+
+    Attributes:
+        frames: Frames shown so far.
+        busy_s: Wall time spent showing them [s].
+    """
+
+    def __init__(self, viewer: Viewer, rate_hz: float = 30.0, *, trail: bool = True, desired: bool = True,
+                 trail_every: int = 3, max_points: int = 4000,
+                 clock: Callable[[], float] = time.perf_counter) -> None:
+        self.viewer = viewer
+        self.period_s = 1.0 / _positive(rate_hz, "rate_hz")
+        if isinstance(trail_every, bool) or not isinstance(trail_every, int) or trail_every < 1:
+            raise ConfigError(f"trail_every must be an integer >= 1, got {trail_every!r}")
+        if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
+            raise ConfigError(f"max_points must be an integer >= 2, got {max_points!r}")
+        self.trail_every = trail_every
+        self._travelled = _Trail(max_points) if trail else None
+        self._desired = _Trail(max_points) if desired else None
+        self._clock = clock
+        self._next = -math.inf
+        self._last: tuple[Any, Any] | None = None
+        self.frames = 0
+        self.busy_s = 0.0
+
+    def __call__(self, k: int, measurement: Any, tau: np.ndarray, signals: Mapping[str, Any]) -> None:
+        """The ``simulate()`` callback: ``k`` step index, ``measurement`` (``.q`` [rad], ``.f_e`` [N]),
+        ``tau`` [N·m] (unused), ``signals`` (``"w"``, ``"x_d"``)."""
+        now = self._clock()
+        self._last = (measurement, signals)
+        if now < self._next:
+            return
+        self._next += self.period_s  # on a grid of period_s: the mean rate is rate_hz
+        if self._next <= now:  # (first call, or fell behind: restart the grid)
+            self._next = now + self.period_s
+        self.show(measurement, signals)
+        self.busy_s += self._clock() - now
+
+    def show(self, measurement: Any, signals: Mapping[str, Any]) -> None:
+        """Show one frame now (no throttling)."""
+        viewer = self.viewer
+        q = measurement.q
+        w = signals.get("w") if signals is not None else None
+        with viewer.batch(wait=False):
+            t = getattr(measurement, "t", None)
+            if t is not None and viewer._obstacle_windows:
+                viewer.show_time(float(t))
+            viewer.update(q, getattr(measurement, "f_e", None),
+                          None if w is None else float(np.asarray(w).reshape(-1)[0]))
+            self.frames += 1
+            if self._travelled is not None:
+                self._travelled.append(viewer.frame_position(q))
+            x_d = signals.get("x_d") if signals is not None else None
+            if self._desired is not None and x_d is not None:
+                self._desired.append(viewer.task_point(x_d, q))
+            if self.frames % self.trail_every == 0:
+                self._draw_trails()
+
+    def _draw_trails(self) -> None:
+        if self._travelled is not None:
+            self.viewer.draw_travelled_path(self._travelled.points)
+        if self._desired is not None:
+            self.viewer.draw_desired_path(self._desired.points)
+
+    def flush(self) -> None:
+        """Show the last state received (call after the run: the last step may have been skipped)."""
+        if self._last is not None:
+            self.show(*self._last)
+            self._draw_trails()

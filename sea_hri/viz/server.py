@@ -1,0 +1,478 @@
+"""A meshcat server that listens on the loopback interface only.
+
+The stock ``meshcat-server`` (meshcat 0.3.2) serves its web page with tornado's
+``listen(port)`` and no address, i.e. on every interface (``0.0.0.0``): anyone on the
+network could watch, or drive, the viewer. This module runs the same
+ZMQ-to-websocket bridge with
+
+* the HTTP/websocket server bound to ``127.0.0.1`` (IPv4 loopback) only,
+* the ZMQ command socket bound to ``tcp://127.0.0.1`` only,
+* requests refused (403) unless their ``Host`` header is ``127.0.0.1:PORT`` or
+  ``localhost:PORT`` (against DNS rebinding; tornado's own origin check already refuses
+  websockets opened by pages of other origins),
+* no output after the two start-up lines, and exit when the parent process dies,
+* one extra ZMQ command, ``sea_hri_batch`` (:func:`pack_batch`): many meshcat commands in
+  one message and one acknowledgement (a Panda frame is ~15 commands; a round trip ~0.3 ms).
+
+It runs in a child process (:class:`LoopbackServer`), so the tornado event loop never
+competes with the simulation for the interpreter lock; :class:`LoopbackWindow` is the client
+(what ``meshcat.Visualizer`` calls its window), with reply timeouts and batching. Run it by hand with
+``python -m sea_hri.viz.server [--port 7000]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import select
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+import webbrowser
+from dataclasses import dataclass
+from typing import Any, Iterator
+
+import numpy as np
+import umsgpack
+
+from ..core.errors import SeaHriError, ViewerError
+
+#: The only address the server binds.
+LOOPBACK = "127.0.0.1"
+#: ZMQ command carrying many meshcat commands, acknowledged once (one round trip per frame).
+BATCH = "sea_hri_batch"
+_BATCH_PREFIX = BATCH.encode("utf-8") + b"\0"
+#: First web port tried when none is given (meshcat's default); the next 99 follow.
+DEFAULT_WEB_PORT = 7000
+
+
+_RECORD = struct.Struct(">HHI")
+
+
+def pack_batch(commands: list[tuple[bytes, bytes, bytes]]) -> bytes:
+    """One ``sea_hri_batch`` message (a single ZMQ frame): ``b"sea_hri_batch\\0"``, then per
+    command ``(len type, len path, len data)`` as big-endian u16, u16, u32 and the three byte
+    strings (``type``, ``path``, msgpack ``data``)."""
+    parts = [_BATCH_PREFIX]
+    for kind, path, data in commands:
+        parts += [_RECORD.pack(len(kind), len(path), len(data)), kind, path, data]
+    return b"".join(parts)
+
+
+def unpack_batch(body: bytes) -> list[list[bytes]]:
+    """The ``[type, path, data]`` commands of a :func:`pack_batch` message, without its prefix.
+
+    Raises:
+        ValueError: a truncated or malformed body.
+    """
+    out, i, size = [], 0, len(body)
+    while i < size:
+        if i + _RECORD.size > size:
+            raise ValueError("truncated sea_hri_batch record header")
+        a, b, c = _RECORD.unpack_from(body, i)
+        i += _RECORD.size
+        if i + a + b + c > size:
+            raise ValueError("truncated sea_hri_batch record")
+        out.append([body[i:i + a], body[i + a:i + a + b], body[i + a + b:i + a + b + c]])
+        i += a + b + c
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# server side (runs in the child process)
+# ---------------------------------------------------------------------------------------------
+def _make_bridge_class():  # imported lazily: tornado and zmq are only needed in the child
+    import tornado.httpserver
+    import tornado.ioloop
+    import tornado.netutil
+    import tornado.web
+    import zmq
+    from meshcat.servers import zmqserver
+    from meshcat.servers.tree import SceneTree
+
+    class _HostCheck:
+        """Mixin: refuse requests whose Host header is not the loopback address and our port."""
+
+        def prepare(self):  # noqa: D401 - tornado hook
+            port = self.application.settings["sea_hri_port"]
+            allowed = {f"{LOOPBACK}:{port}", f"localhost:{port}"}
+            if self.request.host not in allowed:
+                raise tornado.web.HTTPError(403, "sea-hri viewer: Host must be 127.0.0.1 or localhost")
+            return super().prepare()
+
+    class StaticHandler(_HostCheck, zmqserver.StaticFileHandlerNoCache):
+        def log_exception(self, *args):  # quiet: a refused request is not a server error
+            pass
+
+    class SocketHandler(_HostCheck, zmqserver.WebSocketHandler):
+        def open(self):
+            self.bridge.websocket_pool.add(self)
+            self.bridge.send_scene(self)
+
+        def on_close(self):
+            self.bridge.websocket_pool.discard(self)
+
+    class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
+        """meshcat's ZMQ/websocket bridge, bound to 127.0.0.1 for both ZMQ and HTTP."""
+
+        def __init__(self, web_port: int | None) -> None:  # noqa: D107 - replaces the stock __init__
+            self.host = LOOPBACK
+            self.websocket_pool = set()
+            self.ioloop = tornado.ioloop.IOLoop.current()
+            sockets = self._bind_web(web_port)
+            self.fileserver_port = sockets[0].getsockname()[1]
+            self.app = self.make_app()
+            self.http_server = tornado.httpserver.HTTPServer(self.app)
+            self.http_server.add_sockets(sockets)
+            self.zmq_socket = self.context.socket(zmq.REP)
+            port = self.zmq_socket.bind_to_random_port(f"tcp://{LOOPBACK}")
+            self.zmq_url = f"tcp://{LOOPBACK}:{port}"
+            self.zmq_stream = zmqserver.ZMQStream(self.zmq_socket)
+            self.zmq_stream.on_recv(self.handle_zmq)
+            self.web_url = f"http://{LOOPBACK}:{self.fileserver_port}/static/"
+            self.tree = SceneTree()
+
+        @staticmethod
+        def _bind_web(web_port: int | None) -> list[socket.socket]:
+            candidates = [web_port] if web_port is not None else [
+                *range(DEFAULT_WEB_PORT, DEFAULT_WEB_PORT + 100), 0]
+            last: OSError | None = None
+            for port in candidates:
+                try:
+                    return tornado.netutil.bind_sockets(port, address=LOOPBACK, family=socket.AF_INET)
+                except OSError as exc:
+                    last = exc
+            raise OSError(f"cannot bind {LOOPBACK}:{candidates[-1]}: {last}")
+
+        def handle_zmq(self, frames):
+            """meshcat's commands, plus ``sea_hri_batch``: many (type, path, data) triples, one reply."""
+            if frames[0].startswith(_BATCH_PREFIX):
+                try:
+                    commands = unpack_batch(memoryview(frames[0])[len(_BATCH_PREFIX):].tobytes())
+                except ValueError as exc:
+                    self.zmq_socket.send(f"error: {exc}".encode("utf-8"))
+                    return
+                for command in commands:
+                    self._apply(command)
+                self.zmq_socket.send(b"ok")
+            elif frames[0].decode("utf-8") in zmqserver.MESHCAT_COMMANDS:
+                if len(frames) != 3:
+                    self.zmq_socket.send(b"error: expected 3 frames")
+                    return
+                self._apply(frames)
+                self.zmq_socket.send(b"ok")
+            else:
+                super().handle_zmq(frames)
+
+        def _apply(self, frames):
+            """Forward one command to the browsers and record it in the scene tree (stock logic)."""
+            cmd = frames[0].decode("utf-8")
+            if cmd not in zmqserver.MESHCAT_COMMANDS:
+                return
+            path = [p for p in frames[1].decode("utf-8").split("/") if p]
+            data = frames[2]
+            node = zmqserver.find_node(self.tree, path)
+            cache_hit = cmd == "set_object" and node.object and node.object == data
+            if not cache_hit:
+                self.forward_to_websockets(frames)
+            if cmd == "set_transform":
+                node.transform = data
+            elif cmd == "set_object":
+                node.object = data
+                node.properties = []
+            elif cmd == "set_property":  # keep the last value of each property (stock: all of them)
+                key = umsgpack.unpackb(data).get("property")
+                node.properties = [d for d in node.properties if umsgpack.unpackb(d).get("property") != key]
+                node.properties.append(data)
+            elif cmd == "set_animation":
+                node.animation = data
+            elif cmd == "delete":
+                if path:
+                    parent = zmqserver.find_node(self.tree, path[:-1])
+                    if path[-1] in parent:
+                        del parent[path[-1]]
+                else:
+                    self.tree = SceneTree()
+
+        def make_app(self):
+            return tornado.web.Application(
+                [
+                    (r"/static/(.*)", StaticHandler,
+                     {"path": zmqserver.VIEWER_ROOT, "default_filename": zmqserver.VIEWER_HTML}),
+                    (r"/", SocketHandler, {"bridge": self}),
+                ],
+                sea_hri_port=self.fileserver_port,
+            )
+
+    return LoopbackBridge
+
+
+def serve(web_port: int | None = None, parent_pid: int | None = None) -> None:
+    """Run the loopback bridge in this process until killed (or until ``parent_pid`` exits).
+
+    Prints ``zmq_url=...`` and ``web_url=...`` (one line each) on stdout once listening.
+    """
+    import tornado.ioloop
+
+    bridge = _make_bridge_class()(web_port)
+    print(f"zmq_url={bridge.zmq_url}", flush=True)
+    print(f"web_url={bridge.web_url}", flush=True)
+    if parent_pid is not None:
+        def check_parent() -> None:
+            if os.getppid() != parent_pid:
+                bridge.ioloop.stop()
+        tornado.ioloop.PeriodicCallback(check_parent, 500).start()
+    bridge.run()
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command line entry: ``python -m sea_hri.viz.server [--port N] [--parent-pid PID]``."""
+    parser = argparse.ArgumentParser(description="meshcat server on 127.0.0.1 only")
+    parser.add_argument("--port", type=int, default=None,
+                        help=f"web port (default: first free of {DEFAULT_WEB_PORT}..{DEFAULT_WEB_PORT + 99})")
+    parser.add_argument("--parent-pid", type=int, default=None, help="exit when this parent process exits")
+    args = parser.parse_args(argv)
+    try:
+        serve(args.port, args.parent_pid)
+    except KeyboardInterrupt:  # pragma: no cover - interactive use
+        pass
+
+
+# ---------------------------------------------------------------------------------------------
+# client side: start the child, talk to it
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class LoopbackServer:
+    """A running loopback meshcat server (child process).
+
+    Attributes:
+        process: The child process.
+        zmq_url: ``tcp://127.0.0.1:PORT`` of its ZMQ command socket.
+        web_url: ``http://127.0.0.1:PORT/static/`` of the viewer page.
+    """
+
+    process: subprocess.Popen
+    zmq_url: str
+    web_url: str
+
+    @property
+    def web_port(self) -> int:
+        """TCP port of the web page and websocket."""
+        return int(self.web_url.rsplit(":", 1)[1].split("/")[0])
+
+    @classmethod
+    def start(cls, port: int | None = None, timeout_s: float = 20.0) -> "LoopbackServer":
+        """Start the server; ``port`` None tries 7000..7099 then any free port, 0 takes any free port.
+
+        Raises:
+            ViewerError: the child exited or did not report its URLs within ``timeout_s`` [s].
+        """
+        if port is not None and not (0 <= int(port) <= 65535):
+            raise ViewerError(f"viewer port {port!r} is not in 0..65535")
+        args = [sys.executable, "-u", "-m", "sea_hri.viz.server", "--parent-pid", str(os.getpid())]
+        if port is not None:
+            args += ["--port", str(int(port))]
+        errors = tempfile.TemporaryFile()
+        env = dict(os.environ)  # the child imports this package even from an uninstalled checkout
+        package_parent = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (package_parent, env.get("PYTHONPATH")) if p)
+        # own session: a Ctrl-C in the terminal reaches the simulation, which then closes the
+        # viewer, instead of killing the server under a client that would wait for replies
+        proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=errors, stdin=subprocess.DEVNULL,
+                                start_new_session=True, env=env)
+        urls: dict[str, str] = {}
+        deadline = time.monotonic() + timeout_s
+        assert proc.stdout is not None
+        fd, buffer = proc.stdout.fileno(), b""
+        while len(urls) < 2:
+            ready, _, _ = select.select([fd], [], [], max(deadline - time.monotonic(), 0.0))
+            chunk = os.read(fd, 4096) if ready else b""
+            buffer += chunk
+            *lines, buffer = buffer.split(b"\n")
+            for line in lines:
+                text = line.decode("utf-8", "replace").strip()
+                if text.startswith(("zmq_url=", "web_url=")):
+                    key, value = text.split("=", 1)
+                    urls[key] = value
+            if len(urls) < 2 and (not chunk or time.monotonic() > deadline):
+                if proc.poll() is None:
+                    proc.kill()
+                proc.wait()
+                errors.seek(0)
+                detail = errors.read().decode("utf-8", "replace").strip()[-2000:]
+                raise ViewerError(f"the loopback meshcat server did not start (exit code {proc.returncode}, "
+                                  f"waited up to {timeout_s} s): {detail or 'no output'}")
+        proc.stdout.close()
+        errors.close()
+        return cls(process=proc, zmq_url=urls["zmq_url"], web_url=urls["web_url"])
+
+    def alive(self) -> bool:
+        """Whether the child process is still running."""
+        return self.process.poll() is None
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """Terminate the child process (idempotent)."""
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout_s)
+            except subprocess.TimeoutExpired:  # pragma: no cover - tornado exits on SIGTERM
+                self.process.kill()
+                self.process.wait()
+
+
+_TRANSFORM_FLOATS = struct.Struct(">" + "Bd" * 16)
+
+
+def pack_set_transform(path: str, matrix: np.ndarray) -> bytes:
+    """msgpack bytes of meshcat's ``set_transform`` command (what ``umsgpack.packb`` gives for
+    ``SetTransform(matrix, path).lower()``, ~20× faster): a map ``{type, path, matrix}`` with the
+    4×4 matrix in column-major order as 16 float64."""
+    p = path.encode("utf-8")
+    if len(p) < 32:
+        head = bytes([0xA0 | len(p)])
+    elif len(p) < 256:
+        head = bytes([0xD9, len(p)])
+    else:
+        head = b"\xda" + struct.pack(">H", len(p))
+    m = np.asarray(matrix, dtype=float).T.reshape(-1)
+    values = [0xCB] * 32
+    values[1::2] = m.tolist()
+    return b"".join((b"\x83\xa4type\xadset_transform\xa4path", head, p, b"\xa6matrix\xdc\x00\x10",
+                     _TRANSFORM_FLOATS.pack(*values)))
+
+
+class LoopbackWindow:
+    """The client side of a :class:`LoopbackServer`: what ``meshcat.Visualizer`` calls ``window``
+    (``meshcat.Visualizer(window=LoopbackWindow(server))``).
+
+    Unlike meshcat's ``ViewerWindow`` it never waits forever (a reply that does not come in
+    ``timeout_s`` raises :class:`ViewerError`), and it can batch: inside :meth:`batch`, commands
+    are queued and sent as one message; with ``wait=False`` the acknowledgement is collected
+    before the next message instead of now, so the server works while the caller goes on.
+    """
+
+    def __init__(self, server: LoopbackServer, timeout_s: float = 10.0) -> None:
+        import zmq
+
+        self._zmq = zmq
+        self.server = server
+        self.zmq_url = server.zmq_url
+        self.web_url = server.web_url
+        self._timeout_ms = int(1000 * timeout_s)
+        self._context = zmq.Context.instance()
+        self._batch: list[tuple[bytes, bytes, bytes]] | None = None
+        self._pending = False
+        self._socket = None
+        self._connect()
+
+    def _connect(self) -> None:
+        zmq = self._zmq
+        socket = self._context.socket(zmq.REQ)
+        socket.setsockopt(zmq.RCVTIMEO, self._timeout_ms)
+        socket.setsockopt(zmq.SNDTIMEO, self._timeout_ms)
+        socket.setsockopt(zmq.LINGER, 0)
+        socket.connect(self.zmq_url)
+        self._socket = socket
+        self._pending = False
+
+    def _request(self, frames: list[bytes], wait: bool = True) -> bytes | None:
+        """Send one message (after collecting a pending reply); return the reply, or None if not waited."""
+        try:
+            self._collect()
+            self._socket.send_multipart(frames)
+            if not wait:
+                self._pending = True
+                return None
+            return self._socket.recv()
+        except self._zmq.error.Again as exc:
+            state = "running" if self.server.alive() else f"dead (exit code {self.server.process.returncode})"
+            self._socket.close(linger=0)
+            self._connect()
+            raise ViewerError(f"the meshcat server at {self.web_url} did not answer (server {state})") from exc
+
+    def _collect(self) -> None:
+        if self._pending:
+            self._pending = False
+            reply = self._socket.recv()
+            if reply != b"ok":
+                raise ViewerError(f"the meshcat server refused a command: {reply[:200]!r}")
+
+    def flush(self) -> None:
+        """Wait for the acknowledgement of the last message, if it is pending."""
+        try:
+            self._collect()
+        except self._zmq.error.Again as exc:
+            self._socket.close(linger=0)
+            self._connect()
+            raise ViewerError(f"the meshcat server at {self.web_url} did not answer") from exc
+
+    @staticmethod
+    def _frames(command: Any) -> tuple[bytes, bytes, bytes]:
+        from meshcat.commands import SetTransform
+
+        if isinstance(command, SetTransform):
+            path = command.path.lower()
+            return b"set_transform", path.encode("utf-8"), pack_set_transform(path, command.matrix)
+        data = command.lower()
+        return data["type"].encode("utf-8"), data["path"].encode("utf-8"), umsgpack.packb(data)
+
+    def send(self, command: Any) -> None:
+        """Send one meshcat command (queued inside :meth:`batch`) and check the acknowledgement."""
+        self.send_raw(*self._frames(command))
+
+    def send_raw(self, kind: bytes, path: bytes, data: bytes) -> None:
+        """Send one packed command ``(type, path, msgpack data)`` (queued inside :meth:`batch`)."""
+        if self._batch is not None:
+            self._batch.append((kind, path, data))
+            return
+        reply = self._request([kind, path, data])
+        if reply != b"ok":
+            raise ViewerError(f"the meshcat server refused {kind.decode()} {path.decode()}: {reply!r}")
+
+    @contextlib.contextmanager
+    def batch(self, wait: bool = True) -> Iterator[None]:
+        """Queue the commands sent inside the block and send them as one message (one round trip).
+
+        With ``wait=False`` the acknowledgement is checked at the next message (or :meth:`flush`).
+        """
+        if self._batch is not None:  # nested: the outer block sends
+            yield
+            return
+        self._batch = []
+        try:
+            yield
+        finally:
+            commands, self._batch = self._batch, None
+            if commands:
+                reply = self._request([pack_batch(commands)], wait=wait)
+                if wait and reply != b"ok":
+                    raise ViewerError(f"the meshcat server refused a batch: {reply[:200]!r}")
+
+    def get_scene(self) -> str:
+        """The self-contained HTML of the current scene (and animation)."""
+        return self._request([b"get_scene"]).decode("utf-8")
+
+    def request_web_url(self) -> str:
+        return self.web_url
+
+    def open(self) -> None:
+        webbrowser.open(self.web_url, new=2)
+
+    def close(self) -> None:
+        """Collect a pending acknowledgement (so the last frame is not dropped) and close."""
+        if self._socket is not None:
+            try:
+                self.flush()
+            except ViewerError:
+                pass
+            self._socket.close(linger=0)
+            self._socket = None
+
+
+if __name__ == "__main__":
+    main()
