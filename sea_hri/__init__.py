@@ -33,8 +33,8 @@ from .core import (
     Plant,
     RobotModelError,
     SafetyStop,
-    SEAParameterError,
     SeaHriError,
+    SEAParameterError,
     StaleMeasurementError,
 )
 from .interaction import NoHuman, PiecewiseForce, RampHoldForce, SinusoidForce, paper_push

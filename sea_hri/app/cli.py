@@ -10,15 +10,15 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from ..core.errors import ConfigError, GainConditionError, RobotModelError, SeaHriError
 
 EXIT_OK = 0
-EXIT_FAILED = 1      # the run diverged, or the gains violate (34)/(62)
-EXIT_USAGE = 2       # bad command line or configuration (the message names the key)
-EXIT_RUNTIME = 3     # anything else failed at run time (viewer, file system, numerical error)
+EXIT_FAILED = 1  # the run diverged, or the gains violate (34)/(62)
+EXIT_USAGE = 2  # bad command line or configuration (the message names the key)
+EXIT_RUNTIME = 3  # anything else failed at run time (viewer, file system, numerical error)
 EXIT_INTERRUPTED = 130
 
 #: Exit codes and their meaning.
@@ -72,9 +72,9 @@ def _err(message: str) -> None:
 # run
 # ---------------------------------------------------------------------------------------------
 def _cmd_run(args: argparse.Namespace) -> int:
+    from ..scenario import build, load_scenario
     from .run import default_out_dir, run_scenario
     from .summary import format_summary, json_safe
-    from ..scenario import build, load_scenario
 
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
@@ -103,8 +103,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
             if callback is not None and hasattr(callback, "flush"):
                 callback.flush()
             if sys.stdin.isatty() and sys.stdout.isatty():
-                print(f"{format_summary(result.summary)}\nthe viewer stays open at {viewer.url}; Ctrl-C to quit",
-                      flush=True)
+                print(
+                    f"{format_summary(result.summary)}\nthe viewer stays open at {viewer.url}; Ctrl-C to quit",
+                    flush=True,
+                )
                 try:
                     while True:
                         time.sleep(0.5)
@@ -120,8 +122,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(format_summary(summary))
         written = ", ".join(str(p.name) for key, p in result.files.items() if key not in ("plots", "html"))
         plots = result.files.get("plots", [])
-        print(f"  wrote {out}/: {written}" + (f", {', '.join(p.name for p in plots)}" if plots else "")
-              + (f"; html {result.files['html']}" if "html" in result.files else ""))
+        print(
+            f"  wrote {out}/: {written}"
+            + (f", {', '.join(p.name for p in plots)}" if plots else "")
+            + (f"; html {result.files['html']}" if "html" in result.files else "")
+        )
     return EXIT_FAILED if result.diverged else EXIT_OK
 
 
@@ -138,15 +143,20 @@ def _cmd_check_gains(args: argparse.Namespace) -> int:
     cfg = dict(scenario.controller.config)
     bound = cfg.get("D_q_lower_bound", tuple(float(v) for v in robot.sea.D_q))
     report = check_gains(gains, robot.sea.K, bound)
-    print(f"{scenario.name}: robot {robot.name}, K = {list(map(float, robot.sea.K))} N·m/rad, "
-          f"D_q lower bound = {bound} N·m·s/rad, controller {scenario.controller.kind}")
+    print(
+        f"{scenario.name}: robot {robot.name}, K = {list(map(float, robot.sea.K))} N·m/rad, "
+        f"D_q lower bound = {bound} N·m·s/rad, controller {scenario.controller.kind}"
+    )
     if scenario.controller.kind != "proposed":
         print("  (the conditions are those of the proposed controller; the baselines do not use them all)")
     for c in report.conditions:
         print(f"  {c}")
     print(f"  lambda_min P(33) = {report.lambda_min_P33:.6g}, P(61) = {report.lambda_min_P61:.6g} (w = 0)")
-    print("  gains OK: required conditions (34), (62) hold" if report.ok
-          else f"  gains VIOLATE: {', '.join(c.name for c in report.failed)}")
+    print(
+        "  gains OK: required conditions (34), (62) hold"
+        if report.ok
+        else f"  gains VIOLATE: {', '.join(c.name for c in report.failed)}"
+    )
     return EXIT_OK if report.ok else EXIT_FAILED
 
 
@@ -174,8 +184,10 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     for name in list_shipped_robots():
         print(f"  {name}")
     names = list_example_robot_data()
-    print(f"example-robot-data names ({len(names)}; give SEA parameters in [robot.sea] of a scenario "
-          "or a sidecar; not all are fixed-base arms):")
+    print(
+        f"example-robot-data names ({len(names)}; give SEA parameters in [robot.sea] of a scenario "
+        "or a sidecar; not all are fixed-base arms):"
+    )
     line = "  "
     for name in names:
         if len(line) + len(name) > 98:
@@ -228,18 +240,22 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="sea-hri",
         description="Adaptive human-robot interaction control for robots driven by series elastic actuators "
-                    "(Li, Pan, Chen, Yu, T-RO 2017): run scenarios, check gains, view robots.",
-        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
+        "(Li, Pan, Chen, Yu, T-RO 2017): run scenarios, check gains, view robots.",
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     from .. import __version__
 
     parser.add_argument("--version", action="version", version=f"sea-hri {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    run = sub.add_parser("run", help="simulate a scenario; write log.npz, summary.json (and plots)",
-                         description="Simulate a scenario file (or a shipped scenario by name) and write its log "
-                                     "and summary.", epilog=_EPILOG,
-                         formatter_class=argparse.RawDescriptionHelpFormatter)
+    run = sub.add_parser(
+        "run",
+        help="simulate a scenario; write log.npz, summary.json (and plots)",
+        description="Simulate a scenario file (or a shipped scenario by name) and write its log and summary.",
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     run.add_argument("scenario", metavar="SCENARIO", help="scenario .toml file, or the name of a shipped scenario")
     run.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>)")
     run.add_argument("--plot", action="store_true", help="also write PNG figures like the paper's")
@@ -251,10 +267,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
     run.set_defaults(func=_cmd_run)
 
-    check = sub.add_parser("check-gains", help="print the gain conditions (34), (39), (62) with margins",
-                           description="Evaluate the stability conditions of the scenario's gains at w = 0, with "
-                                       "the robot's K and the link friction lower bound (controller.config."
-                                       "D_q_lower_bound, default the robot's D_q). Exit 1 if (34)/(62) fail.")
+    check = sub.add_parser(
+        "check-gains",
+        help="print the gain conditions (34), (39), (62) with margins",
+        description="Evaluate the stability conditions of the scenario's gains at w = 0, with "
+        "the robot's K and the link friction lower bound (controller.config."
+        "D_q_lower_bound, default the robot's D_q). Exit 1 if (34)/(62) fail.",
+    )
     check.add_argument("scenario", metavar="SCENARIO")
     check.set_defaults(func=_cmd_check_gains)
 
@@ -264,9 +283,11 @@ def build_parser() -> argparse.ArgumentParser:
     robots = sub.add_parser("robots", help="list the robots that can be loaded")
     robots.set_defaults(func=_cmd_robots)
 
-    show = sub.add_parser("show", help="open a robot in the meshcat viewer (loopback; prints the URL)",
-                          description="Serve the robot at its q0 on http://127.0.0.1:<port>/static/ until Ctrl-C "
-                                      "(or --seconds).")
+    show = sub.add_parser(
+        "show",
+        help="open a robot in the meshcat viewer (loopback; prints the URL)",
+        description="Serve the robot at its q0 on http://127.0.0.1:<port>/static/ until Ctrl-C (or --seconds).",
+    )
     show.add_argument("robot", metavar="ROBOT", help="shipped name, example-robot-data name or URDF path")
     show.add_argument("--seconds", metavar="S", type=_non_negative, help="exit after S seconds (scripts, tests)")
     show.add_argument("--port", type=int, default=None, help="server port (default: the viewer's)")

@@ -26,11 +26,11 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import ConfigError, DriverError
-from ..drivers.rt.blackbox import BlackBox, read_blackbox
 from ..drivers.calibration import ArmCalibration
 from ..drivers.canopen.driver import CanBusConfig, CanopenDriver
 from ..drivers.config import DriveSystemConfig, assemble, load_drive_config
 from ..drivers.emulation.emulated_drive import EmulatedArm
+from ..drivers.rt.blackbox import BlackBox, read_blackbox
 from ..drivers.rt.loop import LoopResult, RealTimeLoop, blackbox_fields
 from ..drivers.safety.supervisor import EStop, SafetySupervisor
 
@@ -45,9 +45,17 @@ class DriveRun:
     emulator: EmulatedArm | None
 
 
-def run_drive(cfg: DriveSystemConfig, *, dry_run: bool, duration_s: float | None = None,
-              out_dir: str | Path | None = None, estop: EStop | None = None,
-              on_cycle=None, channel: str | None = None, clock: str | None = None) -> DriveRun:
+def run_drive(
+    cfg: DriveSystemConfig,
+    *,
+    dry_run: bool,
+    duration_s: float | None = None,
+    out_dir: str | Path | None = None,
+    estop: EStop | None = None,
+    on_cycle=None,
+    channel: str | None = None,
+    clock: str | None = None,
+) -> DriveRun:
     """Build everything ``cfg`` names and run it (see the module docstring).
 
     ``clock`` overrides ``loop.clock`` (a dry run defaults to ``"virtual"``).
@@ -86,14 +94,29 @@ def run_drive(cfg: DriveSystemConfig, *, dry_run: bool, duration_s: float | None
                 q, dq = plant.q, plant.dq
                 kin.update(q, dq)
                 return asm.human.force(t, kin.x, kin.J @ dq)
-        emulator = EmulatedArm(robot, [d.node_id for d in driver_cfg.drives], cal, channel=ch,
-                               period_s=cfg.loop.period_s, plant_config=PlantConfig(dt_s=cfg.plant_dt_s),
-                               q0=asm.q0, hold=cfg.hold, external_force=ext).start()
+
+        emulator = EmulatedArm(
+            robot,
+            [d.node_id for d in driver_cfg.drives],
+            cal,
+            channel=ch,
+            period_s=cfg.loop.period_s,
+            plant_config=PlantConfig(dt_s=cfg.plant_dt_s),
+            q0=asm.q0,
+            hold=cfg.hold,
+            external_force=ext,
+        ).start()
     driver = CanopenDriver(driver_cfg)
     sup = SafetySupervisor(limits, cfg.loop.period_s, estop)
     bb_path = out / "blackbox.bin"
-    meta = {"config": str(cfg.source), "robot": robot.name, "joints": list(robot.joint_names),
-            "period_s": cfg.loop.period_s, "clock": cfg.loop.clock, "dry_run": dry_run}
+    meta = {
+        "config": str(cfg.source),
+        "robot": robot.name,
+        "joints": list(robot.joint_names),
+        "period_s": cfg.loop.period_s,
+        "clock": cfg.loop.clock,
+        "dry_run": dry_run,
+    }
     bb = BlackBox(bb_path, blackbox_fields(robot.n), meta, cfg.fsync_period_s)
     try:
         loop = RealTimeLoop(driver, asm.controller, sup, cfg.loop, bb, on_cycle)
@@ -103,13 +126,23 @@ def run_drive(cfg: DriveSystemConfig, *, dry_run: bool, duration_s: float | None
         if emulator is not None:
             emulator.stop()
     log = read_blackbox(bb_path)
-    summary = {"loop": result.stats.summary(), "stopped": result.stopped, "reason": result.reason.name,
-               "detail": result.detail, "stop_cycle": result.stop_cycle, "records": log.records,
-               "saturated_cycles": sup.state.saturated, "bridged_frames": sup.state.bridged}
+    summary = {
+        "loop": result.stats.summary(),
+        "stopped": result.stopped,
+        "reason": result.reason.name,
+        "detail": result.detail,
+        "stop_cycle": result.stop_cycle,
+        "records": log.records,
+        "saturated_cycles": sup.state.saturated,
+        "bridged_frames": sup.state.bridged,
+    }
     w = log["w"][:, 0]
     if np.isfinite(w).any():
-        summary["w"] = {"min": float(np.nanmin(w)), "max": float(np.nanmax(w)),
-                        "fraction_robot_in_charge": float(np.mean(w[np.isfinite(w)] > 0.5))}
+        summary["w"] = {
+            "min": float(np.nanmin(w)),
+            "max": float(np.nanmax(w)),
+            "fraction_robot_in_charge": float(np.mean(w[np.isfinite(w)] > 0.5)),
+        }
     traj = asm.trajectory
     if traj is not None and robot.task.kind == "joint" and log.records:
         t, q = log["t"][:, 0], log["q"]
@@ -118,9 +151,11 @@ def run_drive(cfg: DriveSystemConfig, *, dry_run: bool, duration_s: float | None
             qd = np.array([traj.evaluate(float(tt))[0] for tt in t[ok]])
             err = np.abs(q[ok] - qd)
             late = t[ok] >= 1.0
-            summary["tracking"] = {"max_abs_err_rad": float(err.max()),
-                                   "max_abs_err_after_1s_rad": float(err[late].max()) if late.any() else math.nan,
-                                   "rms_err_rad": float(np.sqrt(np.mean(err**2)))}
+            summary["tracking"] = {
+                "max_abs_err_rad": float(err.max()),
+                "max_abs_err_after_1s_rad": float(err[late].max()) if late.any() else math.nan,
+                "rms_err_rad": float(np.sqrt(np.mean(err**2))),
+            }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return DriveRun(result, summary, bb_path, emulator)
 
@@ -141,8 +176,9 @@ def _handler(args: argparse.Namespace) -> int:
             from dataclasses import replace
 
             cfg = replace(cfg, loop=replace(cfg.loop, rt_priority=args.rt_priority))
-        run = run_drive(cfg, dry_run=args.dry_run, duration_s=args.duration, out_dir=args.out, estop=estop,
-                        clock=args.clock)
+        run = run_drive(
+            cfg, dry_run=args.dry_run, duration_s=args.duration, out_dir=args.out, estop=estop, clock=args.clock
+        )
     except (ConfigError, DriverError) as exc:
         print(f"sea-hri drive: {exc}", file=sys.stderr)
         return 2
@@ -152,18 +188,26 @@ def _handler(args: argparse.Namespace) -> int:
     lp = s["loop"]
     head = "dry run (emulated CiA 402 drives)" if args.dry_run else "drives"
     if lp["clock"] == "real":
-        print(f"{head}: {lp['cycles']} cycles at {lp['period_us']:.0f} us, achieved {lp['achieved_rate_hz']:.1f} Hz, "
-              f"overruns {lp['overruns']}, skipped {lp['skipped_periods']}, late p50/p99/max "
-              f"{lp['late']['p50_us']:.1f}/{lp['late']['p99_us']:.1f}/{lp['late']['max_us']:.1f} us")
+        print(
+            f"{head}: {lp['cycles']} cycles at {lp['period_us']:.0f} us, achieved {lp['achieved_rate_hz']:.1f} Hz, "
+            f"overruns {lp['overruns']}, skipped {lp['skipped_periods']}, late p50/p99/max "
+            f"{lp['late']['p50_us']:.1f}/{lp['late']['p99_us']:.1f}/{lp['late']['max_us']:.1f} us"
+        )
     else:
-        print(f"{head}, virtual clock: {lp['cycles']} cycles of {lp['period_us']:.0f} us in {lp['wall_s']:.2f} s "
-              f"wall ({lp['wall_rate_hz']:.0f} cycles/s)")
+        print(
+            f"{head}, virtual clock: {lp['cycles']} cycles of {lp['period_us']:.0f} us in {lp['wall_s']:.2f} s "
+            f"wall ({lp['wall_rate_hz']:.0f} cycles/s)"
+        )
     if "tracking" in s:
-        print(f"tracking: max |q - q_d| = {s['tracking']['max_abs_err_rad']:.4f} rad "
-              f"({s['tracking']['max_abs_err_after_1s_rad']:.4f} rad after 1 s), rms {s['tracking']['rms_err_rad']:.4f} rad")
+        print(
+            f"tracking: max |q - q_d| = {s['tracking']['max_abs_err_rad']:.4f} rad "
+            f"({s['tracking']['max_abs_err_after_1s_rad']:.4f} rad after 1 s), rms {s['tracking']['rms_err_rad']:.4f} rad"
+        )
     if "w" in s:
-        print(f"weight factor w in [{s['w']['min']:.3f}, {s['w']['max']:.3f}], "
-              f"robot in charge (w > 0.5) {100 * s['w']['fraction_robot_in_charge']:.1f} % of the cycles")
+        print(
+            f"weight factor w in [{s['w']['min']:.3f}, {s['w']['max']:.3f}], "
+            f"robot in charge (w > 0.5) {100 * s['w']['fraction_robot_in_charge']:.1f} % of the cycles"
+        )
     print(f"supervisor: {'STOPPED (' + s['reason'] + ': ' + s['detail'] + ')' if s['stopped'] else 'no stop'}")
     print(f"log: {run.blackbox_path} ({s['records']} records)")
     return 1 if s["stopped"] else 0
@@ -171,16 +215,28 @@ def _handler(args: argparse.Namespace) -> int:
 
 def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``drive`` subcommand to an argparse ``subparsers`` object; returns its parser."""
-    p = subparsers.add_parser("drive", help="run a controller on CANopen SEA drives (or emulated ones)",
-                              description=__doc__.split("\n\n")[1] if __doc__ else None)
+    p = subparsers.add_parser(
+        "drive",
+        help="run a controller on CANopen SEA drives (or emulated ones)",
+        description=__doc__.split("\n\n")[1] if __doc__ else None,
+    )
     p.add_argument("config", help="drive configuration TOML (see sea_hri.drivers.config)")
     p.add_argument("--dry-run", action="store_true", help="run on emulated CiA 402 drives on a virtual CAN bus")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="run time [s] (default: loop.duration_s)")
     p.add_argument("--out", default=None, metavar="DIR", help="directory for blackbox.bin and summary.json")
-    p.add_argument("--clock", choices=("real", "virtual"), default=None,
-                   help="override loop.clock (default: the config's; virtual for --dry-run)")
-    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
-                   help="run the loop thread under SCHED_FIFO priority N (Linux, needs CAP_SYS_NICE)")
+    p.add_argument(
+        "--clock",
+        choices=("real", "virtual"),
+        default=None,
+        help="override loop.clock (default: the config's; virtual for --dry-run)",
+    )
+    p.add_argument(
+        "--rt-priority",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run the loop thread under SCHED_FIFO priority N (Linux, needs CAP_SYS_NICE)",
+    )
     p.add_argument("--estop-file", default=None, metavar="PATH", help="a file whose appearance presses the e-stop")
     p.set_defaults(func=_handler, handler=_handler)
     return p

@@ -16,8 +16,9 @@ those attributes (:class:`sea_hri.sim.simulation.SimulationLog`) and writes one 
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -192,9 +193,17 @@ def plot_clearance(t: np.ndarray, clearance_m: np.ndarray, path: str | Path, *, 
     return _save(fig, Path(path))
 
 
-def plot_run(log: Any, out_dir: str | Path, *, robot: Any = None, task_kind: str | None = None,
-             K: Sequence[float] | np.ndarray | None = None, summary: Mapping[str, Any] | None = None,
-             clearance: np.ndarray | None = None, obstacles_present: bool = False) -> list[Path]:
+def plot_run(
+    log: Any,
+    out_dir: str | Path,
+    *,
+    robot: Any = None,
+    task_kind: str | None = None,
+    K: Sequence[float] | np.ndarray | None = None,
+    summary: Mapping[str, Any] | None = None,
+    clearance: np.ndarray | None = None,
+    obstacles_present: bool = False,
+) -> list[Path]:
     """Every figure that applies to a run, into ``out_dir``.
 
     Args:

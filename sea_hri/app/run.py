@@ -9,9 +9,10 @@ import json
 import shutil
 import sys
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -60,8 +61,9 @@ class _Progress:
         if enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, desc=description, unit="step", unit_scale=True, leave=False,
-                            dynamic_ncols=True)
+            self.bar = tqdm(
+                total=total, desc=description, unit="step", unit_scale=True, leave=False, dynamic_ncols=True
+            )
 
     def __call__(self, k: int, *_: Any) -> None:
         if self.bar is not None and (k + 1) % self.chunk == 0:
@@ -88,9 +90,16 @@ def _chain(callbacks: Sequence[Callable[..., Any] | None]) -> Callable[..., Any]
     return call
 
 
-def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, write: bool = True,
-                 plot: bool = False, progress: bool | None = None,
-                 callback: Callable[..., Any] | None = None, setup: Setup | None = None) -> RunResult:
+def run_scenario(
+    scenario: Scenario,
+    out_dir: str | Path | None = None,
+    *,
+    write: bool = True,
+    plot: bool = False,
+    progress: bool | None = None,
+    callback: Callable[..., Any] | None = None,
+    setup: Setup | None = None,
+) -> RunResult:
     """Simulate a scenario and write its results.
 
     Args:
@@ -119,8 +128,14 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, write
     measurement = setup.plant.reset(setup.q0)
     start = time.perf_counter()
     try:
-        log = simulate(setup.plant, setup.controller, setup.human, scenario.simulation.duration_s,
-                       callback=_chain([bar if bar.bar is not None else None, callback]), measurement=measurement)
+        log = simulate(
+            setup.plant,
+            setup.controller,
+            setup.human,
+            scenario.simulation.duration_s,
+            callback=_chain([bar if bar.bar is not None else None, callback]),
+            measurement=measurement,
+        )
     finally:
         bar.close()
     wall = time.perf_counter() - start
@@ -142,8 +157,12 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, write
     result.files["log"] = out / "log.npz"
     if clearance is not None:
         # clearance_m: smallest arm-obstacle distance [m] every `stride` steps (inf: not evaluated / no obstacle)
-        np.savez_compressed(out / "clearance.npz", t=np.asarray(log.t), clearance_m=clearance.series_m,
-                            stride=np.array(scenario.report.clearance_stride))
+        np.savez_compressed(
+            out / "clearance.npz",
+            t=np.asarray(log.t),
+            clearance_m=clearance.series_m,
+            stride=np.array(scenario.report.clearance_stride),
+        )
         result.files["clearance"] = out / "clearance.npz"
     if scenario.path is not None and scenario.path.is_file():
         target = out / "scenario.toml"
@@ -153,9 +172,14 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *, write
     if plot:
         from .plots import plot_run
 
-        result.files["plots"] = plot_run(log, out, robot=setup.robot, summary=summary,
-                                         clearance=None if clearance is None else clearance.series_m,
-                                         obstacles_present=bool(scenario.obstacles))
+        result.files["plots"] = plot_run(
+            log,
+            out,
+            robot=setup.robot,
+            summary=summary,
+            clearance=None if clearance is None else clearance.series_m,
+            obstacles_present=bool(scenario.obstacles),
+        )
         summary["plots"] = [p.name for p in result.files["plots"]]
     (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
     result.files["summary"] = out / "summary.json"

@@ -30,12 +30,12 @@
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from ..scenario import Setup
-
 
 #: ``w`` below which the human counts as (partly) in charge.
 W_HUMAN = 0.99
@@ -47,8 +47,13 @@ def _phase_stats(t: np.ndarray, err: np.ndarray, mask: np.ndarray) -> dict[str, 
     idx = np.flatnonzero(mask)
     te, ee = t[idx], err[idx]
     last = ee[te >= te[-1] - 1.0]
-    return {"t0_s": float(te[0]), "t1_s": float(te[-1]), "rms": float(np.sqrt(np.mean(ee ** 2))),
-            "max": float(np.max(ee)), "final": float(np.mean(last))}
+    return {
+        "t0_s": float(te[0]),
+        "t1_s": float(te[-1]),
+        "rms": float(np.sqrt(np.mean(ee**2))),
+        "max": float(np.max(ee)),
+        "final": float(np.mean(last)),
+    }
 
 
 def _stays_below(t: np.ndarray, err: np.ndarray, tol: float, start: int, stop: int) -> float | None:
@@ -106,8 +111,17 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
     if report is not None:
         out["gains"] = {
             "ok": bool(report.ok),
-            "conditions": [{"name": c.name, "lhs": float(c.lhs), "rhs": float(c.rhs), "margin": float(c.margin),
-                            "holds": bool(c.holds), "required": bool(c.required)} for c in report.conditions],
+            "conditions": [
+                {
+                    "name": c.name,
+                    "lhs": float(c.lhs),
+                    "rhs": float(c.rhs),
+                    "margin": float(c.margin),
+                    "holds": bool(c.holds),
+                    "required": bool(c.required),
+                }
+                for c in report.conditions
+            ],
         }
     else:
         out["gains"] = None
@@ -143,7 +157,7 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
     out["tracking_error"] = {
         "unit": unit,
         "tolerance": tol,
-        "rms": float(np.sqrt(np.mean(err ** 2))),
+        "rms": float(np.sqrt(np.mean(err**2))),
         "max": float(np.max(err)),
         "phases": phases,
         "converged_at_s": _stays_below(t, err, tol, 0, i_push),
@@ -167,14 +181,14 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
         "peak_step_t_s": float(t[min(k_step + 1, N - 1)]),
         "peak_step_per_joint_Nm": [float(v) for v in dtau.max(axis=0)],
         "peak_spring_torque_Nm": float(np.abs(tau_o).max()),
-        "rms_Nm": float(np.sqrt(np.mean(tau ** 2))),
+        "rms_Nm": float(np.sqrt(np.mean(tau**2))),
     }
     e_o = np.asarray(log.e_o)
     later = t >= 1.0
     out["observer_error"] = {
         "max_abs_rad": float(np.abs(e_o).max()),
         "max_abs_after_1s_rad": float(np.abs(e_o[later]).max()) if later.any() else None,
-        "rms_rad": float(np.sqrt(np.mean(e_o ** 2))),
+        "rms_rad": float(np.sqrt(np.mean(e_o**2))),
     }
     f = np.linalg.norm(np.asarray(log.f_e), axis=1)
     k_f = int(np.argmax(f))
@@ -220,10 +234,12 @@ def json_safe(value: Any) -> Any:
 def format_summary(summary: Mapping[str, Any]) -> str:
     """A few lines for the terminal."""
     s = summary
-    lines = [f"{s['scenario']}: {s['robot']} ({s['n_joints']} joints, task {s['task']}), "
-             f"controller {s['controller']}, {s['simulated_s']:.3f} of {s['duration_s']:g} s simulated "
-             f"in {s['wall_time_s']:.1f} s wall ({s['steps']} steps at {s['control_rate_hz']:g} Hz, "
-             f"{s['integrator']} {s['plant_dt_s']:g} s)"]
+    lines = [
+        f"{s['scenario']}: {s['robot']} ({s['n_joints']} joints, task {s['task']}), "
+        f"controller {s['controller']}, {s['simulated_s']:.3f} of {s['duration_s']:g} s simulated "
+        f"in {s['wall_time_s']:.1f} s wall ({s['steps']} steps at {s['control_rate_hz']:g} Hz, "
+        f"{s['integrator']} {s['plant_dt_s']:g} s)"
+    ]
     if s["diverged"]:
         lines.append(f"  DIVERGED at t = {s['diverged_at_s']} s")
     te = s.get("tracking_error")
@@ -239,29 +255,37 @@ def format_summary(summary: Mapping[str, Any]) -> str:
             extra.append(f"below {te['tolerance']:g} {u} from t = {te['converged_at_s']:.3f} s")
         if te["release_s"] is not None:
             back = te["back_on_path_after_s"]
-            extra.append(f"robot in charge again at {te['release_s']:.3f} s, back on path "
-                         + (f"{back:.3f} s later" if back is not None else "never (within the run)"))
+            extra.append(
+                f"robot in charge again at {te['release_s']:.3f} s, back on path "
+                + (f"{back:.3f} s later" if back is not None else "never (within the run)")
+            )
         if te.get("hand_release_s") is not None:
             extra.append(f"hand let go at {te['hand_release_s']:.3f} s")
         if extra:
             lines.append("  " + "; ".join(extra))
     tq = s.get("torque")
     if tq:
-        lines.append(f"  torque: peak |tau| {tq['peak_abs_Nm']:.4g} N·m at {tq['peak_abs_t_s']:.3f} s, "
-                     f"peak step |dtau| {tq['peak_step_Nm']:.4g} N·m at {tq['peak_step_t_s']:.3f} s; "
-                     f"observer error max {s['observer_error']['max_abs_rad']:.4g} rad")
+        lines.append(
+            f"  torque: peak |tau| {tq['peak_abs_Nm']:.4g} N·m at {tq['peak_abs_t_s']:.3f} s, "
+            f"peak step |dtau| {tq['peak_step_Nm']:.4g} N·m at {tq['peak_step_t_s']:.3f} s; "
+            f"observer error max {s['observer_error']['max_abs_rad']:.4g} rad"
+        )
     hu = s.get("human")
     if hu:
-        lines.append(f"  human ({hu['kind']}): peak force {hu['peak_force']:.4g} {hu['force_unit']} at "
-                     f"{hu['peak_force_t_s']:.3f} s, w < 0.5 for {hu['time_w_below_half_s']:.3f} s, "
-                     f"{hu['mode_switches']} mode switches")
+        lines.append(
+            f"  human ({hu['kind']}): peak force {hu['peak_force']:.4g} {hu['force_unit']} at "
+            f"{hu['peak_force_t_s']:.3f} s, w < 0.5 for {hu['time_w_below_half_s']:.3f} s, "
+            f"{hu['mode_switches']} mode switches"
+        )
     cl = s.get("clearance")
     if cl:
         if cl["min_m"] is None:
             lines.append("  clearance: no obstacle was present during the run")
         else:
-            lines.append(f"  clearance: min {cl['min_m']:.4g} m at {cl['t_s']:.3f} s ({cl['link']} to "
-                         f"{cl['obstacle']})" + ("  COLLISION" if cl["collision"] else ""))
+            lines.append(
+                f"  clearance: min {cl['min_m']:.4g} m at {cl['t_s']:.3f} s ({cl['link']} to "
+                f"{cl['obstacle']})" + ("  COLLISION" if cl["collision"] else "")
+            )
     g = s.get("gains")
     if g is not None and not g["ok"]:
         failed = [c["name"] for c in g["conditions"] if c["required"] and not c["holds"]]

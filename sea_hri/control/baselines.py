@@ -42,15 +42,15 @@ When control returns to the PSMC (w: 0 → 1) the proxy restarts at ``p = x``, `
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 import pinocchio as pin
 
 from ..core.errors import ConfigError
-from ..model.kinematics import TaskKinematics
 from ..core.measurement import Measurement
+from ..model.kinematics import TaskKinematics
 from ..model.robot import SEARobot
 from .trajectory import Trajectory
 
@@ -61,8 +61,10 @@ def _positive(value: float, key: str, *, allow_zero: bool = False, allow_inf: bo
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
     ok = ok and (value >= 0 if allow_zero else value > 0) and (allow_inf or math.isfinite(value))
     if not ok:
-        raise ConfigError(f"{key} must be a {'finite ' if not allow_inf else ''}number "
-                          f"{'>= 0' if allow_zero else '> 0'}, got {value!r}")
+        raise ConfigError(
+            f"{key} must be a {'finite ' if not allow_inf else ''}number "
+            f"{'>= 0' if allow_zero else '> 0'}, got {value!r}"
+        )
 
 
 @dataclass(frozen=True)
@@ -123,8 +125,12 @@ class ImpedanceSwitchConfig:
     key: str = field(default="controller.impedance_switch", compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        for name in ("stiffness_high_N_per_m", "damping_high_Ns_per_m", "stiffness_low_N_per_m",
-                     "damping_low_Ns_per_m"):
+        for name in (
+            "stiffness_high_N_per_m",
+            "damping_high_Ns_per_m",
+            "stiffness_low_N_per_m",
+            "damping_low_Ns_per_m",
+        ):
             _positive(getattr(self, name), f"{self.key}.{name}", allow_zero=True)
 
 
@@ -174,14 +180,21 @@ class _SwitchedSEAController:
         self._tau_max = np.array(robot.sea.tau_max)
         self._K_inv = 1.0 / self.K
         self._theta_d = np.zeros(n)
-        self._theta_d_f = np.zeros(n)     # filter state: low-passed θ_d
+        self._theta_d_f = np.zeros(n)  # filter state: low-passed θ_d
         self._dtheta_d = np.zeros(n)
         self._previous = np.zeros(n)
         #: exact discretization of the low-pass state of N s/(s+N) over one control period
         self._filter_a = 1.0 - math.exp(-common.derivative_filter_rad_s * common.control_dt_s)
         self._signals: dict[str, np.ndarray | float] = {
-            "w": 1.0, "x": np.zeros(m), "x_d": np.zeros(m), "theta_d": np.zeros(n), "theta_d_hat": np.zeros(n),
-            "e_o": np.zeros(n), "s_q": np.zeros(n), "tau_link": np.zeros(n), "h": 0.0,
+            "w": 1.0,
+            "x": np.zeros(m),
+            "x_d": np.zeros(m),
+            "theta_d": np.zeros(n),
+            "theta_d_hat": np.zeros(n),
+            "e_o": np.zeros(n),
+            "s_q": np.zeros(n),
+            "tau_link": np.zeros(n),
+            "h": 0.0,
         }
         self._w = 1
 
@@ -220,7 +233,8 @@ class _SwitchedSEAController:
         np.subtract(self._theta_d_f, self._previous, out=self._dtheta_d)
         self._dtheta_d /= c.control_dt_s
         tau = self.K * (theta - q) - c.K_theta_Nms_per_rad * (
-            (dtheta - self._dtheta_d) + c.alpha_theta_per_s * (theta - self._theta_d))
+            (dtheta - self._dtheta_d) + c.alpha_theta_per_s * (theta - self._theta_d)
+        )
         if c.saturate:
             np.clip(tau, -self._tau_max, self._tau_max, out=tau)
         s = self._signals
@@ -240,7 +254,7 @@ class _SwitchedSEAController:
                 raise ConfigError(f"{self.common.key}.intent = 'force' needs a force measurement (f_e is None)")
         else:
             zeta = measurement.tau_o if measurement.tau_o is not None else self.K * (measurement.theta - measurement.q)
-        h = float(np.dot(zeta, zeta)) - self.common.R ** 2
+        h = float(np.dot(zeta, zeta)) - self.common.R**2
         self._signals["h"] = h
         return 1 if h <= 0.0 else 0
 
@@ -276,8 +290,13 @@ class ImpedanceSwitchController(_SwitchedSEAController):
         config: The two impedances.
     """
 
-    def __init__(self, robot: SEARobot, trajectory: Trajectory, common: SwitchCommon,
-                 config: ImpedanceSwitchConfig = ImpedanceSwitchConfig()) -> None:
+    def __init__(
+        self,
+        robot: SEARobot,
+        trajectory: Trajectory,
+        common: SwitchCommon,
+        config: ImpedanceSwitchConfig = ImpedanceSwitchConfig(),
+    ) -> None:
         super().__init__(robot, trajectory, common)
         self.config = config
 
@@ -305,8 +324,13 @@ class HardSwitchController(_SwitchedSEAController):
         proxy: Proxy position ``p`` (task units), shape ``(m,)``.
     """
 
-    def __init__(self, robot: SEARobot, trajectory: Trajectory, common: SwitchCommon,
-                 config: HardSwitchConfig = HardSwitchConfig()) -> None:
+    def __init__(
+        self,
+        robot: SEARobot,
+        trajectory: Trajectory,
+        common: SwitchCommon,
+        config: HardSwitchConfig = HardSwitchConfig(),
+    ) -> None:
         super().__init__(robot, trajectory, common)
         self.config = config
         m = robot.m

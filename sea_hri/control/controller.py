@@ -40,22 +40,22 @@ Example (the paper's two-link scenario, section V-A)::
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 
 from ..core.errors import ConfigError, GainConditionError, MeasurementError
-from ..model.kinematics import TaskKinematics
 from ..core.measurement import Measurement
+from ..model.kinematics import TaskKinematics
 from ..model.regressor import Regressors, true_parameters
 from ..model.robot import SEARobot
-from .trajectory import Trajectory
 from .engagement import EngagementConfig, ReferenceOffset, WeightShaper
 from .gains import GainReport, Gains, check_gains
 from .motor_level import MotorLevel
 from .observer import DERIVATIVE_MODES, DesiredInputObserver, FilteredDerivative
 from .robot_level import RobotLevel
+from .trajectory import Trajectory
 from .weight import WeightFactor
 
 INTENTS = ("force", "tau_o")
@@ -142,11 +142,20 @@ class ControllerConfig:
         _positive("null_space_gain_per_s", self.null_space_gain_per_s, allow_zero=True)
         _positive("regressor_filter_rad_s", self.regressor_filter_rad_s)
         _positive("leakage_per_s", self.leakage_per_s, allow_zero=True)
-        if isinstance(self.composite_every, bool) or not isinstance(self.composite_every, int) \
-                or self.composite_every < 1:
+        if (
+            isinstance(self.composite_every, bool)
+            or not isinstance(self.composite_every, int)
+            or self.composite_every < 1
+        ):
             raise ConfigError(f"controller composite_every = {self.composite_every!r} must be an integer >= 1")
-        for name in ("safe_reengagement", "composite_adaptation", "robust_adaptation", "saturate",
-                     "allow_unstable_gains", "validate_measurements"):
+        for name in (
+            "safe_reengagement",
+            "composite_adaptation",
+            "robust_adaptation",
+            "saturate",
+            "allow_unstable_gains",
+            "validate_measurements",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"controller {name} = {getattr(self, name)!r} must be True or False")
         d = np.asarray(self.D_q_lower_bound, dtype=float).reshape(-1)
@@ -175,9 +184,14 @@ class HRIController:
         ConfigError: sizes that do not match the robot.
     """
 
-    def __init__(self, robot: SEARobot, trajectory: Trajectory, config: ControllerConfig | None = None,
-                 psi_q0: np.ndarray | Sequence[float] | None = None,
-                 psi_theta0: np.ndarray | Sequence[float] | None = None) -> None:
+    def __init__(
+        self,
+        robot: SEARobot,
+        trajectory: Trajectory,
+        config: ControllerConfig | None = None,
+        psi_q0: np.ndarray | Sequence[float] | None = None,
+        psi_theta0: np.ndarray | Sequence[float] | None = None,
+    ) -> None:
         config = ControllerConfig() if config is None else config
         self.robot = robot
         self.trajectory = trajectory
@@ -212,9 +226,17 @@ class HRIController:
         self.psi_q0 = self._vector("psi_q0", psi_q0, p, self._nominal_parameters())
         self.psi_theta0 = self._vector("psi_theta0", psi_theta0, n, np.zeros(n))
         self.robot_level = RobotLevel(
-            self.regressors, self.K, g.alpha_q, g.vector("K_q", n), g.vector("L_q", p), dt,
-            config.pinv_damping, config.null_space_gain_per_s, config.regressor_filter_rad_s,
-            composite=config.composite_adaptation, leakage=config.leakage_per_s,
+            self.regressors,
+            self.K,
+            g.alpha_q,
+            g.vector("K_q", n),
+            g.vector("L_q", p),
+            dt,
+            config.pinv_damping,
+            config.null_space_gain_per_s,
+            config.regressor_filter_rad_s,
+            composite=config.composite_adaptation,
+            leakage=config.leakage_per_s,
             composite_every=config.composite_every,
         )
         self.observer = DesiredInputObserver(self.B, g.beta, g.vector("K_e", n), g.vector("L_o", n), dt)
@@ -271,7 +293,7 @@ class HRIController:
     def _nominal_parameters(self) -> np.ndarray:
         psi = true_parameters(self.robot).copy()
         rl = self.regressors.p_inertial
-        psi[rl:rl + self.n] = 0.0  # friction unknown to the controller
+        psi[rl : rl + self.n] = 0.0  # friction unknown to the controller
         return psi
 
     @staticmethod
@@ -337,8 +359,7 @@ class HRIController:
         np.add(dx_d, do, out=self.dx_ref)
         np.add(ddx_d, ddo, out=self.ddx_ref)
         kin = self.kin
-        self.robot_level.reference(meas.q, meas.dq, kin.x, kin.J, kin.dJ, self.x_ref, self.dx_ref,
-                                   self.ddx_ref, w, dw)
+        self.robot_level.reference(meas.q, meas.dq, kin.x, kin.J, kin.dJ, self.x_ref, self.dx_ref, self.ddx_ref, w, dw)
         return self.robot_level.desired_input(meas.q, meas.dq, w)
 
     def step(self, measurement: Measurement) -> np.ndarray:
@@ -408,8 +429,16 @@ class HRIController:
         self.saturated = saturated
         # adaptation (16), (54); observer integration (49)-(50)
         tau_meas = np.add(self.tau_e, self.tau_o, self.tau_meas)
-        rl.adapt(q, dq, tau_meas, w if self._robust else 1.0, 1.0 if self._force else w,
-                 enabled=not saturated, same_sample=True, kinematics=self._kin_data)
+        rl.adapt(
+            q,
+            dq,
+            tau_meas,
+            w if self._robust else 1.0,
+            1.0 if self._force else w,
+            enabled=not saturated,
+            same_sample=True,
+            kinematics=self._kin_data,
+        )
         if not saturated:
             self.motor.adapt()
         self.theta_hat_used[...] = theta_hat

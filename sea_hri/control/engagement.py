@@ -91,8 +91,15 @@ class EngagementConfig:
     at_start: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("omega_down_rad_s", "omega_reference_down_rad_s", "omega_up_rad_s", "omega_capture_rad_s", "v_return_max",
-                     "a_return_max", "T_return_min_s"):
+        for name in (
+            "omega_down_rad_s",
+            "omega_reference_down_rad_s",
+            "omega_up_rad_s",
+            "omega_capture_rad_s",
+            "v_return_max",
+            "a_return_max",
+            "T_return_min_s",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.inf):
                 raise ConfigError(f"engagement {name} = {value!r} must be a finite number > 0")
@@ -218,8 +225,9 @@ class ReferenceOffset:
         self._coef = quintic_coefficients(self.o, self.do, self.ddo, T)
         self.mode = RETURN
 
-    def update(self, t: float, e: np.ndarray, de: np.ndarray, human_present: bool,
-               w_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def update(
+        self, t: float, e: np.ndarray, de: np.ndarray, human_present: bool, w_s: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(o, o', o'')`` at time ``t`` (arrays owned by this object), then advance.
 
         Args:

@@ -23,8 +23,9 @@ weight ``ε`` instead (``sᵀτ ≤ ε/2‖s‖² + 1/(2ε)‖τ‖²``) the pro
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
-from typing import Sequence, Union
+from typing import Union
 
 import numpy as np
 
@@ -116,7 +117,7 @@ class Gains:
             raise ConfigError(f"gain {name} has {len(value)} entries, expected 1 or {size}")
         return np.array(value)
 
-    def replace(self, **changes: object) -> "Gains":
+    def replace(self, **changes: object) -> Gains:
         """A copy with some gains changed (validated)."""
         known = {f.name for f in fields(self)}
         unknown = set(changes) - known
@@ -234,17 +235,20 @@ def p_matrices(gains: Gains, K: np.ndarray, D_q: np.ndarray, w: float = 0.0) -> 
     A = np.diag(D_q + w * Kq)
     Kh = np.diag(0.5 * K)
     P33 = np.block([[A, -Kh], [-Kh, np.diag(at * at * Kt)]])
-    P61 = np.block([
-        [A, -Kh, Z, Kh],
-        [-Kh, np.diag(at * at * Kt), Z, Z],
-        [Z, Z, np.diag(Kt), np.diag(0.5 * Ke)],
-        [Kh, Z, np.diag(0.5 * Ke), np.diag(beta * Ke)],
-    ])
+    P61 = np.block(
+        [
+            [A, -Kh, Z, Kh],
+            [-Kh, np.diag(at * at * Kt), Z, Z],
+            [Z, Z, np.diag(Kt), np.diag(0.5 * Ke)],
+            [Kh, Z, np.diag(0.5 * Ke), np.diag(beta * Ke)],
+        ]
+    )
     return P33, P61
 
 
-def check_gains(gains: Gains, K: float | Sequence[float] | np.ndarray,
-                D_q_lower_bound: float | Sequence[float] | np.ndarray) -> GainReport:
+def check_gains(
+    gains: Gains, K: float | Sequence[float] | np.ndarray, D_q_lower_bound: float | Sequence[float] | np.ndarray
+) -> GainReport:
     """Evaluate (34), (39) and (62) at ``w = 0`` for the stiffness ``K`` and a friction bound.
 
     All matrices are diagonal, so ``λmin[K_θ D_q]`` is the smallest product, etc.
@@ -275,14 +279,14 @@ def check_gains(gains: Gains, K: float | Sequence[float] | np.ndarray,
         raise ConfigError(f"D_q_lower_bound = {D_q_lower_bound!r} must be >= 0")
     Kt = gains.vector("K_theta", n)
     Ke = gains.vector("K_e", n)
-    at2 = gains.alpha_theta ** 2
+    at2 = gains.alpha_theta**2
     beta = gains.beta
     a1 = at2 * float(np.min(Kt * D_arr))
-    b1 = 0.25 * float(np.max(K_arr ** 2))
+    b1 = 0.25 * float(np.max(K_arr**2))
     a2 = beta * float(np.min(Kt))
     b2 = 0.25 * float(np.max(Ke))
     lhs3 = float(np.min(Ke)) * (a2 - b2) * (a1 - b1)
-    rhs3 = 0.25 * at2 * float(np.max(Kt ** 2 * K_arr ** 2))
+    rhs3 = 0.25 * at2 * float(np.max(Kt**2 * K_arr**2))
     P33, P61 = p_matrices(gains, K_arr, D_arr, w=0.0)
     l33 = float(np.linalg.eigvalsh(P33)[0])
     l61 = float(np.linalg.eigvalsh(P61)[0])

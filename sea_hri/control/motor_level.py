@@ -28,8 +28,7 @@ class MotorLevel:
         s_theta: last ``s^_θ`` [rad/s]. dtheta_r: last ``θ^_r'`` [rad/s]. ddtheta_r: last ``θ^_r''``.
     """
 
-    def __init__(self, B: np.ndarray, alpha_theta: float, K_theta: np.ndarray, L_theta: np.ndarray,
-                 dt: float) -> None:
+    def __init__(self, B: np.ndarray, alpha_theta: float, K_theta: np.ndarray, L_theta: np.ndarray, dt: float) -> None:
         n = B.size
         self.B = np.asarray(B, dtype=float)
         self.alpha = float(alpha_theta)
@@ -49,8 +48,15 @@ class MotorLevel:
         """Set ``ψ^_θ`` (default 0)."""
         self.psi_theta[:] = 0.0 if psi_theta is None else psi_theta
 
-    def torque(self, theta: np.ndarray, dtheta: np.ndarray, tau_o: np.ndarray, theta_hat: np.ndarray,
-               dtheta_hat: np.ndarray, ddtheta_hat: np.ndarray) -> np.ndarray:
+    def torque(
+        self,
+        theta: np.ndarray,
+        dtheta: np.ndarray,
+        tau_o: np.ndarray,
+        theta_hat: np.ndarray,
+        dtheta_hat: np.ndarray,
+        ddtheta_hat: np.ndarray,
+    ) -> np.ndarray:
         """``τ`` of (53) [N·m] (array owned by this object).
 
         Args:

@@ -84,9 +84,9 @@ class FilteredDerivative:
         """Take sample ``u``; return the derivative estimate (array owned by this object)."""
         if self._filtered:
             bu = np.multiply(u, self._b0, self._tmp)
-            d = np.add(self._zeta, bu, self.d)           # d_k = ζ_k + b u_k
+            d = np.add(self._zeta, bu, self.d)  # d_k = ζ_k + b u_k
             np.multiply(d, self._a0, self._zeta)
-            self._zeta -= bu                             # ζ_{k+1} = a d_k − b u_k
+            self._zeta -= bu  # ζ_{k+1} = a d_k − b u_k
             return d
         if self._none:
             return self.d

@@ -86,11 +86,22 @@ class RobotLevel:
             ``composite_every`` so its mean rate is unchanged); 1 = every step.
     """
 
-    def __init__(self, regressors: Regressors, K: np.ndarray, alpha_q: float, K_q: np.ndarray,
-                 L_q: np.ndarray, dt: float, pinv_damping: float, null_space_gain: float,
-                 filter_lambda: float, composite: bool = True,
-                 leakage: float = 0.0, friction_columns: np.ndarray | None = None,
-                 composite_every: int = 1) -> None:
+    def __init__(
+        self,
+        regressors: Regressors,
+        K: np.ndarray,
+        alpha_q: float,
+        K_q: np.ndarray,
+        L_q: np.ndarray,
+        dt: float,
+        pinv_damping: float,
+        null_space_gain: float,
+        filter_lambda: float,
+        composite: bool = True,
+        leakage: float = 0.0,
+        friction_columns: np.ndarray | None = None,
+        composite_every: int = 1,
+    ) -> None:
         self.regressors = regressors
         n, p = regressors.n, regressors.p
         self.n, self.p = n, p
@@ -103,8 +114,11 @@ class RobotLevel:
         self.k_n = null_space_gain
         self.composite = bool(composite) and bool(np.any(self.L_q > 0))
         self.leakage = float(leakage)
-        self.friction_columns = (np.arange(regressors.p_inertial, regressors.p_inertial + n)
-                                 if friction_columns is None else np.asarray(friction_columns))
+        self.friction_columns = (
+            np.arange(regressors.p_inertial, regressors.p_inertial + n)
+            if friction_columns is None
+            else np.asarray(friction_columns)
+        )
         self.every = int(composite_every)
         self._count = 0
         self.filtered = FilteredRegressor(regressors, filter_lambda, dt * self.every)
@@ -115,7 +129,7 @@ class RobotLevel:
         self._uniform_L = float(self._minus_dt_L[0]) if p and np.all(self._minus_dt_L == self._minus_dt_L[0]) else None
         fc = self.friction_columns
         contiguous = fc.size > 0 and np.all(np.diff(fc) == 1)
-        self._psi_friction = self.psi[fc[0]:fc[-1] + 1] if contiguous else None  # a view
+        self._psi_friction = self.psi[fc[0] : fc[-1] + 1] if contiguous else None  # a view
         self.q_rest = np.zeros(n)
         # outputs
         self.dq_r = np.zeros(n)
@@ -135,7 +149,7 @@ class RobotLevel:
         self._A_inv = np.zeros((m, m))
         # [J' | J | J'], so that [J | J'] and [J' | J] are both views (one product each)
         self._K3 = np.zeros((m, 3 * n))
-        self._dJ_left, self._J, self._dJ_right = self._K3[:, :n], self._K3[:, n:2 * n], self._K3[:, 2 * n:]
+        self._dJ_left, self._J, self._dJ_right = self._K3[:, :n], self._K3[:, n : 2 * n], self._K3[:, 2 * n :]
         self._J_dJ, self._dJ_J = self._K3[:, n:], self._K3[:, : 2 * n]
         self._R = np.zeros((3, m))  # rows x_ref, x_ref', x_ref''
         self._X = np.zeros((2, m))  # rows x, x' = J q'
@@ -176,8 +190,9 @@ class RobotLevel:
         self._k_n = float(value)
         self._k_n0, self._minus_k_n0 = np.array(self._k_n), np.array(-self._k_n)
 
-    def reset(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray, psi0: np.ndarray,
-              q_rest: np.ndarray | None = None) -> None:
+    def reset(
+        self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray, psi0: np.ndarray, q_rest: np.ndarray | None = None
+    ) -> None:
         """Set ``ψ^_q = psi0``, the posture ``q_rest`` (default ``q``), start the filters at rest."""
         self.psi[:] = psi0
         self.psi0[:] = psi0
@@ -186,9 +201,20 @@ class RobotLevel:
         if self.composite:
             self.filtered.reset(q, dq, tau_meas)
 
-    def reference(self, q: np.ndarray, dq: np.ndarray, x: np.ndarray, J: np.ndarray, dJ: np.ndarray,
-                  x_ref: np.ndarray, dx_ref: np.ndarray, ddx_ref: np.ndarray, w: float,
-                  dw: float, dx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def reference(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        x: np.ndarray,
+        J: np.ndarray,
+        dJ: np.ndarray,
+        x_ref: np.ndarray,
+        dx_ref: np.ndarray,
+        ddx_ref: np.ndarray,
+        w: float,
+        dw: float,
+        dx: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``(q'_r, q''_r)`` of (12) and its exact derivative (arrays owned by this object).
 
         Args:
@@ -214,7 +240,7 @@ class RobotLevel:
         self._J[...] = J
         self._dJ_left[...] = dJ
         self._dJ_right[...] = dJ
-        P = _dot(A_inv, self._J_dJ, self._P)             # A⁻¹ [J | J'], so J⁺ = P[:, :n]ᵀ
+        P = _dot(A_inv, self._J_dJ, self._P)  # A⁻¹ [J | J'], so J⁺ = P[:, :n]ᵀ
         R0, R1, R2 = self._R_rows
         X0, X1 = self._X_rows
         if x_ref is not R0:
@@ -226,7 +252,7 @@ class RobotLevel:
         if x is not X0:
             X0[...] = x
         if dx is None:
-            _dot(J, dq, X1)                              # x' = J q'
+            _dot(J, dq, X1)  # x' = J q'
         elif dx is not X1:
             X1[...] = dx
         # [u; u'] = [x_ref'; x_ref''] − α ([x; x'] − [x_ref; x_ref'])
@@ -236,17 +262,17 @@ class RobotLevel:
         u, du = self._UD_rows
         BZ = self._BZ
         if self._k_n > 0.0 and self.n > self.m:
-            kn_en, minus_kn_dq = self._E2_halves        # E2 = [k_n e_n, −k_n q']
+            kn_en, minus_kn_dq = self._E2_halves  # E2 = [k_n e_n, −k_n q']
             _subtract(self.q_rest, q, kn_en)
             kn_en *= self._k_n0
             _multiply(dq, self._minus_k_n0, minus_kn_dq)
-            u -= _dot(J, kn_en, self._tmp_m)            # v = u − J k_n e_n
-            _dot(u, P, BZ)                               # [Jᵀy, J'ᵀy], y = A⁻¹v
-            BZ += self._E2                               # [b, β]
+            u -= _dot(J, kn_en, self._tmp_m)  # v = u − J k_n e_n
+            _dot(u, P, BZ)  # [Jᵀy, J'ᵀy], y = A⁻¹v
+            BZ += self._E2  # [b, β]
         else:
-            _dot(u, P, BZ)                               # [b, β] = [Jᵀy, J'ᵀy]
-        du -= _dot(self._dJ_J, BZ, self._tmp_m)          # u'' = u' − J' b − J β
-        inner = _dot(du, self._P_J, self._inner)         # J⁺u''
+            _dot(u, P, BZ)  # [b, β] = [Jᵀy, J'ᵀy]
+        du -= _dot(self._dJ_J, BZ, self._tmp_m)  # u'' = u' − J' b − J β
+        inner = _dot(du, self._P_J, self._inner)  # J⁺u''
 
         bracket, beta = self._BZ_halves
         inner += beta
@@ -280,8 +306,17 @@ class RobotLevel:
         theta_d += q
         return theta_d
 
-    def adapt(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray, c_s: float, c_p: float,
-              enabled: bool = True, same_sample: bool = False, kinematics: object | None = None) -> None:
+    def adapt(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        tau_meas: np.ndarray,
+        c_s: float,
+        c_p: float,
+        enabled: bool = True,
+        same_sample: bool = False,
+        kinematics: object | None = None,
+    ) -> None:
         """Update the filtered regressor with ``τ_meas = τ_e + K(θ − q)`` and step (16).
 
         Args:
@@ -299,7 +334,8 @@ class RobotLevel:
             self._count += 1
             if composite_step:
                 W, F_tau = self.filtered.update(
-                    q, dq, tau_meas, self.regressors.last_gravity if same_sample else None, kinematics)
+                    q, dq, tau_meas, self.regressors.last_gravity if same_sample else None, kinematics
+                )
                 self.W = W
                 _dot(W, self.psi, self.e_p)
                 self.e_p -= F_tau

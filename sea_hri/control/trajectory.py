@@ -14,7 +14,8 @@ joint task).
 from __future__ import annotations
 
 import math
-from typing import Protocol, Sequence, runtime_checkable
+from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -53,9 +54,15 @@ class Circle:
         phase: ``φ`` [rad].
     """
 
-    def __init__(self, center: Sequence[float], radius: float, omega: float,
-                 u: Sequence[float] | None = None, v: Sequence[float] | None = None,
-                 phase: float = 0.0) -> None:
+    def __init__(
+        self,
+        center: Sequence[float],
+        radius: float,
+        omega: float,
+        u: Sequence[float] | None = None,
+        v: Sequence[float] | None = None,
+        phase: float = 0.0,
+    ) -> None:
         self.center = _vector("center", center)
         self.m = self.center.size
         if self.m < 2:
@@ -99,8 +106,9 @@ class Sinusoid:
         omega: ``ω`` [rad/s]. phase: ``φ`` [rad].
     """
 
-    def __init__(self, offset: Sequence[float] | float, amplitude: Sequence[float] | float,
-                 omega: float, phase: float = 0.0) -> None:
+    def __init__(
+        self, offset: Sequence[float] | float, amplitude: Sequence[float] | float, omega: float, phase: float = 0.0
+    ) -> None:
         off = _vector("offset", offset)
         amp = _vector("amplitude", amplitude)
         self.m = max(off.size, amp.size)

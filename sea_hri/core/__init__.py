@@ -8,8 +8,8 @@ from .errors import (
     MeasurementError,
     RobotModelError,
     SafetyStop,
-    SEAParameterError,
     SeaHriError,
+    SEAParameterError,
     StaleMeasurementError,
 )
 from .measurement import Measurement

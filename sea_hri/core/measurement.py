@@ -36,7 +36,7 @@ class Measurement:
     f_e: np.ndarray | None = None
     tau_o: np.ndarray | None = None
 
-    def validate(self, n: int, m: int | None = None) -> "Measurement":
+    def validate(self, n: int, m: int | None = None) -> Measurement:
         """Check shapes and finiteness; return ``self`` or raise :class:`MeasurementError`.
 
         Args:
@@ -52,16 +52,12 @@ class Measurement:
                     continue
                 raise MeasurementError(f"measurement field {name!r} is missing")
             if np.shape(value) != (n,):
-                raise MeasurementError(
-                    f"measurement field {name!r} has shape {np.shape(value)}, expected ({n},)"
-                )
+                raise MeasurementError(f"measurement field {name!r} has shape {np.shape(value)}, expected ({n},)")
             if not np.all(np.isfinite(value)):
                 raise MeasurementError(f"measurement field {name!r} is not finite: {value!r}")
         if self.f_e is not None:
             if m is not None and np.shape(self.f_e) != (m,):
-                raise MeasurementError(
-                    f"measurement field 'f_e' has shape {np.shape(self.f_e)}, expected ({m},)"
-                )
+                raise MeasurementError(f"measurement field 'f_e' has shape {np.shape(self.f_e)}, expected ({m},)")
             if not np.all(np.isfinite(self.f_e)):
                 raise MeasurementError(f"measurement field 'f_e' is not finite: {self.f_e!r}")
         return self

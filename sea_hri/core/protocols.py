@@ -22,8 +22,9 @@ the same latency with ``latency_cycles = 1``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -138,8 +139,14 @@ class Plant(Protocol):
         """Control period [s] by which ``step`` advances."""
         ...
 
-    def reset(self, q: np.ndarray, dq: np.ndarray | None = None, theta: np.ndarray | None = None,
-              dtheta: np.ndarray | None = None, t: float = 0.0) -> Measurement:
+    def reset(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray | None = None,
+        theta: np.ndarray | None = None,
+        dtheta: np.ndarray | None = None,
+        t: float = 0.0,
+    ) -> Measurement:
         """Set the state; return the measurement at time ``t``."""
         ...
 

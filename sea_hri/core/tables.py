@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 import sys
-from typing import Any, Mapping, Sequence
-
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from ..core.errors import ConfigError
 
@@ -44,8 +44,16 @@ class Table:
         self.used.add(name)
         return self.doc.get(name, default)
 
-    def number(self, name: str, default: float | None = None, *, required: bool = False, minimum: float | None = None,
-               strict_min: bool = False, allow_inf: bool = False) -> float | None:
+    def number(
+        self,
+        name: str,
+        default: float | None = None,
+        *,
+        required: bool = False,
+        minimum: float | None = None,
+        strict_min: bool = False,
+        allow_inf: bool = False,
+    ) -> float | None:
         self.used.add(name)
         if name not in self.doc:
             if required:
@@ -68,8 +76,9 @@ class Table:
             raise ConfigError(f"{self.key(name)} must be an integer >= {minimum}, got {value!r}")
         return value
 
-    def string(self, name: str, default: str | None = None, *, required: bool = False,
-               choices: Sequence[str] | None = None) -> str | None:
+    def string(
+        self, name: str, default: str | None = None, *, required: bool = False, choices: Sequence[str] | None = None
+    ) -> str | None:
         self.used.add(name)
         if name not in self.doc:
             if required:
@@ -90,8 +99,15 @@ class Table:
             raise ConfigError(f"{self.key(name)} must be true or false, got {value!r}")
         return value
 
-    def vector(self, name: str, default: Sequence[float] | None = None, *, required: bool = False,
-               size: int | None = None, allow_scalar: bool = False) -> tuple[float, ...] | None:
+    def vector(
+        self,
+        name: str,
+        default: Sequence[float] | None = None,
+        *,
+        required: bool = False,
+        size: int | None = None,
+        allow_scalar: bool = False,
+    ) -> tuple[float, ...] | None:
         self.used.add(name)
         if name not in self.doc:
             if required:
@@ -100,14 +116,17 @@ class Table:
         value = self.doc[name]
         if allow_scalar and isinstance(value, (int, float)) and not isinstance(value, bool):
             value = [value]
-        if not isinstance(value, (list, tuple)) or not value or any(
-                isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value):
+        if (
+            not isinstance(value, (list, tuple))
+            or not value
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value)
+        ):
             raise ConfigError(f"{self.key(name)} must be a list of finite numbers, got {value!r}")
         if size is not None and len(value) != size and not (allow_scalar and len(value) == 1):
             raise ConfigError(f"{self.key(name)} must have {size} entries, got {len(value)}")
         return tuple(float(v) for v in value)
 
-    def table(self, name: str) -> "Table":
+    def table(self, name: str) -> Table:
         self.used.add(name)
         return Table(self.doc.get(name, {}), self.key(name))
 
@@ -127,6 +146,5 @@ class Table:
         if unknown:
             where = self.path or "the top level"
             raise ConfigError(
-                f"unknown key(s) {', '.join(self.key(k) for k in unknown)} in {where}; "
-                f"known: {sorted(self.used)}"
+                f"unknown key(s) {', '.join(self.key(k) for k in unknown)} in {where}; known: {sorted(self.used)}"
             )

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -18,8 +18,11 @@ def finite_number(where: str, value: float, unit: str = "") -> float:
         value: The value.
         unit: Its unit, for the message (e.g. ``"s"``).
     """
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(value):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.floating, np.integer))
+        or not math.isfinite(value)
+    ):
         suffix = f" [{unit}]" if unit else ""
         raise ConfigError(f"{where} = {value!r} must be a finite number{suffix}")
     return float(value)
@@ -49,9 +52,7 @@ def finite_vector(where: str, value: Sequence[float] | np.ndarray | float, size:
     return arr
 
 
-def positive(
-    where: str, value: object, unit: str = "", *, allow_zero: bool = False, allow_inf: bool = False
-) -> float:
+def positive(where: str, value: object, unit: str = "", *, allow_zero: bool = False, allow_inf: bool = False) -> float:
     """``value`` as a float that is > 0 (>= 0 with ``allow_zero``), or :class:`ConfigError` naming ``where``.
 
     Args:
@@ -70,4 +71,3 @@ def positive(
         finite = "" if allow_inf else "finite and "
         raise ConfigError(f"{where} = {value!r} must be {finite}{bound}{suffix}")
     return v
-

@@ -8,23 +8,50 @@ controller), :mod:`~.calibration`, :mod:`~.filters`, :mod:`~.config`. The protoc
 """
 
 from ..core.protocols import Driver, DriverHealth, DriverInfo
-from .rt.blackbox import BlackBox, BlackBoxLog, read_blackbox
 from .calibration import ArmCalibration, JointCalibration
-from .canopen.driver import CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig
 from .canopen.cia402 import DriveStateMachine, State, decode_state, enable_step
+from .canopen.driver import CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig
 from .config import DriveSystemConfig, load_drive_config, parse_drive_config
 from .emulation.emulated_drive import EmulatedArm
-from .rt.loop import LoopConfig, LoopResult, LoopStats, RealTimeLoop, blackbox_fields
-from .safety.safe_state import MotorHold
 from .emulation.simulated import SimulatedDriver, SimulatedDriverConfig
 from .emulation.standin import MotorPDController
+from .rt.blackbox import BlackBox, BlackBoxLog, read_blackbox
+from .rt.loop import LoopConfig, LoopResult, LoopStats, RealTimeLoop, blackbox_fields
+from .safety.safe_state import MotorHold
 from .safety.supervisor import EStop, SafetyLimits, SafetySupervisor, StopReason
 
 __all__ = [
-    "ArmCalibration", "BlackBox", "BlackBoxLog", "CanBusConfig", "CanopenDriver",
-    "CanopenDriverConfig", "DriveConfig", "DriveStateMachine", "DriveSystemConfig", "Driver",
-    "DriverHealth", "DriverInfo", "EStop", "EmulatedArm", "JointCalibration", "LoopConfig", "LoopResult",
-    "LoopStats", "MotorHold", "MotorPDController", "RealTimeLoop", "SafetyLimits", "SafetySupervisor",
-    "SimulatedDriver", "SimulatedDriverConfig", "State", "StopReason", "blackbox_fields", "decode_state",
-    "enable_step", "load_drive_config", "parse_drive_config", "read_blackbox",
+    "ArmCalibration",
+    "BlackBox",
+    "BlackBoxLog",
+    "CanBusConfig",
+    "CanopenDriver",
+    "CanopenDriverConfig",
+    "DriveConfig",
+    "DriveStateMachine",
+    "DriveSystemConfig",
+    "Driver",
+    "DriverHealth",
+    "DriverInfo",
+    "EStop",
+    "EmulatedArm",
+    "JointCalibration",
+    "LoopConfig",
+    "LoopResult",
+    "LoopStats",
+    "MotorHold",
+    "MotorPDController",
+    "RealTimeLoop",
+    "SafetyLimits",
+    "SafetySupervisor",
+    "SimulatedDriver",
+    "SimulatedDriverConfig",
+    "State",
+    "StopReason",
+    "blackbox_fields",
+    "decode_state",
+    "enable_step",
+    "load_drive_config",
+    "parse_drive_config",
+    "read_blackbox",
 ]

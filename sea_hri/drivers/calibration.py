@@ -27,8 +27,9 @@ saturates exactly as the ADC and the integer objects do.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -62,9 +63,17 @@ class JointCalibration:
     max_torque_per_mille: int = 3000
 
     def __post_init__(self) -> None:
-        positive = ("encoder_counts_per_rev", "gear_ratio", "screw_lead_m", "drum_radius_m",
-                    "spring_rate_N_per_m", "spring_adc_full_scale_V", "joint_adc_full_scale_V",
-                    "motor_rated_torque_Nm", "max_torque_per_mille")
+        positive = (
+            "encoder_counts_per_rev",
+            "gear_ratio",
+            "screw_lead_m",
+            "drum_radius_m",
+            "spring_rate_N_per_m",
+            "spring_adc_full_scale_V",
+            "joint_adc_full_scale_V",
+            "motor_rated_torque_Nm",
+            "max_torque_per_mille",
+        )
         for key in positive:
             value = getattr(self, key)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -73,7 +82,9 @@ class JointCalibration:
             raise ConfigError(f"calibration key 'motor_direction' must be +1 or -1, got {self.motor_direction!r}")
         for key in ("spring_adc_bits", "joint_adc_bits"):
             if getattr(self, key) not in range(8, 17):
-                raise ConfigError(f"calibration key {key!r} must be 8..16 (UNSIGNED16 object), got {getattr(self, key)!r}")
+                raise ConfigError(
+                    f"calibration key {key!r} must be 8..16 (UNSIGNED16 object), got {getattr(self, key)!r}"
+                )
         for key in ("spring_gain_m_per_V", "joint_gain_rad_per_V"):
             value = getattr(self, key)
             if not (math.isfinite(value) and value != 0.0):
@@ -92,7 +103,7 @@ class JointCalibration:
         return self.spring_rate_N_per_m * self.drum_radius_m**2
 
     @classmethod
-    def from_mapping(cls, data: Mapping[str, Any], where: str = "calibration") -> "JointCalibration":
+    def from_mapping(cls, data: Mapping[str, Any], where: str = "calibration") -> JointCalibration:
         """Build from a TOML table; unknown keys raise :class:`ConfigError` naming ``where.key``."""
         names = {f.name for f in fields(cls)}
         for key in data:

@@ -53,9 +53,10 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -75,8 +76,15 @@ _TOP = {"robot", "scenario", "loop", "bus", "driver", "drives", "limits", "contr
 _LOOP = {"period_s", "clock", "duration_s", "spin_s", "linger_after_stop_s", "switch_interval_s", "rt_priority"}
 _BUS = {"interface", "channel", "bitrate"}
 _DRIVER = {"tpdo_timeout_s", "bus_lost_after_cycles", "velocity_cutoff_hz", "sdo_timeout_s", "enable_timeout_s"}
-_LIMITS = {"q_min_rad", "q_max_rad", "dq_max_rad_s", "tau_max_Nm", "dtau_max_Nm_per_s", "max_age_s",
-           "max_skipped_periods"}
+_LIMITS = {
+    "q_min_rad",
+    "q_max_rad",
+    "dq_max_rad_s",
+    "tau_max_Nm",
+    "dtau_max_Nm_per_s",
+    "max_age_s",
+    "max_skipped_periods",
+}
 _CONTROLLER = {"kind", "intent", "trajectory", "gains", "config", "kp", "kd"}
 _EMULATION = {"plant_dt_s", "hold_stiffness_Nm_per_rad", "hold_damping_Nms_per_rad"}
 _BLACKBOX = {"fsync_period_s"}
@@ -123,10 +131,14 @@ class DriveSystemConfig:
 
         try:
             return SafetyLimits(
-                q_min=vec("q_min_rad", robot.lower_limits), q_max=vec("q_max_rad", robot.upper_limits),
-                dq_max=vec("dq_max_rad_s", 6.0), tau_max=vec("tau_max_Nm", robot.sea.tau_max),
-                dtau_max=vec("dtau_max_Nm_per_s", 5000.0), max_age_s=lim.get("max_age_s"),
-                max_skipped_periods=int(lim.get("max_skipped_periods", 2)))
+                q_min=vec("q_min_rad", robot.lower_limits),
+                q_max=vec("q_max_rad", robot.upper_limits),
+                dq_max=vec("dq_max_rad_s", 6.0),
+                tau_max=vec("tau_max_Nm", robot.sea.tau_max),
+                dtau_max=vec("dtau_max_Nm_per_s", 5000.0),
+                max_age_s=lim.get("max_age_s"),
+                max_skipped_periods=int(lim.get("max_skipped_periods", 2)),
+            )
         except ConfigError as exc:
             raise ConfigError(f"{self.source}: {exc}") from None
 
@@ -192,9 +204,19 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
                 scen = resolve_scenario_path(scenario).resolve()
             except ConfigError as exc:
                 raise ConfigError(f"{source}: scenario: {exc}") from None
-    return DriveSystemConfig(source=source, robot=robot, scenario=scen, loop=loop, duration_s=duration,
-                             driver=driver, limits=limits, controller=controller, hold=hold, plant_dt_s=plant_dt,
-                             fsync_period_s=float(bb.get("fsync_period_s", 0.2)))
+    return DriveSystemConfig(
+        source=source,
+        robot=robot,
+        scenario=scen,
+        loop=loop,
+        duration_s=duration,
+        driver=driver,
+        limits=limits,
+        controller=controller,
+        hold=hold,
+        plant_dt_s=plant_dt,
+        fsync_period_s=float(bb.get("fsync_period_s", 0.2)),
+    )
 
 
 def load_drive_config(path: str | Path) -> DriveSystemConfig:
@@ -245,16 +267,19 @@ def assemble(cfg: DriveSystemConfig) -> Assembly:
             raise ConfigError(f"{cfg.source}: 'scenario' needs sea_hri.scenario ({exc})") from None
         sc = scen_mod.load_scenario(cfg.scenario)
         if abs(sc.control_dt_s - cfg.loop.period_s) > 1e-12:
-            raise ConfigError(f"{cfg.source}: loop.period_s = {cfg.loop.period_s} but the scenario's control period "
-                              f"is {sc.control_dt_s} (simulation.control_rate_hz)")
+            raise ConfigError(
+                f"{cfg.source}: loop.period_s = {cfg.loop.period_s} but the scenario's control period "
+                f"is {sc.control_dt_s} (simulation.control_rate_hz)"
+            )
         setup = scen_mod.build(sc)
-        return Assembly(setup.robot, setup.controller, setup.trajectory, np.asarray(setup.q0, dtype=float),
-                        setup.human)
+        return Assembly(setup.robot, setup.controller, setup.trajectory, np.asarray(setup.q0, dtype=float), setup.human)
     robot = load_robot(cfg.robot)
     names = tuple(d.joint for d in cfg.driver.drives)
     if names != tuple(robot.joint_names):
-        raise ConfigError(f"{cfg.source}: drives name joints {list(names)}, the robot {robot.name!r} has "
-                          f"{list(robot.joint_names)} (same order required)")
+        raise ConfigError(
+            f"{cfg.source}: drives name joints {list(names)}, the robot {robot.name!r} has "
+            f"{list(robot.joint_names)} (same order required)"
+        )
     c = cfg.controller
     traj = _trajectory(c.get("trajectory", {}), robot.m)
     kind = c.get("kind", "proposed")
@@ -268,12 +293,15 @@ def assemble(cfg: DriveSystemConfig) -> Assembly:
 
         try:
             gains = Gains(**dict(c.get("gains", {})))
-            config = ControllerConfig(gains=gains, control_dt_s=cfg.loop.period_s, intent=c.get("intent", "force"),
-                                      **dict(c.get("config", {})))
+            config = ControllerConfig(
+                gains=gains,
+                control_dt_s=cfg.loop.period_s,
+                intent=c.get("intent", "force"),
+                **dict(c.get("config", {})),
+            )
         except TypeError as exc:
             raise ConfigError(f"{cfg.source}: controller: {exc}") from None
-        ctrl = HRIController(robot, traj, config, psi_q0=true_parameters(robot),
-                             psi_theta0=np.array(robot.sea.D_theta))
+        ctrl = HRIController(robot, traj, config, psi_q0=true_parameters(robot), psi_theta0=np.array(robot.sea.D_theta))
     else:
         raise ConfigError(f"{cfg.source}: controller.kind must be 'proposed' or 'pd', got {kind!r}")
     return Assembly(robot, ctrl, traj, np.asarray(robot.q0, dtype=float))

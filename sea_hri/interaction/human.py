@@ -12,7 +12,8 @@ For the joint task (``x = q``), ``f_e`` is a joint torque [N·m].
 from __future__ import annotations
 
 import math
-from typing import Protocol, Sequence, runtime_checkable
+from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 

@@ -15,8 +15,8 @@ pairs; for a mesh–primitive pair it may report 0 or a negative estimate).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import coal
 import numpy as np
@@ -191,7 +191,8 @@ class ClearanceMonitor:
         for obj in robot.collision_model.geometryObjects:
             self.geometry_model.addGeometryObject(obj)
             self._hull_model.addGeometryObject(
-                pin.GeometryObject(obj.name, obj.parentJoint, obj.parentFrame, obj.placement, _hull(obj.geometry)))
+                pin.GeometryObject(obj.name, obj.parentJoint, obj.parentFrame, obj.placement, _hull(obj.geometry))
+            )
         n_links = robot.collision_model.ngeoms
         pair_link: list[int] = []
         pair_obstacle: list[int] = []
@@ -227,8 +228,9 @@ class ClearanceMonitor:
         return self._all(self._hull_model, self._hull_data, q)
 
     def _all(self, model: pin.GeometryModel, data: pin.GeometryData, q: np.ndarray) -> np.ndarray:
-        pin.computeDistances(self.robot.model, self._data, model, data,
-                             self.robot.configuration(np.asarray(q, dtype=float)))
+        pin.computeDistances(
+            self.robot.model, self._data, model, data, self.robot.configuration(np.asarray(q, dtype=float))
+        )
         results = data.distanceResults
         for k in range(len(self._distances)):
             self._distances[k] = results[k].min_distance
@@ -305,8 +307,13 @@ class ClearanceMonitor:
                 todo = [c for c, col in enumerate(cols) if lb[i, c] < best[0] and np.isnan(exact[i, col])]
                 if not todo:
                     continue
-                pin.updateGeometryPlacements(self.robot.model, self._data, self.geometry_model, self.geometry_data,
-                                             self.robot.configuration(q[i]))
+                pin.updateGeometryPlacements(
+                    self.robot.model,
+                    self._data,
+                    self.geometry_model,
+                    self.geometry_data,
+                    self.robot.configuration(q[i]),
+                )
                 for c in todo:
                     col = int(cols[c])
                     exact[i, col] = pin.computeDistance(self.geometry_model, self.geometry_data, col).min_distance
@@ -318,9 +325,14 @@ class ClearanceMonitor:
         d_min, i_min, col_min = best_pair[j_min]
         if not math.isfinite(d_min):
             return Clearance(math.inf, math.nan, "", "", per_obstacle, series)
-        return Clearance(min_m=d_min, t_s=float(t[i_min]), link=self.link_names[self._pair_link[col_min]],
-                         obstacle=self.obstacles[self._pair_obstacle[col_min]].name,
-                         per_obstacle_m=per_obstacle, series_m=series)
+        return Clearance(
+            min_m=d_min,
+            t_s=float(t[i_min]),
+            link=self.link_names[self._pair_link[col_min]],
+            obstacle=self.obstacles[self._pair_obstacle[col_min]].name,
+            per_obstacle_m=per_obstacle,
+            series_m=series,
+        )
 
 
 def _hull(geometry: coal.CollisionGeometry) -> coal.CollisionGeometry:

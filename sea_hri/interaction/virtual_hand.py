@@ -32,13 +32,13 @@ so ``‖f‖ ≤ F_max`` always. The grasp windows are planned once, from the tr
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
-from ..core.errors import ConfigError
 from ..control.trajectory import Trajectory
+from ..core.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -86,8 +86,12 @@ class VirtualHandConfig:
         rules = {"stiffness_N_per_m": "> 0", "max_force_N": "> 0", "zone_factor": "> 1"}
         for name, ok in checks.items():
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or not ok(value):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or not ok(value)
+            ):
                 raise ConfigError(f"{k}.{name} must be a finite number {rules.get(name, '>= 0')}, got {value!r}")
         if self.detour_direction is not None:
             d = np.asarray(self.detour_direction, dtype=float)
@@ -130,10 +134,18 @@ class VirtualHand:
         H_m: Detour height ``H`` [m].
     """
 
-    def __init__(self, trajectory: Trajectory, obstacle_center: Sequence[float] | np.ndarray,
-                 obstacle_radius_m: float, config: VirtualHandConfig = VirtualHandConfig(), *,
-                 appears_at_s: float = 0.0, disappears_at_s: float = math.inf, horizon_s: float,
-                 plan_dt_s: float = 1e-3) -> None:
+    def __init__(
+        self,
+        trajectory: Trajectory,
+        obstacle_center: Sequence[float] | np.ndarray,
+        obstacle_radius_m: float,
+        config: VirtualHandConfig = VirtualHandConfig(),
+        *,
+        appears_at_s: float = 0.0,
+        disappears_at_s: float = math.inf,
+        horizon_s: float,
+        plan_dt_s: float = 1e-3,
+    ) -> None:
         self.trajectory = trajectory
         self.config = config
         self.c = np.asarray(obstacle_center, dtype=float).reshape(-1).copy()
@@ -158,7 +170,7 @@ class VirtualHand:
         self.r = float(obstacle_radius_m) + config.margin_m
         self.r_z = config.zone_factor * self.r
         rho = np.linspace(0.0, self.r, 2001)[:-1]
-        need = np.sqrt(self.r ** 2 - rho ** 2)
+        need = np.sqrt(self.r**2 - rho**2)
         bump = 0.5 * (1.0 + np.cos(np.pi * rho / self.r_z))
         self.H_m = 1.02 * float(np.max(need / bump))
         self.appears_at_s = float(appears_at_s)
@@ -268,8 +280,9 @@ class HandPush:
         if not self.ramp_s > 0:
             raise ConfigError(f"{self.key}.ramp_s must be > 0, got {self.ramp_s!r}")
         if self.t2_s < self.t1_s + 2 * self.ramp_s:
-            raise ConfigError(f"{self.key}.t2_s = {self.t2_s!r} must be >= t1_s + 2 ramp_s = "
-                              f"{self.t1_s + 2 * self.ramp_s!r}")
+            raise ConfigError(
+                f"{self.key}.t2_s = {self.t2_s!r} must be >= t1_s + 2 ramp_s = {self.t1_s + 2 * self.ramp_s!r}"
+            )
         d = np.asarray(self.offset, dtype=float)
         if d.ndim != 1 or d.size == 0 or not np.all(np.isfinite(d)):
             raise ConfigError(f"{self.key}.offset must be a list of finite numbers, got {self.offset!r}")
@@ -304,16 +317,29 @@ class HandPushes:
         key: Dotted key prefix for error messages.
     """
 
-    def __init__(self, trajectory: Trajectory, pushes: Sequence[HandPush], stiffness: float, damping: float,
-                 max_force: float, *, key: str = "human") -> None:
+    def __init__(
+        self,
+        trajectory: Trajectory,
+        pushes: Sequence[HandPush],
+        stiffness: float,
+        damping: float,
+        max_force: float,
+        *,
+        key: str = "human",
+    ) -> None:
         self.trajectory = trajectory
         self.pushes = tuple(pushes)
         if not self.pushes:
             raise ConfigError(f"{key}.pushes: give at least one push")
-        for name, value, ok in (("stiffness", stiffness, stiffness > 0), ("damping", damping, damping >= 0),
-                                ("max_force", max_force, max_force > 0)):
+        for name, value, ok in (
+            ("stiffness", stiffness, stiffness > 0),
+            ("damping", damping, damping >= 0),
+            ("max_force", max_force, max_force > 0),
+        ):
             if not (math.isfinite(value) and ok):
-                raise ConfigError(f"{key}.{name} = {value!r} must be finite and {'>= 0' if name == 'damping' else '> 0'}")
+                raise ConfigError(
+                    f"{key}.{name} = {value!r} must be finite and {'>= 0' if name == 'damping' else '> 0'}"
+                )
         m = trajectory.m
         for p in self.pushes:
             if len(p.offset) not in (1, m):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -17,8 +17,15 @@ else:  # pragma: no cover
     pass
 
 
-def solve_ik(robot: SEARobot, x_target: Sequence[float], q_seed: Sequence[float], *, tol: float = 1e-9,
-             max_iter: int = 200, damping: float = 1e-6) -> np.ndarray:
+def solve_ik(
+    robot: SEARobot,
+    x_target: Sequence[float],
+    q_seed: Sequence[float],
+    *,
+    tol: float = 1e-9,
+    max_iter: int = 200,
+    damping: float = 1e-6,
+) -> np.ndarray:
     """Joint coordinates [rad] putting the task frame at ``x_target`` (task units), by damped
     Newton steps ``Δq = Jᵀ(JJᵀ + λ²I)⁻¹ (x* − x(q))`` from ``q_seed``, clipped to the joint limits.
 

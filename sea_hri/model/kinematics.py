@@ -96,8 +96,9 @@ def damped_pinv(J: np.ndarray, damping: float) -> np.ndarray:
     return np.linalg.solve(A, J).T
 
 
-def damped_pinv_dot_times(J: np.ndarray, dJ: np.ndarray, J_pinv: np.ndarray, damping: float,
-                          u: np.ndarray) -> np.ndarray:
+def damped_pinv_dot_times(
+    J: np.ndarray, dJ: np.ndarray, J_pinv: np.ndarray, damping: float, u: np.ndarray
+) -> np.ndarray:
     """``(J⁺)' u`` for the damped pseudoinverse, without forming ``(J⁺)'``.
 
     With ``A = J Jᵀ + λ² I`` and ``J⁺ = Jᵀ A⁻¹``:

@@ -50,15 +50,16 @@ and ``q0_rad``.
 from __future__ import annotations
 
 import sys
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ..core.errors import RobotModelError, SEAParameterError
-
 from .robot import OPTIONAL_DEFAULTS, SEA_KEYS, SEAParameters, SEARobot, TaskSpec, check_joint_values
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -77,7 +78,6 @@ def shipped_robots_dir() -> Path:
     raise RobotModelError(f"the shipped robots/ directory was not found next to {here}")
 
 
-
 def _read_toml(path: Path) -> dict[str, Any]:
     try:
         with open(path, "rb") as fh:
@@ -90,8 +90,8 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 def _parse_urdf(path: Path) -> tuple[Any, dict[str, dict[str, float]]]:
     """Parse a URDF strictly; return its yourdfpy model and the ``<sea>`` values per joint."""
-    from lxml import etree
     import yourdfpy
+    from lxml import etree
 
     if not path.is_file():
         raise RobotModelError(f"{path}: URDF file not found")
@@ -132,8 +132,9 @@ def _parse_urdf(path: Path) -> tuple[Any, dict[str, dict[str, float]]]:
         if parent is not None:
             parent.remove(comment)
     try:
-        urdf = yourdfpy.URDF(robot=yourdfpy.URDF._parse_robot(xml_element=root),
-                             build_scene_graph=False, load_meshes=False)
+        urdf = yourdfpy.URDF(
+            robot=yourdfpy.URDF._parse_robot(xml_element=root), build_scene_graph=False, load_meshes=False
+        )
     except Exception as exc:  # yourdfpy raises assorted errors on bad structure
         raise RobotModelError(f"{path}: malformed URDF: {exc}") from exc
     joint_names = {j.name for j in urdf.robot.joints}
@@ -145,6 +146,7 @@ def _parse_urdf(path: Path) -> tuple[Any, dict[str, dict[str, float]]]:
 
 def _sidecar_values(doc: Mapping[str, Any], path: Path) -> tuple[dict[str, float], dict[str, dict[str, float]]]:
     """``([defaults], [joints.NAME])`` of a sidecar, keys mapped to field names."""
+
     def convert(table: Any, where: str) -> dict[str, float]:
         if not isinstance(table, Mapping):
             raise SEAParameterError(f"{path}: [{where}] must be a table")
@@ -232,14 +234,17 @@ def load_robot(
     src = Path(source)
     name = src.stem
     package_dirs: tuple[str, ...] = ()
-    if src.suffix == ".toml" or (not src.suffix and (shipped_robots_dir() / f"{source}.toml").is_file()
-                                 and not src.exists()):
+    if src.suffix == ".toml" or (
+        not src.suffix and (shipped_robots_dir() / f"{source}.toml").is_file() and not src.exists()
+    ):
         description_path = src if src.suffix == ".toml" else shipped_robots_dir() / f"{source}.toml"
         description = _read_toml(description_path)
         robot_doc = description.get("robot", {})
         unknown = set(robot_doc) - _ROBOT_KEYS
         if unknown:
-            raise RobotModelError(f"{description_path}: [robot]: unknown keys {sorted(unknown)}; known: {sorted(_ROBOT_KEYS)}")
+            raise RobotModelError(
+                f"{description_path}: [robot]: unknown keys {sorted(unknown)}; known: {sorted(_ROBOT_KEYS)}"
+            )
         name = robot_doc.get("name", description_path.stem)
         if "urdf" in robot_doc:
             urdf_path = (description_path.parent / robot_doc["urdf"]).resolve()
@@ -268,7 +273,9 @@ def load_robot(
     locked = list(locked_joints if locked_joints is not None else robot_doc.get("locked_joints", []))
     for joint in locked:
         if not model.existJointName(joint):
-            raise RobotModelError(f"{urdf_path}: joint to lock {joint!r} does not exist; joints: {list(model.names[1:])}")
+            raise RobotModelError(
+                f"{urdf_path}: joint to lock {joint!r} does not exist; joints: {list(model.names[1:])}"
+            )
     if locked:
         lock_ids = [model.getJointId(j) for j in locked]
         q_ref = pin.neutral(model)
@@ -287,8 +294,9 @@ def load_robot(
     if sea_overrides:
         overrides = {k: v for k, v in sea_overrides.items()}
         defaults = overrides.pop("defaults", {})
-        layers.append(("sea_overrides", *_sidecar_values({"defaults": defaults, "joints": overrides},
-                                                          Path("sea_overrides"))))
+        layers.append(
+            ("sea_overrides", *_sidecar_values({"defaults": defaults, "joints": overrides}, Path("sea_overrides")))
+        )
     for where, _, per_joint in layers:
         for joint in per_joint:
             if joint not in joint_names:
@@ -321,7 +329,13 @@ def load_robot(
     if q_init is None:
         q_init = np.zeros(model.nv)
     return SEARobot(
-        name=name, model=model, visual_model=visual_model, collision_model=collision_model, sea=sea,
-        task=TaskSpec(frame=frame, kind=kind), q0=np.asarray(q_init, dtype=float),
-        urdf_path=urdf_path, package_dirs=package_dirs,
+        name=name,
+        model=model,
+        visual_model=visual_model,
+        collision_model=collision_model,
+        sea=sea,
+        task=TaskSpec(frame=frame, kind=kind),
+        q0=np.asarray(q_init, dtype=float),
+        urdf_path=urdf_path,
+        package_dirs=package_dirs,
     )

@@ -69,8 +69,14 @@ def _momentum_regressor_pattern() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for axis in range(3):
         put(axis, 0, 1.0, axis)  # m u
     # ω × mc = [ω]× mc (rows 0-2) and mc × u = −[u]× mc (rows 3-5)
-    for row, col, s, i in ((0, 2, -1.0, 2), (0, 3, 1.0, 1), (1, 1, 1.0, 2), (1, 3, -1.0, 0),
-                           (2, 1, -1.0, 1), (2, 2, 1.0, 0)):
+    for row, col, s, i in (
+        (0, 2, -1.0, 2),
+        (0, 3, 1.0, 1),
+        (1, 1, 1.0, 2),
+        (1, 3, -1.0, 0),
+        (2, 1, -1.0, 1),
+        (2, 2, 1.0, 0),
+    ):
         put(row, col, s, 3 + i)
         put(3 + row, col, -s, i)
     # I ω with I = [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]] in columns 4..9 = xx, xy, yy, xz, yz, zz
@@ -93,7 +99,7 @@ _INV_2_SQRT2 = np.array(0.5 / np.sqrt(2.0))
 class _StackedViews:
     """Views of a stacked ``[Y_p, Y_n]`` buffer (2, n, ≥p) that :class:`Regressors` writes into."""
 
-    def __init__(self, reg: "Regressors", stack: np.ndarray) -> None:
+    def __init__(self, reg: Regressors, stack: np.ndarray) -> None:
         n, pi, nb = reg.n, reg.p_inertial, reg._nb
         self.Yp, self.Yn = stack[0, :, : reg.p], stack[1, :, : reg.p]
         inertial = stack[:, :, :pi]
@@ -182,8 +188,9 @@ class Regressors:
     def _configuration(self, q: np.ndarray) -> np.ndarray:
         return self.robot.configuration(q) if self._continuous else q
 
-    def slotine_li(self, q: np.ndarray, dq: np.ndarray, v: np.ndarray, a: np.ndarray,
-                   keep_gravity: bool = True) -> np.ndarray:
+    def slotine_li(
+        self, q: np.ndarray, dq: np.ndarray, v: np.ndarray, a: np.ndarray, keep_gravity: bool = True
+    ) -> np.ndarray:
         """``Y_q(q, q', v, a)`` of (6): ``Y_q ψ = M(q) a + C(q, q') v + D_q v + g(q)``.
 
         With ``h = ½(q' + v)``: ``Y_q = Y(q, h, a) − Y(q, h − v, 0) + Y_g(q)`` (polarization,
@@ -232,11 +239,13 @@ class Regressors:
         """``Y_g(q)`` with ``Y_g ψ = g(q)`` (friction and armature columns zero)."""
         G = self._G
         G[:, : self.p_inertial] = pin.computeJointTorqueRegressor(
-            self.model, self.data, self._configuration(q), self._zero, self._zero)
+            self.model, self.data, self._configuration(q), self._zero, self._zero
+        )
         return G
 
-    def momentum_and_rest(self, q: np.ndarray, dq: np.ndarray, gravity: np.ndarray | None = None,
-                          kinematics: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def momentum_and_rest(
+        self, q: np.ndarray, dq: np.ndarray, gravity: np.ndarray | None = None, kinematics: pin.Data | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``(Y_p, Y_n)``: ``Y_p ψ = M(q) q'`` and ``Y_n ψ = −C(q,q')ᵀ q' + D_q q' + g(q)``.
 
         Args:
@@ -252,8 +261,14 @@ class Regressors:
         self._momentum_and_rest_into(self._views, q, dq, gravity, kinematics)
         return self._Yp, self._Yn
 
-    def _momentum_and_rest_into(self, views: _StackedViews, q: np.ndarray, dq: np.ndarray,
-                                gravity: np.ndarray | None, kinematics: pin.Data | None = None) -> None:
+    def _momentum_and_rest_into(
+        self,
+        views: _StackedViews,
+        q: np.ndarray,
+        dq: np.ndarray,
+        gravity: np.ndarray | None,
+        kinematics: pin.Data | None = None,
+    ) -> None:
         """Write ``Y_p, Y_n`` into the stacked buffer of ``views`` (columns of ``Y_p``'s
         friction block and of ``Y_n``'s armature block are left as they are: zero)."""
         model, data = self.model, self.data
@@ -325,9 +340,13 @@ class FilteredRegressor:
         self._W_out = tuple(buf[0, :, :p] for buf in self._bufs)
         self._Ftau_out = tuple(buf[0, :, p] for buf in self._bufs)
         lam = self.lam
-        self._M = np.array([[-lam, 1.0, lam * (1.0 - b), b],        # W = λ(1−b)Y_p + bY_n − λz_p + z_n
-                            [a, 0.0, (1.0 + a) * b, 0.0],           # z_p' = a z_p + (1+a) b Y_p
-                            [0.0, a, 0.0, (1.0 + a) * b]])          # z_n' = a z_n + (1+a) b Y_n
+        self._M = np.array(
+            [
+                [-lam, 1.0, lam * (1.0 - b), b],  # W = λ(1−b)Y_p + bY_n − λz_p + z_n
+                [a, 0.0, (1.0 + a) * b, 0.0],  # z_p' = a z_p + (1+a) b Y_p
+                [0.0, a, 0.0, (1.0 + a) * b],
+            ]
+        )  # z_n' = a z_n + (1+a) b Y_n
         self._k = 0  # the buffer holding the current inputs
         self.W = self._bufs[1][0, :, :p]  # zero until the first update
         self._y_tau = self._bufs[1][0, :, p]
@@ -337,8 +356,7 @@ class FilteredRegressor:
         """``F[τ_meas]`` after the last update [N·m], shape ``(n,)``."""
         return self._y_tau
 
-    def reset(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray,
-              gravity: np.ndarray | None = None) -> None:
+    def reset(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray, gravity: np.ndarray | None = None) -> None:
         """Start every filter in steady state at the given sample (``gravity``: see
         :meth:`Regressors.momentum_and_rest`)."""
         buf = self._bufs[self._k]
@@ -347,9 +365,14 @@ class FilteredRegressor:
         # steady state: y = u  ⇒  z = (1 − b) u
         np.multiply(buf[3:5], 1.0 - self._b, out=buf[1:3])
 
-    def update(self, q: np.ndarray, dq: np.ndarray, tau_meas: np.ndarray,
-               gravity: np.ndarray | None = None,
-               kinematics: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def update(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        tau_meas: np.ndarray,
+        gravity: np.ndarray | None = None,
+        kinematics: pin.Data | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Advance one sample; return ``(W_q, F[τ_meas])`` (arrays owned by this object,
         overwritten by the next update but one). ``gravity``, ``kinematics``: see
         :meth:`Regressors.momentum_and_rest`."""

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -36,6 +37,7 @@ TASK_KINDS: dict[str, tuple[int, ...] | None] = {
     "yz": (1, 2),
     "joint": None,
 }
+
 
 def _readonly(values: Sequence[float]) -> np.ndarray:
     array = np.array(values, dtype=float)
@@ -73,8 +75,13 @@ class SEAParameters:
         for i, joint in enumerate(self.joint_names):
             check_joint_values(
                 joint,
-                {"K": self.K[i], "B": self.B[i], "D_theta": self.D_theta[i], "D_q": self.D_q[i],
-                 "tau_max": self.tau_max[i]},
+                {
+                    "K": self.K[i],
+                    "B": self.B[i],
+                    "D_theta": self.D_theta[i],
+                    "D_q": self.D_q[i],
+                    "tau_max": self.tau_max[i],
+                },
                 where="SEAParameters",
             )
 
@@ -83,7 +90,7 @@ class SEAParameters:
         """Number of actuated joints."""
         return len(self.joint_names)
 
-    def replace(self, **arrays: Any) -> "SEAParameters":
+    def replace(self, **arrays: Any) -> SEAParameters:
         """Return a copy with some parameter arrays replaced (validated again)."""
         values = {k: getattr(self, k) for k in ("K", "B", "D_theta", "D_q", "tau_max")}
         for key, value in arrays.items():
@@ -179,9 +186,7 @@ class SEARobot:
             raise RobotModelError(f"{self.name}: q0 has shape {self.q0.shape}, expected ({self.n},)")
         if self.task.kind != "joint" and not self.model.existFrame(self.task.frame):
             frames = [f.name for f in self.model.frames]
-            raise RobotModelError(
-                f"{self.urdf_path}: task frame {self.task.frame!r} does not exist; frames: {frames}"
-            )
+            raise RobotModelError(f"{self.urdf_path}: task frame {self.task.frame!r} does not exist; frames: {frames}")
 
     # -- sizes ---------------------------------------------------------------------------------
     @property
@@ -268,12 +273,30 @@ class SEARobot:
         """Motor positions that hold the arm still at ``q``: ``θ = q + K⁻¹ g(q)`` [rad]."""
         return np.asarray(q, dtype=float) + self.gravity(q) / self.sea.K
 
-    def with_sea(self, sea: SEAParameters) -> "SEARobot":
+    def with_sea(self, sea: SEAParameters) -> SEARobot:
         """A copy of this robot with other SEA parameters (same model objects)."""
-        return SEARobot(self.name, self.model, self.visual_model, self.collision_model, sea,
-                        self.task, self.q0, self.urdf_path, self.package_dirs)
+        return SEARobot(
+            self.name,
+            self.model,
+            self.visual_model,
+            self.collision_model,
+            sea,
+            self.task,
+            self.q0,
+            self.urdf_path,
+            self.package_dirs,
+        )
 
-    def with_task(self, task: TaskSpec) -> "SEARobot":
+    def with_task(self, task: TaskSpec) -> SEARobot:
         """A copy of this robot with another task."""
-        return SEARobot(self.name, self.model, self.visual_model, self.collision_model, self.sea,
-                        task, self.q0, self.urdf_path, self.package_dirs)
+        return SEARobot(
+            self.name,
+            self.model,
+            self.visual_model,
+            self.collision_model,
+            self.sea,
+            task,
+            self.q0,
+            self.urdf_path,
+            self.package_dirs,
+        )

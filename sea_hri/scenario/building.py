@@ -9,10 +9,10 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import ConfigError, SeaHriError
-from ..interaction.obstacles import Obstacle
-from ..model.robot import SEARobot
 from ..core.tables import Table
+from ..interaction.obstacles import Obstacle
 from ..model.ik import solve_ik
+from ..model.robot import SEARobot
 from .reading import dataclass_from_table
 from .schema import GAIN_KEYS, Scenario, thaw
 
@@ -61,9 +61,14 @@ def build_robot(scenario: Scenario) -> SEARobot:
 
     r = scenario.robot
     try:
-        return load_robot(r.source, sea_file=r.sea_file, sea_overrides=r.sea_overrides(),
-                          locked_joints=list(r.locked_joints) if r.locked_joints is not None else None,
-                          task_frame=r.task_frame, task=r.task)
+        return load_robot(
+            r.source,
+            sea_file=r.sea_file,
+            sea_overrides=r.sea_overrides(),
+            locked_joints=list(r.locked_joints) if r.locked_joints is not None else None,
+            task_frame=r.task_frame,
+            task=r.task,
+        )
     except SeaHriError as exc:
         if isinstance(exc, ConfigError):
             raise
@@ -157,8 +162,9 @@ def build_human(scenario: Scenario, robot: SEARobot, trajectory: Any) -> tuple[A
         p = h.pushes[0]
         return hm.RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,))), None
     if h.kind == "pushes":
-        return hm.PiecewiseForce([hm.RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,)))
-                                  for p in h.pushes]), None
+        return hm.PiecewiseForce(
+            [hm.RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,))) for p in h.pushes]
+        ), None
     if h.kind == "hand_pushes":
         from ..interaction.virtual_hand import HandPushes
 
@@ -171,9 +177,15 @@ def build_human(scenario: Scenario, robot: SEARobot, trajectory: Any) -> tuple[A
     from ..interaction.virtual_hand import VirtualHand
 
     obstacle = next(o for o in scenario.obstacles if h.obstacle in (None, o.name))
-    hand = VirtualHand(trajectory, task_point(robot, obstacle.position_m), obstacle.bounding_radius_m, h.hand,
-                       appears_at_s=obstacle.appears_at_s, disappears_at_s=obstacle.disappears_at_s,
-                       horizon_s=scenario.simulation.duration_s)
+    hand = VirtualHand(
+        trajectory,
+        task_point(robot, obstacle.position_m),
+        obstacle.bounding_radius_m,
+        h.hand,
+        appears_at_s=obstacle.appears_at_s,
+        disappears_at_s=obstacle.disappears_at_s,
+        horizon_s=scenario.simulation.duration_s,
+    )
     return hand, hand
 
 
@@ -187,14 +199,20 @@ def _controller_config(scenario: Scenario, gains: Any, robot: SEARobot) -> Any:
 
     c = scenario.controller
     t = Table(thaw(c.config) if c.config else {}, "controller.config")
-    extra: dict[str, Any] = {"gains": gains, "control_dt_s": scenario.control_dt_s, "intent": c.intent,
-                             "saturate": c.saturate}
+    extra: dict[str, Any] = {
+        "gains": gains,
+        "control_dt_s": scenario.control_dt_s,
+        "intent": c.intent,
+        "saturate": c.saturate,
+    }
     if not t.has("D_q_lower_bound"):
         extra["D_q_lower_bound"] = tuple(float(v) for v in robot.sea.D_q)
     for reserved in ("gains", "control_dt_s", "intent"):
         if t.has(reserved):
-            raise ConfigError(f"controller.config.{reserved} is set elsewhere in the scenario "
-                              f"({'controller.gains' if reserved == 'gains' else 'simulation.control_rate_hz' if reserved == 'control_dt_s' else 'controller.intent.measure'})")
+            raise ConfigError(
+                f"controller.config.{reserved} is set elsewhere in the scenario "
+                f"({'controller.gains' if reserved == 'gains' else 'simulation.control_rate_hz' if reserved == 'control_dt_s' else 'controller.intent.measure'})"
+            )
     return dataclass_from_table(ControllerConfig, t, extra=extra)
 
 
@@ -217,13 +235,19 @@ def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Any, gains
     from ..control.baselines import HardSwitchController, ImpedanceSwitchController, SwitchCommon
 
     if c.config:
-        raise ConfigError("controller.config applies to the proposed controller only "
-                          f"(controller.kind = {c.kind!r})")
+        raise ConfigError(f"controller.config applies to the proposed controller only (controller.kind = {c.kind!r})")
     alpha_theta = float(gains.alpha_theta)
     K_theta = float(np.max(gains.vector("K_theta", robot.n)))
-    common = SwitchCommon(intent=c.intent, R=c.R, alpha_theta_per_s=alpha_theta, K_theta_Nms_per_rad=K_theta,
-                          gravity_scale=est.psi_q_fraction, derivative_filter_rad_s=c.derivative_filter_rad_s,
-                          control_dt_s=scenario.control_dt_s, saturate=c.saturate)
+    common = SwitchCommon(
+        intent=c.intent,
+        R=c.R,
+        alpha_theta_per_s=alpha_theta,
+        K_theta_Nms_per_rad=K_theta,
+        gravity_scale=est.psi_q_fraction,
+        derivative_filter_rad_s=c.derivative_filter_rad_s,
+        control_dt_s=scenario.control_dt_s,
+        saturate=c.saturate,
+    )
     if c.kind == "impedance_switch":
         return ImpedanceSwitchController(robot, trajectory, common, c.impedance)
     return HardSwitchController(robot, trajectory, common, c.hard)
@@ -236,8 +260,13 @@ def build_plant(scenario: Scenario, robot: SEARobot) -> Any:
     s, nz = scenario.simulation, scenario.noise
     noise = None if nz.is_zero else nz
     try:
-        config = PlantConfig(control_dt_s=s.control_dt_s, dt_s=s.plant_dt_s, integrator=s.integrator, noise=noise,
-                             saturate_torque=s.saturate_torque)
+        config = PlantConfig(
+            control_dt_s=s.control_dt_s,
+            dt_s=s.plant_dt_s,
+            integrator=s.integrator,
+            noise=noise,
+            saturate_torque=s.saturate_torque,
+        )
     except ConfigError as exc:
         raise ConfigError(f"simulation: {exc}") from exc
     return ElasticJointPlant(robot, config)
@@ -266,5 +295,15 @@ def build(scenario: Scenario, robot: SEARobot | None = None) -> Setup:
     human, hand = build_human(scenario, robot, trajectory)
     controller = build_controller(scenario, robot, trajectory, gains)
     plant = build_plant(scenario, robot)
-    return Setup(scenario=scenario, robot=robot, trajectory=trajectory, human=human, controller=controller,
-                 plant=plant, obstacles=scenario.obstacles, q0=q0, gains=gains, hand=hand)
+    return Setup(
+        scenario=scenario,
+        robot=robot,
+        trajectory=trajectory,
+        human=human,
+        controller=controller,
+        plant=plant,
+        obstacles=scenario.obstacles,
+        q0=q0,
+        gains=gains,
+        hand=hand,
+    )

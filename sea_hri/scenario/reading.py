@@ -6,18 +6,17 @@ import dataclasses
 import math
 import sys
 import typing
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
-
+from typing import Any
 
 from ..core.errors import ConfigError
+from ..core.tables import TASK_UNITS, Table
 from ..interaction.obstacles import SHAPES, Obstacle
-from ..sim.integrators import METHODS as INTEGRATORS
-from ..sim.noise import NoiseConfig
 from ..model.loading import list_shipped_robots, shipped_robots_dir
 from ..model.robot import SEA_KEYS, TASK_KINDS
-
-from ..core.tables import TASK_UNITS, Table
+from ..sim.integrators import METHODS as INTEGRATORS
+from ..sim.noise import NoiseConfig
 from .schema import (
     CONTROLLER_KINDS,
     GAIN_KEYS,
@@ -36,6 +35,7 @@ from .schema import (
     TrajectorySection,
     freeze,
 )
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -84,22 +84,40 @@ def _parse_robot(t: Table, base_dir: Path) -> RobotSection:
         raise ConfigError(f"robot.locked_joints must be a list of joint names, got {locked!r}")
     sea = t.table("sea")
     defaults = sea.table("defaults")
-    defaults_values = tuple((k, defaults.number(k, required=True, minimum=0.0, allow_inf=True))
-                            for k in sorted(defaults.doc) if k in SEA_KEYS)
+    defaults_values = tuple(
+        (k, defaults.number(k, required=True, minimum=0.0, allow_inf=True))
+        for k in sorted(defaults.doc)
+        if k in SEA_KEYS
+    )
     defaults.finish()
     joints = sea.table("joints")
     joint_values = []
     for joint in sorted(joints.doc):
         jt = joints.table(joint)
-        joint_values.append((joint, tuple((k, jt.number(k, required=True, minimum=0.0, allow_inf=True))
-                                          for k in sorted(jt.doc) if k in SEA_KEYS)))
+        joint_values.append(
+            (
+                joint,
+                tuple(
+                    (k, jt.number(k, required=True, minimum=0.0, allow_inf=True))
+                    for k in sorted(jt.doc)
+                    if k in SEA_KEYS
+                ),
+            )
+        )
         jt.finish()
     joints.finish()
     sea.finish()
     t.finish()
-    return RobotSection(source=source, sea_file=sea_file, sea_defaults=defaults_values, sea_joints=tuple(joint_values),
-                        task=task, task_frame=frame, locked_joints=None if locked is None else tuple(locked),
-                        task_kind=_task_kind_of(source, base_dir, task))
+    return RobotSection(
+        source=source,
+        sea_file=sea_file,
+        sea_defaults=defaults_values,
+        sea_joints=tuple(joint_values),
+        task=task,
+        task_frame=frame,
+        locked_joints=None if locked is None else tuple(locked),
+        task_kind=_task_kind_of(source, base_dir, task),
+    )
 
 
 def _parse_initial(t: Table, kind: str) -> InitialSection:
@@ -114,8 +132,7 @@ def _parse_trajectory(t: Table, kind: str) -> TrajectorySection:
     values: dict[str, Any] = {"kind": traj}
     if traj == "circle":
         values["center"] = t.vector(t.task_key("center", "length", kind), required=True)
-        values["radius"] = t.number(t.task_key("radius", "length", kind), required=True, minimum=0.0,
-                                    strict_min=True)
+        values["radius"] = t.number(t.task_key("radius", "length", kind), required=True, minimum=0.0, strict_min=True)
         values["omega_rad_s"] = t.number("omega_rad_s", required=True)
         values["u"] = t.vector("u")
         values["v"] = t.vector("v")
@@ -131,8 +148,7 @@ def _parse_trajectory(t: Table, kind: str) -> TrajectorySection:
     return TrajectorySection(**values)
 
 
-def dataclass_from_table(cls: type, t: Table, extra: Mapping[str, Any] | None = None,
-                          skip: Sequence[str] = ()) -> Any:
+def dataclass_from_table(cls: type, t: Table, extra: Mapping[str, Any] | None = None, skip: Sequence[str] = ()) -> Any:
     """Build a frozen dataclass from a table whose keys are its field names (nested tables for
     nested dataclass fields); unknown keys name the dotted path."""
     hints = typing.get_type_hints(cls)
@@ -213,8 +229,18 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
     if "saturate" in config_t.doc:
         raise ConfigError("controller.config.saturate: set controller.saturate instead")
     t.finish()
-    return ControllerSection(kind=ctrl, gains=tuple(gains), intent=measure, R=R, kappa=kappa, config=config,
-                             impedance=impedance, hard=hard, derivative_filter_rad_s=filt, saturate=saturate)
+    return ControllerSection(
+        kind=ctrl,
+        gains=tuple(gains),
+        intent=measure,
+        R=R,
+        kappa=kappa,
+        config=config,
+        impedance=impedance,
+        hard=hard,
+        derivative_filter_rad_s=filt,
+        saturate=saturate,
+    )
 
 
 _JOINT_UNIT = {"_N_per_ms": "_Nm_per_rads", "_N_per_m": "_Nm_per_rad", "_Ns_per_m": "_Nms_per_rad", "_N": "_Nm"}
@@ -246,9 +272,13 @@ def _task_unit_dataclass(cls: type, t: Table, kind: str) -> Any:
 
 def _parse_push(t: Table, kind: str) -> Push:
     mag_key = t.task_key("magnitude", "force", kind)
-    push = Push(t1_s=t.number("t1_s", required=True), t2_s=t.number("t2_s", required=True),
-                ramp_s=t.number("ramp_s", 0.004, minimum=0.0, strict_min=True),
-                magnitude=t.vector(mag_key, required=True, allow_scalar=True), key=t.path)
+    push = Push(
+        t1_s=t.number("t1_s", required=True),
+        t2_s=t.number("t2_s", required=True),
+        ramp_s=t.number("ramp_s", 0.004, minimum=0.0, strict_min=True),
+        magnitude=t.vector(mag_key, required=True, allow_scalar=True),
+        key=t.path,
+    )
     t.finish()
     return push
 
@@ -265,8 +295,12 @@ def _parse_human(t: Table, kind: str) -> HumanSection:
         return HumanSection(kind=hk, pushes=(push,))
     if hk == "sinusoid":
         amp = t.vector(t.task_key("amplitude", "force", kind), required=True, allow_scalar=True)
-        section = HumanSection(kind=hk, amplitude=amp, omega_rad_s=t.number("omega_rad_s", required=True),
-                               phase_rad=t.number("phase_rad", 0.0))
+        section = HumanSection(
+            kind=hk,
+            amplitude=amp,
+            omega_rad_s=t.number("omega_rad_s", required=True),
+            phase_rad=t.number("phase_rad", 0.0),
+        )
         t.finish()
         return section
     if hk == "pushes":
@@ -280,23 +314,32 @@ def _parse_human(t: Table, kind: str) -> HumanSection:
         from ..interaction.virtual_hand import HandPush
 
         values = {
-            "hand_stiffness": t.number(t.task_key("stiffness", "stiffness", kind), required=True, minimum=0.0,
-                                       strict_min=True),
+            "hand_stiffness": t.number(
+                t.task_key("stiffness", "stiffness", kind), required=True, minimum=0.0, strict_min=True
+            ),
             "hand_damping": t.number(t.task_key("damping", "damping", kind), 0.0, minimum=0.0),
-            "hand_max_force": t.number(t.task_key("max_force", "force", kind), required=True, minimum=0.0,
-                                       strict_min=True),
+            "hand_max_force": t.number(
+                t.task_key("max_force", "force", kind), required=True, minimum=0.0, strict_min=True
+            ),
         }
         raw = t.raw("pushes")
         if not isinstance(raw, list) or not raw:
-            raise ConfigError("human.pushes must be an array of tables [[human.pushes]] with t1_s, t2_s, ramp_s, "
-                              f"offset_{TASK_UNITS['length'][kind == 'joint']}")
+            raise ConfigError(
+                "human.pushes must be an array of tables [[human.pushes]] with t1_s, t2_s, ramp_s, "
+                f"offset_{TASK_UNITS['length'][kind == 'joint']}"
+            )
         pushes = []
         for i, doc_i in enumerate(raw):
             pt = Table(doc_i, f"human.pushes[{i}]")
-            pushes.append(HandPush(t1_s=pt.number("t1_s", required=True), t2_s=pt.number("t2_s", required=True),
-                                   ramp_s=pt.number("ramp_s", 0.2, minimum=0.0, strict_min=True),
-                                   offset=pt.vector(pt.task_key("offset", "length", kind), required=True,
-                                                    allow_scalar=True), key=pt.path))
+            pushes.append(
+                HandPush(
+                    t1_s=pt.number("t1_s", required=True),
+                    t2_s=pt.number("t2_s", required=True),
+                    ramp_s=pt.number("ramp_s", 0.2, minimum=0.0, strict_min=True),
+                    offset=pt.vector(pt.task_key("offset", "length", kind), required=True, allow_scalar=True),
+                    key=pt.path,
+                )
+            )
             pt.finish()
         t.finish()
         return HumanSection(kind=hk, hand_pushes=tuple(pushes), **values)
@@ -313,7 +356,9 @@ def _parse_obstacle(t: Table, index: int) -> Obstacle:
     name = t.string("name", f"obstacle{index}")
     shape = t.string("shape", required=True, choices=sorted(SHAPES))
     values: dict[str, Any] = {
-        "name": name, "shape": shape, "position_m": t.vector("position_m", required=True, size=3),
+        "name": name,
+        "shape": shape,
+        "position_m": t.vector("position_m", required=True, size=3),
         "rpy_rad": t.vector("rpy_rad", (0.0, 0.0, 0.0), size=3),
         "appears_at_s": t.number("appears_at_s", 0.0, minimum=0.0),
         "disappears_at_s": t.number("disappears_at_s", math.inf, allow_inf=True),
@@ -340,8 +385,9 @@ def _table_from_toml(text: str, where: str) -> dict[str, Any]:
         raise ConfigError(f"{where}: not valid TOML: {exc}") from exc
 
 
-def parse_scenario(doc: Mapping[str, Any], *, name: str = "scenario", base_dir: Path | str = ".",
-                   path: Path | None = None) -> Scenario:
+def parse_scenario(
+    doc: Mapping[str, Any], *, name: str = "scenario", base_dir: Path | str = ".", path: Path | None = None
+) -> Scenario:
     """Validate a scenario document (the parsed TOML) into a :class:`Scenario`.
 
     Args:
@@ -381,25 +427,44 @@ def parse_scenario(doc: Mapping[str, Any], *, name: str = "scenario", base_dir: 
     )
     sim_t.finish()
     noise_t = top.table("noise")
-    noise = NoiseConfig(**{k: noise_t.number(k, 0.0, minimum=0.0) for k in
-                            ("q_rad", "dq_rad_s", "theta_rad", "dtheta_rad_s", "force_N")},
-                         seed=noise_t.integer("seed", 0))
+    noise = NoiseConfig(
+        **{
+            k: noise_t.number(k, 0.0, minimum=0.0)
+            for k in ("q_rad", "dq_rad_s", "theta_rad", "dtheta_rad_s", "force_N")
+        },
+        seed=noise_t.integer("seed", 0),
+    )
     noise_t.finish()
     est_t = top.table("estimates")
-    estimates = EstimatesSection(psi_q_fraction=est_t.number("psi_q_fraction", 1.0, minimum=0.0),
-                                 psi_theta_fraction=est_t.number("psi_theta_fraction", 1.0, minimum=0.0))
+    estimates = EstimatesSection(
+        psi_q_fraction=est_t.number("psi_q_fraction", 1.0, minimum=0.0),
+        psi_theta_fraction=est_t.number("psi_theta_fraction", 1.0, minimum=0.0),
+    )
     est_t.finish()
     rep_t = top.table("report")
     report = ReportSection(
-        path_tolerance=rep_t.number(rep_t.task_key("path_tolerance", "length", kind), 0.01, minimum=0.0,
-                                    strict_min=True),
+        path_tolerance=rep_t.number(
+            rep_t.task_key("path_tolerance", "length", kind), 0.01, minimum=0.0, strict_min=True
+        ),
         clearance_stride=rep_t.integer("clearance_stride", 10, minimum=1),
     )
     rep_t.finish()
     top.finish()
-    return Scenario(name=scenario_name, description=description, robot=robot, initial=initial, trajectory=trajectory,
-                    controller=controller, human=human, obstacles=obstacles, simulation=simulation, noise=noise,
-                    estimates=estimates, report=report, path=path)
+    return Scenario(
+        name=scenario_name,
+        description=description,
+        robot=robot,
+        initial=initial,
+        trajectory=trajectory,
+        controller=controller,
+        human=human,
+        obstacles=obstacles,
+        simulation=simulation,
+        noise=noise,
+        estimates=estimates,
+        report=report,
+        path=path,
+    )
 
 
 def shipped_scenarios_dir() -> Path | None:

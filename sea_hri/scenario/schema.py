@@ -100,17 +100,17 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
-
+from typing import Any
 
 from ..core.errors import ConfigError
 from ..interaction.obstacles import Obstacle
+from ..model.robot import SEA_KEYS, TASK_KINDS
 from ..sim.integrators import METHODS as INTEGRATORS
 from ..sim.noise import NoiseConfig
 from ..sim.plant import integer_substeps
-from ..model.robot import TASK_KINDS, SEA_KEYS
 
 if sys.version_info >= (3, 11):
     pass
@@ -137,7 +137,6 @@ GAIN_KEYS: dict[str, str] = {
 VECTOR_GAINS = {"K_q", "L_q", "K_theta", "L_theta", "K_e", "L_o"}
 
 
-
 def freeze(value: Any) -> Any:
     if isinstance(value, Mapping):
         return tuple(sorted((k, freeze(v)) for k, v in value.items()))
@@ -147,8 +146,11 @@ def freeze(value: Any) -> Any:
 
 
 def thaw(value: Any) -> Any:
-    if isinstance(value, tuple) and value and all(isinstance(v, tuple) and len(v) == 2 and isinstance(v[0], str)
-                                                  for v in value):
+    if (
+        isinstance(value, tuple)
+        and value
+        and all(isinstance(v, tuple) and len(v) == 2 and isinstance(v[0], str) for v in value)
+    ):
         return {k: thaw(v) for k, v in value}
     return value
 
@@ -274,11 +276,13 @@ class TrajectorySection:
         from ..control import trajectory as tr
 
         if self.kind == "circle":
-            return tr.Circle(center=self.center, radius=self.radius, omega=self.omega_rad_s, u=self.u, v=self.v,
-                             phase=self.phase_rad)
+            return tr.Circle(
+                center=self.center, radius=self.radius, omega=self.omega_rad_s, u=self.u, v=self.v, phase=self.phase_rad
+            )
         if self.kind == "sinusoid":
-            return tr.Sinusoid(offset=self.offset, amplitude=self.amplitude, omega=self.omega_rad_s,
-                               phase=self.phase_rad)
+            return tr.Sinusoid(
+                offset=self.offset, amplitude=self.amplitude, omega=self.omega_rad_s, phase=self.phase_rad
+            )
         return tr.Constant(self.x)
 
 
@@ -491,8 +495,11 @@ class ReportSection:
     def __post_init__(self) -> None:
         if not (_is_number(self.path_tolerance) and math.isfinite(self.path_tolerance) and self.path_tolerance > 0):
             raise ConfigError(f"report.path_tolerance must be > 0, got {self.path_tolerance!r}")
-        if isinstance(self.clearance_stride, bool) or not isinstance(self.clearance_stride, int) \
-                or self.clearance_stride < 1:
+        if (
+            isinstance(self.clearance_stride, bool)
+            or not isinstance(self.clearance_stride, int)
+            or self.clearance_stride < 1
+        ):
             raise ConfigError(f"report.clearance_stride must be >= 1, got {self.clearance_stride!r}")
 
 
@@ -544,8 +551,9 @@ class Scenario:
             dim = self.human.force_dim
             if dim is not None and dim not in (1, m):
                 key = {"sinusoid": "human.amplitude_N", "hand_pushes": "human.pushes[0].offset_m"}.get(
-                    self.human.kind, "human.magnitude_N" if self.human.kind == "ramp_hold"
-                    else "human.pushes[0].magnitude_N")
+                    self.human.kind,
+                    "human.magnitude_N" if self.human.kind == "ramp_hold" else "human.pushes[0].magnitude_N",
+                )
                 raise ConfigError(f"{key} has {dim} entries; the task {kind!r} has {m} coordinates")
             if self.initial.x0 is not None and len(self.initial.x0) != m:
                 raise ConfigError(f"initial.x0_m has {len(self.initial.x0)} entries; the task {kind!r} has {m}")
@@ -554,7 +562,11 @@ class Scenario:
     def _check_dim(section: str, obj: Any, m: int) -> None:
         for name in ("center", "u", "v", "offset", "amplitude", "x"):
             value = getattr(obj, name, None)
-            if value is not None and len(value) not in (m,) and not (name in ("offset", "amplitude") and len(value) == 1):
+            if (
+                value is not None
+                and len(value) not in (m,)
+                and not (name in ("offset", "amplitude") and len(value) == 1)
+            ):
                 unit = "_m" if name in ("center", "offset", "amplitude", "x") else ""
                 raise ConfigError(f"{section}.{name}{unit} has {len(value)} entries; the task has {m} coordinates")
 
@@ -563,10 +575,10 @@ class Scenario:
         """Control period [s]."""
         return self.simulation.control_dt_s
 
-    def with_duration(self, duration_s: float) -> "Scenario":
+    def with_duration(self, duration_s: float) -> Scenario:
         """A copy with another duration (e.g. truncated for a test)."""
         return dataclasses.replace(self, simulation=dataclasses.replace(self.simulation, duration_s=duration_s))
 
-    def replace(self, **changes: Any) -> "Scenario":
+    def replace(self, **changes: Any) -> Scenario:
         """A copy with top-level sections replaced (validated again)."""
         return dataclasses.replace(self, **changes)

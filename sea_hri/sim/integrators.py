@@ -47,8 +47,8 @@ Example::
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -174,8 +174,7 @@ class StepMaps:
         return np.zeros(self.layout.size)
 
 
-def compile_step(method: str, h: float, K: np.ndarray, B: np.ndarray, D_theta: np.ndarray,
-                 D_q: np.ndarray) -> StepMaps:
+def compile_step(method: str, h: float, K: np.ndarray, B: np.ndarray, D_theta: np.ndarray, D_q: np.ndarray) -> StepMaps:
     """Build the linear maps of one step of ``method`` with step ``h`` [s] for eqs (3)-(4).
 
     Args:
@@ -249,8 +248,7 @@ def compile_step(method: str, h: float, K: np.ndarray, B: np.ndarray, D_theta: n
         stage = tuple(maps)
     for P in (*stage, final):
         P.setflags(write=False)
-    return StepMaps(method, float(h), L, tuple(np.ascontiguousarray(P) for P in stage),
-                    np.ascontiguousarray(final))
+    return StepMaps(method, float(h), L, tuple(np.ascontiguousarray(P) for P in stage), np.ascontiguousarray(final))
 
 
 LinkAcceleration = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -272,5 +270,5 @@ def substep(maps: StepMaps, Z: np.ndarray, accel: LinkAcceleration) -> None:
     n = L.n
     for i, P in enumerate(maps.stage):
         w = P @ Z
-        Z[L.accel(i)] = accel(i, w[:n], w[n:2 * n], w[2 * n:])
+        Z[L.accel(i)] = accel(i, w[:n], w[n : 2 * n], w[2 * n :])
     Z[L.state] = maps.final @ Z

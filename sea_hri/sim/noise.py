@@ -38,8 +38,7 @@ class NoiseConfig:
     def __post_init__(self) -> None:
         for key in ("q_rad", "dq_rad_s", "theta_rad", "dtheta_rad_s", "force_N"):
             value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or value < 0:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ConfigError(f"NoiseConfig.{key} must be a finite standard deviation >= 0, got {value!r}")
             object.__setattr__(self, key, float(value))
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:

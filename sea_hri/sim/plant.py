@@ -75,10 +75,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.errors import ConfigError, MeasurementError
-from .integrators import METHODS, StepMaps, compile_step
-from .noise import NoiseConfig
 from ..core.measurement import Measurement
 from ..model.robot import TASK_KINDS, SEARobot
+from .integrators import METHODS, StepMaps, compile_step
+from .noise import NoiseConfig
 
 __all__ = ["ElasticJointPlant", "NoiseConfig", "Plant", "PlantConfig"]
 
@@ -113,8 +113,7 @@ class PlantConfig:
     def __post_init__(self) -> None:
         for key in ("control_dt_s", "dt_s"):
             value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or value <= 0:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise ConfigError(f"PlantConfig.{key} must be a finite time > 0 [s], got {value!r}")
             object.__setattr__(self, key, float(value))
         if integer_substeps(self.control_dt_s, self.dt_s) is None:
@@ -186,16 +185,16 @@ class ElasticJointPlant:
         self._ynew = np.zeros(4 * n)
         # noise-free measurement [q, q', θ, θ', τ_o = K (θ − q)] = meas_map Z, one allocating dot
         meas_map = np.zeros((5 * n, L.size))
-        meas_map[:4 * n, L.state] = np.eye(4 * n)
-        meas_map[4 * n:, L.theta] = np.diag(sea.K)
-        meas_map[4 * n:, L.q] = -np.diag(sea.K)
+        meas_map[: 4 * n, L.state] = np.eye(4 * n)
+        meas_map[4 * n :, L.theta] = np.diag(sea.K)
+        meas_map[4 * n :, L.q] = -np.diag(sea.K)
         self._meas_dot = meas_map.dot
         self._final = self._maps.final
         # per stage: (P_i, W_i, q_i, v_i, tau_link_i, a_i slot in Z, Pinocchio configuration buffer)
         stages = []
         for i, P in enumerate(self._maps.stage):
             W = np.zeros(3 * n)
-            stages.append((P.dot, W, W[:n], W[n:2 * n], W[2 * n:], Z[L.accel(i)], np.zeros(robot.model.nq)))
+            stages.append((P.dot, W, W[:n], W[n : 2 * n], W[2 * n :], Z[L.accel(i)], np.zeros(robot.model.nq)))
         self._stages = tuple(stages)
         self._continuous = robot.has_continuous_joints
         # interaction force
@@ -203,20 +202,27 @@ class ElasticJointPlant:
         self._joint_task = rows is None
         self._rows = None if rows is None else list(rows)
         # the task rows as a slice (every task kind is an arithmetic progression of rows)
-        self._rows_slice = None if rows is None else \
-            slice(rows[0], rows[-1] + 1, (rows[1] - rows[0]) if len(rows) > 1 else 1)
+        self._rows_slice = (
+            None if rows is None else slice(rows[0], rows[-1] + 1, (rows[1] - rows[0]) if len(rows) > 1 else 1)
+        )
         self._frame_id = -1 if rows is None else robot.model.getFrameId(robot.task.frame)
-        self._f6 = np.zeros(6)          # f_e placed in the linear rows of a spatial force
-        self._jt = np.zeros(n)          # J^T f_e buffer
+        self._f6 = np.zeros(6)  # f_e placed in the linear rows of a spatial force
+        self._jt = np.zeros(n)  # J^T f_e buffer
         self._fe_active = False
         self._fe_applied = np.zeros(m)
         # noise
         noise = config.noise
         self._noisy = noise is not None and not noise.is_zero
         if noise is not None:
-            self._sigma = np.concatenate([np.full(n, noise.q_rad), np.full(n, noise.dq_rad_s),
-                                          np.full(n, noise.theta_rad), np.full(n, noise.dtheta_rad_s),
-                                          np.full(m, noise.force_N)])
+            self._sigma = np.concatenate(
+                [
+                    np.full(n, noise.q_rad),
+                    np.full(n, noise.dq_rad_s),
+                    np.full(n, noise.theta_rad),
+                    np.full(n, noise.dtheta_rad_s),
+                    np.full(m, noise.force_N),
+                ]
+            )
         self._rng = np.random.default_rng(0 if noise is None else noise.seed)
         self._t0 = 0.0
         self._k = 0
@@ -233,8 +239,14 @@ class ElasticJointPlant:
         """Control period [s]."""
         return self.config.control_dt_s
 
-    def reset(self, q: np.ndarray, dq: np.ndarray | None = None, theta: np.ndarray | None = None,
-              dtheta: np.ndarray | None = None, t: float = 0.0) -> Measurement:
+    def reset(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray | None = None,
+        theta: np.ndarray | None = None,
+        dtheta: np.ndarray | None = None,
+        t: float = 0.0,
+    ) -> Measurement:
         """Set the state and the clock; return the measurement at ``t`` (with ``f_e`` = 0).
 
         Args:
@@ -342,8 +354,9 @@ class ElasticJointPlant:
         f, _ = self._force_arg(f_e)
         if self._joint_task:
             return f.copy()
-        J = pin.computeFrameJacobian(self._model, self._edata, self.robot.configuration(q), self._frame_id,
-                                     pin.LOCAL_WORLD_ALIGNED)
+        J = pin.computeFrameJacobian(
+            self._model, self._edata, self.robot.configuration(q), self._frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
         return J[self._rows].T @ f
 
     def accelerations(self, tau: np.ndarray, f_e: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -419,7 +432,7 @@ class ElasticJointPlant:
             return
         self._fe_applied[:] = f_e
         if self._joint_task:
-            self._tau_e_joint[:] = f_e   # enters the linear maps directly, no Jacobian
+            self._tau_e_joint[:] = f_e  # enters the linear maps directly, no Jacobian
             self._fe_active = False
         else:
             self._f6[self._rows_slice] = f_e
@@ -446,8 +459,13 @@ class ElasticJointPlant:
             return
         fe, cont = self._fe_active, self._continuous
         config = self.robot.configuration
-        jac, fid, lwa, f6dot, jt = pin.computeFrameJacobian, self._frame_id, pin.LOCAL_WORLD_ALIGNED, \
-            self._f6.dot, self._jt
+        jac, fid, lwa, f6dot, jt = (
+            pin.computeFrameJacobian,
+            self._frame_id,
+            pin.LOCAL_WORLD_ALIGNED,
+            self._f6.dot,
+            self._jt,
+        )
         for _ in range(steps):
             for Pdot, W, q, v, tau_link, a, qbuf in stages:
                 Pdot(Z, W)
@@ -465,11 +483,18 @@ class ElasticJointPlant:
         if self._noisy:
             r = self._rng.standard_normal(4 * n + self.m)
             r *= self._sigma
-            r[:4 * n] += self._y
-            q, dq, th, dth = r[:n], r[n:2 * n], r[2 * n:3 * n], r[3 * n:4 * n]
-            f = r[4 * n:]
+            r[: 4 * n] += self._y
+            q, dq, th, dth = r[:n], r[n : 2 * n], r[2 * n : 3 * n], r[3 * n : 4 * n]
+            f = r[4 * n :]
             f += self._fe_applied
             return Measurement(self.t, q, dq, th, dth, f, self._K * (th - q))
         s = self._meas_dot(self._Z)
-        return Measurement(self._t0 + self._k * self._control_dt, s[:n], s[n:2 * n], s[2 * n:3 * n],
-                           s[3 * n:4 * n], self._fe_applied.copy(), s[4 * n:])
+        return Measurement(
+            self._t0 + self._k * self._control_dt,
+            s[:n],
+            s[n : 2 * n],
+            s[2 * n : 3 * n],
+            s[3 * n : 4 * n],
+            self._fe_applied.copy(),
+            s[4 * n :],
+        )

@@ -17,15 +17,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
 from ..core.errors import ConfigError, MeasurementError, SeaHriError
-from ..model.kinematics import TaskKinematics
 from ..core.measurement import Measurement
+from ..model.kinematics import TaskKinematics
 
 #: ``(|q| [rad], |q'| [rad/s])`` beyond which a run counts as diverged.
 DIVERGENCE_LIMITS = (1e3, 1e4)
@@ -69,7 +70,7 @@ class SimulationLog:
         np.savez_compressed(path, **{k: getattr(self, k) for k in NPZ_KEYS})
 
     @classmethod
-    def load_npz(cls, path: str | Path) -> "SimulationLog":
+    def load_npz(cls, path: str | Path) -> SimulationLog:
         """Read a log written by :meth:`save_npz` (``signals`` empty)."""
         with np.load(path) as data:
             missing = [k for k in NPZ_KEYS if k not in data]
@@ -81,13 +82,27 @@ class SimulationLog:
 def _measurement_now(plant: Any, robot: Any) -> Measurement:
     """The measurement of the plant's current true state (used when nothing was stepped yet)."""
     q, theta = plant.q, plant.theta
-    return Measurement(t=float(plant.t), q=q, dq=plant.dq, theta=theta, dtheta=plant.dtheta,
-                       f_e=np.zeros(robot.m), tau_o=np.asarray(robot.sea.K) * (theta - q))
+    return Measurement(
+        t=float(plant.t),
+        q=q,
+        dq=plant.dq,
+        theta=theta,
+        dtheta=plant.dtheta,
+        f_e=np.zeros(robot.m),
+        tau_o=np.asarray(robot.sea.K) * (theta - q),
+    )
 
 
-def simulate(plant: Any, controller: Any, human: Any, duration_s: float, *,
-             callback: Callable[[int, Measurement, np.ndarray, Mapping[str, Any]], Any] | None = None,
-             measurement: Measurement | None = None, reset_controller: bool = True) -> SimulationLog:
+def simulate(
+    plant: Any,
+    controller: Any,
+    human: Any,
+    duration_s: float,
+    *,
+    callback: Callable[[int, Measurement, np.ndarray, Mapping[str, Any]], Any] | None = None,
+    measurement: Measurement | None = None,
+    reset_controller: bool = True,
+) -> SimulationLog:
     """Run ``plant`` under ``controller`` and ``human`` for ``duration_s``.
 
     Args:
@@ -115,24 +130,40 @@ def simulate(plant: Any, controller: Any, human: Any, duration_s: float, *,
     steps = int(round(duration_s / dt))
     kin = TaskKinematics(robot)
     cols: dict[str, np.ndarray] = {
-        "t": np.zeros(steps), "q": np.zeros((steps, n)), "dq": np.zeros((steps, n)),
-        "theta": np.zeros((steps, n)), "dtheta": np.zeros((steps, n)), "theta_d": np.zeros((steps, n)),
-        "tau": np.zeros((steps, n)), "e_o": np.zeros((steps, n)), "x": np.zeros((steps, m)),
-        "x_d": np.zeros((steps, m)), "f_e": np.zeros((steps, m)), "w": np.zeros(steps),
+        "t": np.zeros(steps),
+        "q": np.zeros((steps, n)),
+        "dq": np.zeros((steps, n)),
+        "theta": np.zeros((steps, n)),
+        "dtheta": np.zeros((steps, n)),
+        "theta_d": np.zeros((steps, n)),
+        "tau": np.zeros((steps, n)),
+        "e_o": np.zeros((steps, n)),
+        "x": np.zeros((steps, m)),
+        "x_d": np.zeros((steps, m)),
+        "f_e": np.zeros((steps, m)),
+        "w": np.zeros(steps),
     }
     extra: dict[str, list[Any]] = {}
     meas = measurement if measurement is not None else _measurement_now(plant, robot)
     with np.errstate(over="ignore", invalid="ignore"):
-        k_done, diverged = _loop(plant, controller, human, kin, steps, meas, cols, extra, callback,
-                                 reset_controller)
+        k_done, diverged = _loop(plant, controller, human, kin, steps, meas, cols, extra, callback, reset_controller)
     arrays = {key: value[:k_done] for key, value in cols.items()}
     signals = {key: np.array(values[:k_done]) for key, values in extra.items()}
     return SimulationLog(**arrays, signals=signals, diverged_at_s=diverged)
 
 
-def _loop(plant: Any, controller: Any, human: Any, kin: TaskKinematics, steps: int, meas: Measurement,
-          cols: dict[str, np.ndarray], extra: dict[str, list[Any]],
-          callback: Callable[..., Any] | None, reset_controller: bool) -> tuple[int, float | None]:
+def _loop(
+    plant: Any,
+    controller: Any,
+    human: Any,
+    kin: TaskKinematics,
+    steps: int,
+    meas: Measurement,
+    cols: dict[str, np.ndarray],
+    extra: dict[str, list[Any]],
+    callback: Callable[..., Any] | None,
+    reset_controller: bool,
+) -> tuple[int, float | None]:
     """The stepping loop of :func:`simulate`; returns ``(rows written, diverged_at_s)``."""
     m = kin.x.size
     f_applied = np.zeros(m)  # the force the plant applied over the last period
@@ -183,8 +214,12 @@ def _loop(plant: Any, controller: Any, human: Any, kin: TaskKinematics, steps: i
             break
         f_applied = f
         qn, dqn = plant.q, plant.dq
-        if (not np.all(np.isfinite(qn)) or not np.all(np.isfinite(dqn))
-                or np.max(np.abs(qn)) > DIVERGENCE_LIMITS[0] or np.max(np.abs(dqn)) > DIVERGENCE_LIMITS[1]):
+        if (
+            not np.all(np.isfinite(qn))
+            or not np.all(np.isfinite(dqn))
+            or np.max(np.abs(qn)) > DIVERGENCE_LIMITS[0]
+            or np.max(np.abs(dqn)) > DIVERGENCE_LIMITS[1]
+        ):
             diverged = float(plant.t)
             break
     return k_done, diverged

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable, Mapping
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -27,7 +28,7 @@ class _Trail:
             return
         self._skip = 0
         if self.size == len(self.buffer):
-            kept = self.buffer[0:self.size:2]
+            kept = self.buffer[0 : self.size : 2]
             self.size = len(kept)
             self.buffer[: self.size] = kept
             self.stride *= 2
@@ -63,9 +64,17 @@ class LiveView:
         busy_s: Wall time spent showing them [s].
     """
 
-    def __init__(self, viewer: Viewer, rate_hz: float = 30.0, *, trail: bool = True, desired: bool = True,
-                 trail_every: int = 3, max_points: int = 4000,
-                 clock: Callable[[], float] = time.perf_counter) -> None:
+    def __init__(
+        self,
+        viewer: Viewer,
+        rate_hz: float = 30.0,
+        *,
+        trail: bool = True,
+        desired: bool = True,
+        trail_every: int = 3,
+        max_points: int = 4000,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
         self.viewer = viewer
         self.period_s = 1.0 / _positive(rate_hz, "rate_hz")
         if isinstance(trail_every, bool) or not isinstance(trail_every, int) or trail_every < 1:
@@ -103,8 +112,9 @@ class LiveView:
             t = getattr(measurement, "t", None)
             if t is not None and viewer._obstacle_windows:
                 viewer.show_time(float(t))
-            viewer.update(q, getattr(measurement, "f_e", None),
-                          None if w is None else float(np.asarray(w).reshape(-1)[0]))
+            viewer.update(
+                q, getattr(measurement, "f_e", None), None if w is None else float(np.asarray(w).reshape(-1)[0])
+            )
             self.frames += 1
             if self._travelled is not None:
                 self._travelled.append(viewer.frame_position(q))

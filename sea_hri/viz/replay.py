@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -28,8 +29,16 @@ def _decimate(points: np.ndarray, max_points: int) -> np.ndarray:
     return points[idx]
 
 
-def replay(viewer: Viewer, log: Any, *, fps: float = 30.0, play: bool = True, repetitions: int = 1,
-           obstacles: Iterable[Any] = (), max_path_points: int = 5000) -> Any:
+def replay(
+    viewer: Viewer,
+    log: Any,
+    *,
+    fps: float = 30.0,
+    play: bool = True,
+    repetitions: int = 1,
+    obstacles: Iterable[Any] = (),
+    max_path_points: int = 5000,
+) -> Any:
     """Load a recorded run into the viewer as a meshcat animation (the browser plays and scrubs it).
 
     Draws the whole desired and travelled paths, the obstacles, and records per frame (at ``fps``
@@ -81,12 +90,17 @@ def replay(viewer: Viewer, log: Any, *, fps: float = 30.0, play: bool = True, re
 
     anim = Animation(default_framerate=fps)
     pv = viewer.pinocchio
-    groups = [(geom_model, geom_data, [pv.getViewerNodeName(g, pin.GeometryType.VISUAL)
-                                       for g in geom_model.geometryObjects])]
+    groups = [
+        (geom_model, geom_data, [pv.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in geom_model.geometryObjects])
+    ]
     if viewer.config.show_collisions:
-        groups.append((pv.collision_model, pv.collision_model.createData(),
-                       [pv.getViewerNodeName(g, pin.GeometryType.COLLISION)
-                        for g in pv.collision_model.geometryObjects]))
+        groups.append(
+            (
+                pv.collision_model,
+                pv.collision_model.createData(),
+                [pv.getViewerNodeName(g, pin.GeometryType.COLLISION) for g in pv.collision_model.geometryObjects],
+            )
+        )
     levels = viewer.config.mode_levels
     hidden_scale = [1e-6, 1e-6, 1e-6]
     last_level, last_present = None, {}
@@ -137,8 +151,15 @@ def replay(viewer: Viewer, log: Any, *, fps: float = 30.0, play: bool = True, re
     return anim
 
 
-def export_html(robot: SEARobot, log: Any, path: str | Path, fps: float = 30.0, *,
-                obstacles: Iterable[Any] = (), config: ViewerConfig | None = None) -> Path:
+def export_html(
+    robot: SEARobot,
+    log: Any,
+    path: str | Path,
+    fps: float = 30.0,
+    *,
+    obstacles: Iterable[Any] = (),
+    config: ViewerConfig | None = None,
+) -> Path:
     """Write a self-contained HTML page (viewer JS, meshes and motion inlined) that plays the run offline.
 
     Runs a temporary loopback server, loads the scene and :func:`replay` animation (playing
@@ -166,8 +187,9 @@ def export_html(robot: SEARobot, log: Any, path: str | Path, fps: float = 30.0, 
     return out
 
 
-def open_viewer(robot: SEARobot, *, open_browser: bool = False, port: int | None = None,
-                config: ViewerConfig | None = None) -> Viewer:
+def open_viewer(
+    robot: SEARobot, *, open_browser: bool = False, port: int | None = None, config: ViewerConfig | None = None
+) -> Viewer:
     """Start a loopback viewer showing ``robot`` at ``q0``, print its URL, optionally open a browser tab.
 
     Close it with :meth:`Viewer.close` (or use it as a context manager).

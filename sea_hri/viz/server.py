@@ -33,13 +33,14 @@ import sys
 import tempfile
 import time
 import webbrowser
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import umsgpack
 
-from ..core.errors import SeaHriError, ViewerError
+from ..core.errors import ViewerError
 
 #: The only address the server binds.
 LOOPBACK = "127.0.0.1"
@@ -77,7 +78,7 @@ def unpack_batch(body: bytes) -> list[list[bytes]]:
         i += _RECORD.size
         if i + a + b + c > size:
             raise ValueError("truncated sea_hri_batch record")
-        out.append([body[i:i + a], body[i + a:i + a + b], body[i + a + b:i + a + b + c]])
+        out.append([body[i : i + a], body[i + a : i + a + b], body[i + a + b : i + a + b + c]])
         i += a + b + c
     return out
 
@@ -97,7 +98,7 @@ def _make_bridge_class():  # imported lazily: tornado and zmq are only needed in
     class _HostCheck:
         """Mixin: refuse requests whose Host header is not the loopback address and our port."""
 
-        def prepare(self):  # noqa: D401 - tornado hook
+        def prepare(self):
             port = self.application.settings["sea_hri_port"]
             allowed = {f"{LOOPBACK}:{port}", f"localhost:{port}"}
             if self.request.host not in allowed:
@@ -119,7 +120,7 @@ def _make_bridge_class():  # imported lazily: tornado and zmq are only needed in
     class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
         """meshcat's ZMQ/websocket bridge, bound to 127.0.0.1 for both ZMQ and HTTP."""
 
-        def __init__(self, web_port: int | None) -> None:  # noqa: D107 - replaces the stock __init__
+        def __init__(self, web_port: int | None) -> None:
             self.host = LOOPBACK
             self.websocket_pool = set()
             self.ioloop = tornado.ioloop.IOLoop.current()
@@ -138,8 +139,7 @@ def _make_bridge_class():  # imported lazily: tornado and zmq are only needed in
 
         @staticmethod
         def _bind_web(web_port: int | None) -> list[socket.socket]:
-            candidates = [web_port] if web_port is not None else [
-                *range(DEFAULT_WEB_PORT, DEFAULT_WEB_PORT + 100), 0]
+            candidates = [web_port] if web_port is not None else [*range(DEFAULT_WEB_PORT, DEFAULT_WEB_PORT + 100), 0]
             last: OSError | None = None
             for port in candidates:
                 try:
@@ -152,9 +152,9 @@ def _make_bridge_class():  # imported lazily: tornado and zmq are only needed in
             """meshcat's commands, plus ``sea_hri_batch``: many (type, path, data) triples, one reply."""
             if frames[0].startswith(_BATCH_PREFIX):
                 try:
-                    commands = unpack_batch(memoryview(frames[0])[len(_BATCH_PREFIX):].tobytes())
+                    commands = unpack_batch(memoryview(frames[0])[len(_BATCH_PREFIX) :].tobytes())
                 except ValueError as exc:
-                    self.zmq_socket.send(f"error: {exc}".encode("utf-8"))
+                    self.zmq_socket.send(f"error: {exc}".encode())
                     return
                 for command in commands:
                     self._apply(command)
@@ -201,8 +201,11 @@ def _make_bridge_class():  # imported lazily: tornado and zmq are only needed in
         def make_app(self):
             return tornado.web.Application(
                 [
-                    (r"/static/(.*)", StaticHandler,
-                     {"path": zmqserver.VIEWER_ROOT, "default_filename": zmqserver.VIEWER_HTML}),
+                    (
+                        r"/static/(.*)",
+                        StaticHandler,
+                        {"path": zmqserver.VIEWER_ROOT, "default_filename": zmqserver.VIEWER_HTML},
+                    ),
                     (r"/", SocketHandler, {"bridge": self}),
                 ],
                 sea_hri_port=self.fileserver_port,
@@ -222,9 +225,11 @@ def serve(web_port: int | None = None, parent_pid: int | None = None) -> None:
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
     if parent_pid is not None:
+
         def check_parent() -> None:
             if os.getppid() != parent_pid:
                 bridge.ioloop.stop()
+
         tornado.ioloop.PeriodicCallback(check_parent, 500).start()
     bridge.run()
 
@@ -232,8 +237,12 @@ def serve(web_port: int | None = None, parent_pid: int | None = None) -> None:
 def main(argv: list[str] | None = None) -> None:
     """Command line entry: ``python -m sea_hri.viz.server [--port N] [--parent-pid PID]``."""
     parser = argparse.ArgumentParser(description="meshcat server on 127.0.0.1 only")
-    parser.add_argument("--port", type=int, default=None,
-                        help=f"web port (default: first free of {DEFAULT_WEB_PORT}..{DEFAULT_WEB_PORT + 99})")
+    parser.add_argument(
+        "--port",
+        type=int,
+        default=None,
+        help=f"web port (default: first free of {DEFAULT_WEB_PORT}..{DEFAULT_WEB_PORT + 99})",
+    )
     parser.add_argument("--parent-pid", type=int, default=None, help="exit when this parent process exits")
     args = parser.parse_args(argv)
     try:
@@ -265,7 +274,7 @@ class LoopbackServer:
         return int(self.web_url.rsplit(":", 1)[1].split("/")[0])
 
     @classmethod
-    def start(cls, port: int | None = None, timeout_s: float = 20.0) -> "LoopbackServer":
+    def start(cls, port: int | None = None, timeout_s: float = 20.0) -> LoopbackServer:
         """Start the server; ``port`` None tries 7000..7099 then any free port, 0 takes any free port.
 
         Raises:
@@ -282,8 +291,9 @@ class LoopbackServer:
         env["PYTHONPATH"] = os.pathsep.join(p for p in (package_parent, env.get("PYTHONPATH")) if p)
         # own session: a Ctrl-C in the terminal reaches the simulation, which then closes the
         # viewer, instead of killing the server under a client that would wait for replies
-        proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=errors, stdin=subprocess.DEVNULL,
-                                start_new_session=True, env=env)
+        proc = subprocess.Popen(
+            args, stdout=subprocess.PIPE, stderr=errors, stdin=subprocess.DEVNULL, start_new_session=True, env=env
+        )
         urls: dict[str, str] = {}
         deadline = time.monotonic() + timeout_s
         assert proc.stdout is not None
@@ -304,8 +314,10 @@ class LoopbackServer:
                 proc.wait()
                 errors.seek(0)
                 detail = errors.read().decode("utf-8", "replace").strip()[-2000:]
-                raise ViewerError(f"the loopback meshcat server did not start (exit code {proc.returncode}, "
-                                  f"waited up to {timeout_s} s): {detail or 'no output'}")
+                raise ViewerError(
+                    f"the loopback meshcat server did not start (exit code {proc.returncode}, "
+                    f"waited up to {timeout_s} s): {detail or 'no output'}"
+                )
         proc.stdout.close()
         errors.close()
         return cls(process=proc, zmq_url=urls["zmq_url"], web_url=urls["web_url"])
@@ -342,8 +354,9 @@ def pack_set_transform(path: str, matrix: np.ndarray) -> bytes:
     m = np.asarray(matrix, dtype=float).T.reshape(-1)
     values = [0xCB] * 32
     values[1::2] = m.tolist()
-    return b"".join((b"\x83\xa4type\xadset_transform\xa4path", head, p, b"\xa6matrix\xdc\x00\x10",
-                     _TRANSFORM_FLOATS.pack(*values)))
+    return b"".join(
+        (b"\x83\xa4type\xadset_transform\xa4path", head, p, b"\xa6matrix\xdc\x00\x10", _TRANSFORM_FLOATS.pack(*values))
+    )
 
 
 class LoopbackWindow:

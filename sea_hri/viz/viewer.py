@@ -35,9 +35,10 @@ import contextlib
 import math
 import warnings
 import webbrowser
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -45,7 +46,6 @@ import pinocchio as pin
 from ..core.errors import ConfigError
 from ..model.robot import TASK_KINDS, SEARobot
 from .server import LoopbackServer, LoopbackWindow, pack_set_transform
-
 
 #: Colour [r, g, b] in 0..1 of ``w = 1`` (robot in charge).
 BLUE = (0.12, 0.47, 0.71)
@@ -118,6 +118,7 @@ class ViewerConfig:
 
 def _rotation_y_to(u: np.ndarray) -> np.ndarray:
     """Rotation matrix taking the unit y axis to the unit vector ``u`` (Rodrigues)."""
+
     def from_axis(a: np.ndarray) -> np.ndarray:  # rotation a -> u, accurate for a·u >= 0
         v = np.cross(a, u)
         vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
@@ -128,8 +129,9 @@ def _rotation_y_to(u: np.ndarray) -> np.ndarray:
     return from_axis(np.array([0.0, -1.0, 0.0])) @ np.diag([1.0, -1.0, -1.0])  # half turn about x first
 
 
-def _arrow_poses(origin: np.ndarray, vector: np.ndarray, head_length: float
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _arrow_poses(
+    origin: np.ndarray, vector: np.ndarray, head_length: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Placements of a unit-height shaft and of the head of an arrow ``origin → origin + vector`` [m].
 
     Returns ``(T_shaft (4,4) without scale, scale (3,), T_head (4,4))``: the shaft (a y-axis
@@ -222,6 +224,7 @@ def load_log(log: Any, robot: SEARobot | None = None) -> dict[str, np.ndarray]:
 
 def obstacle_fields(obstacle: Any) -> tuple[str, str, Any, Any, Any, tuple[float, float]]:
     """``(name, kind, size, position, rpy, (appears, disappears))`` of a mapping or ``Obstacle``-like object."""
+
     def get(key: str, default: Any = None) -> Any:
         if isinstance(obstacle, Mapping):
             return obstacle.get(key, default)
@@ -267,8 +270,9 @@ class Viewer:
         ViewerError: the server does not start.
     """
 
-    def __init__(self, robot: SEARobot, config: ViewerConfig | None = None, *, port: int | None = None,
-                 timeout_s: float = 10.0) -> None:
+    def __init__(
+        self, robot: SEARobot, config: ViewerConfig | None = None, *, port: int | None = None, timeout_s: float = 10.0
+    ) -> None:
         import meshcat
         from pinocchio.visualize import MeshcatVisualizer
 
@@ -319,7 +323,7 @@ class Viewer:
             return model.getFrameId(self.robot.task.frame)
         return len(model.frames) - 1
 
-    def __enter__(self) -> "Viewer":
+    def __enter__(self) -> Viewer:
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -371,8 +375,7 @@ class Viewer:
                     return None
                 path = self.meshcat[pv.getViewerNodeName(obj, kind)].path.lower()
                 scale = np.asarray(obj.meshScale, dtype=float).reshape(3)
-                nodes.append((gid, path, path.encode("utf-8"),
-                              None if np.all(scale == 1.0) else np.r_[scale, 1.0]))
+                nodes.append((gid, path, path.encode("utf-8"), None if np.all(scale == 1.0) else np.r_[scale, 1.0]))
             out.append((geom_model, geom_data, nodes))
         return out
 
@@ -428,8 +431,9 @@ class Viewer:
             f[self._rows] = f_e
             return f
         model, data = self.robot.model, self._kin_data
-        J = pin.computeFrameJacobian(model, data, self.robot.configuration(np.asarray(q, dtype=float)),
-                                     self._frame_id, pin.LOCAL_WORLD_ALIGNED)
+        J = pin.computeFrameJacobian(
+            model, data, self.robot.configuration(np.asarray(q, dtype=float)), self._frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
         J = np.asarray(J).reshape(6, self.robot.n)[:3]  # (eigenpy returns a 6×1 Jacobian as (6,))
         return np.linalg.lstsq(J.T, f_e, rcond=None)[0]  # min-norm f with J_vᵀ f = τ_e
 
@@ -440,12 +444,14 @@ class Viewer:
         c = self.config
         for i in range(c.mode_levels):
             node = self.meshcat[f"{OWN_NODE}/mode/level{i:02d}"]
-            node.set_object(mg.Sphere(c.marker_radius_m),
-                            mg.MeshLambertMaterial(color=_hex(mode_color(i / (c.mode_levels - 1)))))
+            node.set_object(
+                mg.Sphere(c.marker_radius_m), mg.MeshLambertMaterial(color=_hex(mode_color(i / (c.mode_levels - 1))))
+            )
             node.set_property("visible", False)
         color = 0xD62728
-        self.meshcat[f"{OWN_NODE}/force/shaft"].set_object(mg.Cylinder(1.0, c.arrow_radius_m),
-                                                       mg.MeshLambertMaterial(color=color))
+        self.meshcat[f"{OWN_NODE}/force/shaft"].set_object(
+            mg.Cylinder(1.0, c.arrow_radius_m), mg.MeshLambertMaterial(color=color)
+        )
         head = mg.Cylinder(5 * c.arrow_radius_m, radiusTop=0.0, radiusBottom=2.5 * c.arrow_radius_m)
         self.meshcat[f"{OWN_NODE}/force/head"].set_object(head, mg.MeshLambertMaterial(color=color))
 
@@ -508,7 +514,8 @@ class Viewer:
         if len(pts) < 2:
             return
         self.meshcat[f"{OWN_NODE}/{name}"].set_object(
-            mg.Line(mg.PointsGeometry(np.ascontiguousarray(pts.T)), mg.LineBasicMaterial(color=color)))
+            mg.Line(mg.PointsGeometry(np.ascontiguousarray(pts.T)), mg.LineBasicMaterial(color=color))
+        )
 
     def draw_desired_path(self, points: np.ndarray) -> None:
         """Desired path ``x_d`` as world points [m] (k, 3), green."""
@@ -518,8 +525,9 @@ class Viewer:
         """Travelled path of the task frame, world points [m] (k, 3), dark grey."""
         self.draw_path("travelled_path", points, 0x404040)
 
-    def draw_trajectory(self, trajectory: Any, duration_s: float, q: np.ndarray | None = None,
-                        samples: int = 1000) -> np.ndarray:
+    def draw_trajectory(
+        self, trajectory: Any, duration_s: float, q: np.ndarray | None = None, samples: int = 1000
+    ) -> np.ndarray:
         """Draw the desired path of a ``Trajectory`` (``evaluate(t)[0]`` = x_d) over ``[0, duration_s]`` [s].
 
         Planar tasks take the missing coordinate at ``q`` (default ``q0``). Returns the world points (k, 3) [m].
@@ -531,8 +539,17 @@ class Viewer:
         self.draw_desired_path(points)
         return points
 
-    def draw_obstacle(self, name: str, kind: str, size: float | Sequence[float], position: Sequence[float], *,
-                      rpy: Sequence[float] | None = None, color: int = 0xD62728, opacity: float = 0.6) -> None:
+    def draw_obstacle(
+        self,
+        name: str,
+        kind: str,
+        size: float | Sequence[float],
+        position: Sequence[float],
+        *,
+        rpy: Sequence[float] | None = None,
+        color: int = 0xD62728,
+        opacity: float = 0.6,
+    ) -> None:
         """Draw (or replace) the obstacle ``sea_hri/obstacles/NAME``.
 
         Args:

@@ -4,5 +4,13 @@ machine, and the shipped object dictionary (:mod:`.od`)."""
 from .cia402 import DriveStateMachine, State, decode_state, enable_step
 from .driver import CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig
 
-__all__ = ["CanBusConfig", "CanopenDriver", "CanopenDriverConfig", "DriveConfig", "DriveStateMachine", "State",
-           "decode_state", "enable_step"]
+__all__ = [
+    "CanBusConfig",
+    "CanopenDriver",
+    "CanopenDriverConfig",
+    "DriveConfig",
+    "DriveStateMachine",
+    "State",
+    "decode_state",
+    "enable_step",
+]

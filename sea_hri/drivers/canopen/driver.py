@@ -51,8 +51,8 @@ from ...core.errors import ConfigError, DriverError
 from ...core.measurement import Measurement
 from ...core.protocols import DriverHealth, DriverInfo
 from ..calibration import ArmCalibration, JointCalibration
-from .cia402 import CW_ENABLE_OPERATION, CW_QUICK_STOP, MODE_CST, State, decode_state, enable_step
 from ..filters import DifferenceFilter
+from .cia402 import CW_ENABLE_OPERATION, CW_QUICK_STOP, MODE_CST, State, decode_state, enable_step
 from .od import EDS_PATH
 
 _RPDO = struct.Struct("<Hh")
@@ -145,12 +145,16 @@ class CanopenDriver:
         self.cal = ArmCalibration([d.calibration for d in config.drives])
         names = tuple(d.joint for d in config.drives)
         self.info = DriverInfo(
-            names, ("q", "dq", "theta", "dtheta", "tau_o"),
+            names,
+            ("q", "dq", "theta", "dtheta", "tau_o"),
             {"q": "rad", "dq": "rad/s", "theta": "rad", "dtheta": "rad/s", "tau_o": "N·m", "tau": "N·m"},
-            {"dq": f"filtered difference of the joint potentiometer, cut-off {config.velocity_cutoff_hz} Hz",
-             "theta": "motor encoder through screw lead and drum radius",
-             "tau_o": "spring potentiometer × spring rate × drum radius"},
-            config.period_s)
+            {
+                "dq": f"filtered difference of the joint potentiometer, cut-off {config.velocity_cutoff_hz} Hz",
+                "theta": "motor encoder through screw lead and drum radius",
+                "tau_o": "spring potentiometer × spring rate × drum radius",
+            },
+            config.period_s,
+        )
         self.health = DriverHealth()
         self.network: canopen.Network | None = None
         self.nodes: list[canopen.RemoteNode] = []
@@ -162,8 +166,8 @@ class CanopenDriver:
         self._joint = np.zeros(n, dtype=np.int64)
         self._torque = np.zeros(n, dtype=np.int64)
         self._got = np.zeros((n, 2), dtype=bool)
-        self._counter = -1                         # counter byte of the SYNC of the current cycle
-        self._node_ok = np.zeros(n, dtype=bool)    # TPDO1 of this node answered the current SYNC
+        self._counter = -1  # counter byte of the SYNC of the current cycle
+        self._node_ok = np.zeros(n, dtype=bool)  # TPDO1 of this node answered the current SYNC
         self._expected = 2 * n
         self._received = 0
         self._frames_this_cycle = 0
@@ -237,12 +241,14 @@ class CanopenDriver:
         node.sdo[0x60C2][1].raw = max(1, min(255, int(round(self.config.period_s * 1e3))))
         node.sdo[0x60C2][2].raw = -3
         node.sdo[0x605A].raw = 6
-        node.sdo[0x605E].raw = 2   # fault reaction: quick stop ramp (then the drive's brake), not "disable drive"
+        node.sdo[0x605E].raw = 2  # fault reaction: quick stop ramp (then the drive's brake), not "disable drive"
         node.sdo[0x6007].raw = 3
         rated = node.sdo[0x6076].raw * 1e-3
         if abs(rated - d.calibration.motor_rated_torque_Nm) > 5e-3 * d.calibration.motor_rated_torque_Nm:
-            raise DriverError(f"{where}: motor rated torque 0x6076 = {rated:.6g} N·m but the calibration says "
-                              f"motor_rated_torque_Nm = {d.calibration.motor_rated_torque_Nm:.6g}")
+            raise DriverError(
+                f"{where}: motor rated torque 0x6076 = {rated:.6g} N·m but the calibration says "
+                f"motor_rated_torque_Nm = {d.calibration.motor_rated_torque_Nm:.6g}"
+            )
         node.sdo[0x6072].raw = int(d.calibration.max_torque_per_mille)
         node.rpdo.read(from_od=True)
         node.tpdo.read(from_od=True)
@@ -272,8 +278,10 @@ class CanopenDriver:
             if state is State.OPERATION_ENABLED:
                 break
             if time.monotonic() > deadline:
-                raise DriverError(f"drive of joint {joint!r} (node {node.id}) did not reach "
-                                  f"OPERATION_ENABLED (stuck in {state.value})")
+                raise DriverError(
+                    f"drive of joint {joint!r} (node {node.id}) did not reach "
+                    f"OPERATION_ENABLED (stuck in {state.value})"
+                )
             cw = enable_step(state, cw)
             node.sdo[0x6040].raw = cw
         mode = node.sdo[0x6061].raw
@@ -306,6 +314,7 @@ class CanopenDriver:
                     self._received += 1
                     if self._received == self._expected:
                         self._all_in.set()
+
         return cb
 
     def _make_emcy_cb(self, j: int):
@@ -314,6 +323,7 @@ class CanopenDriver:
                 code = int.from_bytes(bytes(data[:2]), "little")
                 if code:
                     self._emcy[j] = code
+
         return cb
 
     def _send(self, cob: int, data: bytes) -> bool:
@@ -375,8 +385,7 @@ class CanopenDriver:
             self._dq.reset(q)
         dq = self._dq.update(q, steps).copy()
         self._last_k = k
-        return Measurement(k * self.config.period_s, q, dq, cal.theta(counts), cal.dtheta(vel), None,
-                           cal.tau_o(spring))
+        return Measurement(k * self.config.period_s, q, dq, cal.theta(counts), cal.dtheta(vel), None, cal.tau_o(spring))
 
     def write(self, tau: np.ndarray) -> None:
         if self.network is None:
@@ -400,6 +409,6 @@ class CanopenDriver:
         finally:
             try:
                 self.network.disconnect()
-            except Exception:  # noqa: BLE001 - closing must not raise on a dead bus
+            except Exception:
                 pass
             self.network = None

@@ -31,8 +31,8 @@ from __future__ import annotations
 
 import struct
 import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 import canopen
 import numpy as np
@@ -41,9 +41,8 @@ from ...core.errors import ConfigError, DriverError
 from ...sim.plant import ElasticJointPlant, PlantConfig
 from ..calibration import ArmCalibration
 from ..canopen.cia402 import MODE_CST, DriveStateMachine, State
-from ..safety.safe_state import MotorHold
 from ..canopen.od import EDS_PATH
-
+from ..safety.safe_state import MotorHold
 
 _FMT = {(8, False): "B", (8, True): "b", (16, False): "H", (16, True): "h", (32, False): "I", (32, True): "i"}
 _SIGNED = {canopen.objectdictionary.INTEGER8, canopen.objectdictionary.INTEGER16, canopen.objectdictionary.INTEGER32}
@@ -68,14 +67,14 @@ class _Drive:
         self.joint = joint
         self.sm = DriveStateMachine()
         self.mode = 0
-        self.rx: dict[int, int] = {}        # latest RPDO values by object index
+        self.rx: dict[int, int] = {}  # latest RPDO values by object index
         self.rx_fresh = False
         self.missed = 0
         self.target_raw = 0
-        self.max_torque = 32767                # 0x6072 [per mille], written by the master
+        self.max_torque = 32767  # 0x6072 [per mille], written by the master
         self.tpdos: list[tuple[int, struct.Struct, list[int]]] = []
         self.rpdos: dict[int, tuple[struct.Struct, list[int]]] = {}
-        self.values: dict[int, int] = {}     # sampled raw objects for TPDO / SDO reads
+        self.values: dict[int, int] = {}  # sampled raw objects for TPDO / SDO reads
 
 
 class EmulatedArm:
@@ -97,11 +96,23 @@ class EmulatedArm:
             a real drive would use a few communication cycles.
     """
 
-    def __init__(self, robot, node_ids: Sequence[int], calibration: ArmCalibration, *, channel: str = "sea-hri",
-                 interface: str = "virtual", period_s: float = 1e-3, plant_config: PlantConfig | None = None,
-                 q0: np.ndarray | None = None, hold: MotorHold = MotorHold(), rx_timeout_cycles: int = 2,
-                 external_force: Callable[[float, object], np.ndarray | None] | None = None,
-                 eds: str | Path = EDS_PATH, sync_timeout_s: float | None = 0.5) -> None:
+    def __init__(
+        self,
+        robot,
+        node_ids: Sequence[int],
+        calibration: ArmCalibration,
+        *,
+        channel: str = "sea-hri",
+        interface: str = "virtual",
+        period_s: float = 1e-3,
+        plant_config: PlantConfig | None = None,
+        q0: np.ndarray | None = None,
+        hold: MotorHold = MotorHold(),
+        rx_timeout_cycles: int = 2,
+        external_force: Callable[[float, object], np.ndarray | None] | None = None,
+        eds: str | Path = EDS_PATH,
+        sync_timeout_s: float | None = 0.5,
+    ) -> None:
         if len(node_ids) != robot.n:
             raise ConfigError(f"EmulatedArm: {len(node_ids)} node ids for {robot.n} joints")
         if calibration.n != robot.n:
@@ -123,7 +134,7 @@ class EmulatedArm:
         self.lock = threading.RLock()
         self.sync_count = 0
         self.cycles = 0
-        self.k = -1                                   # period index of the current SYNC (0 at the first)
+        self.k = -1  # period index of the current SYNC (0 at the first)
         self.hold_since: list[int | None] = [None] * robot.n  # period index from which each motor is held
         self._last_counter: int | None = None
         self._tau = np.zeros(robot.n)
@@ -133,7 +144,7 @@ class EmulatedArm:
         self._drop_tpdos = 0
         self._drop_only: int | None = None
         self._pending_faults: list[tuple[int, int]] = []
-        self.state_log: list[tuple[int, tuple[str, ...]]] = []   # (sync count, states) on every change
+        self.state_log: list[tuple[int, tuple[str, ...]]] = []  # (sync count, states) on every change
         self.exception: BaseException | None = None
         self.sync_timeout_s = sync_timeout_s
         self._last_sync_wall: float | None = None
@@ -141,10 +152,14 @@ class EmulatedArm:
         self._watchdog: threading.Thread | None = None
 
     # --- life cycle -----------------------------------------------------------------------------
-    def start(self) -> "EmulatedArm":
+    def start(self) -> EmulatedArm:
         """Connect to the bus and bring up the nodes (NMT pre-operational, CiA 402 SWITCH ON DISABLED)."""
-        self.plant = ElasticJointPlant(self.robot, PlantConfig(
-            control_dt_s=self.period_s, dt_s=self._dt_for(self.period_s), integrator=self._plant_config.integrator))
+        self.plant = ElasticJointPlant(
+            self.robot,
+            PlantConfig(
+                control_dt_s=self.period_s, dt_s=self._dt_for(self.period_s), integrator=self._plant_config.integrator
+            ),
+        )
         self.plant.reset(self._q0)
         self._theta_hold[:] = self.plant.theta
         self.network = canopen.Network()
@@ -194,7 +209,7 @@ class EmulatedArm:
             finally:
                 self.network = None
 
-    def __enter__(self) -> "EmulatedArm":
+    def __enter__(self) -> EmulatedArm:
         return self.start()
 
     def __exit__(self, *exc) -> None:
@@ -253,6 +268,7 @@ class EmulatedArm:
             if index in d.values:
                 return d.values[index]
             return None
+
         return cb
 
     def _make_write_cb(self, d: _Drive):
@@ -271,14 +287,17 @@ class EmulatedArm:
                     d.max_torque = value
                 elif index == 0x1006 and value > 0:
                     self._set_period(value * 1e-6)
+
         return cb
 
     def _set_period(self, period: float) -> None:
         if abs(period - self.period_s) > 1e-12:
             st = (self.plant.q, self.plant.dq, self.plant.theta, self.plant.dtheta)
             self.period_s = period
-            self.plant = ElasticJointPlant(self.robot, PlantConfig(
-                control_dt_s=period, dt_s=self._dt_for(period), integrator=self._plant_config.integrator))
+            self.plant = ElasticJointPlant(
+                self.robot,
+                PlantConfig(control_dt_s=period, dt_s=self._dt_for(period), integrator=self._plant_config.integrator),
+            )
             self.plant.reset(*st)
 
     def _on_nmt(self, can_id, data, timestamp) -> None:
@@ -292,7 +311,7 @@ class EmulatedArm:
                     for cob in d.rpdos:
                         self.network.unsubscribe(cob)
                     d.tpdos, d.rpdos = [], {}
-        except BaseException as exc:  # noqa: BLE001 - surfaced through .exception
+        except BaseException as exc:
             self.exception = exc
 
     def _configure_pdos(self, d: _Drive) -> None:
@@ -317,13 +336,14 @@ class EmulatedArm:
                 for i, v in zip(idx, st.unpack_from(data)):
                     d.rx[i] = v
                 d.rx_fresh = True
+
         return cb
 
     def _on_sync(self, can_id, data, timestamp) -> None:
         try:
             with self.lock:
                 self._sync(bytes(data))
-        except BaseException as exc:  # noqa: BLE001 - surfaced through .exception
+        except BaseException as exc:
             self.exception = exc
 
     # --- the drive cycle ------------------------------------------------------------------------
@@ -339,7 +359,7 @@ class EmulatedArm:
                 elapsed = (c - self._last_counter) % 240 or 240
             self._last_counter = c
         self.k = 0 if self.k < 0 else self.k + elapsed
-        for _ in range(elapsed - 1):       # periods the master skipped: hold the last torque
+        for _ in range(elapsed - 1):  # periods the master skipped: hold the last torque
             self._step()
         for j, code in self._pending_faults:
             self.drives[j].sm.fault(code)
@@ -358,7 +378,7 @@ class EmulatedArm:
                     for cob, st, idx in d.tpdos:
                         self.network.send_message(cob, st.pack(*(d.values.get(i, 0) for i in idx)))
         self._drop_tpdos -= 1
-        for d in self.drives:              # latch the RPDOs received since the previous SYNC
+        for d in self.drives:  # latch the RPDOs received since the previous SYNC
             if d.rx_fresh:
                 d.missed = 0
                 if 0x6040 in d.rx:
@@ -368,7 +388,7 @@ class EmulatedArm:
             elif d.node.nmt.state == "OPERATIONAL":
                 d.missed += 1
                 if d.missed >= self.rx_timeout_cycles:
-                    d.sm.quick_stop()      # abort connection option code 3: quick stop
+                    d.sm.quick_stop()  # abort connection option code 3: quick stop
             d.sm.tick()
         self._update_hold()
         self._log_states()
@@ -446,8 +466,9 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     robot = load_robot(a.robot)
     nodes = a.nodes or list(range(3, 3 + robot.n))
-    arm = EmulatedArm(robot, nodes, ArmCalibration([JointCalibration()] * robot.n), channel=a.channel,
-                      interface=a.interface).start()
+    arm = EmulatedArm(
+        robot, nodes, ArmCalibration([JointCalibration()] * robot.n), channel=a.channel, interface=a.interface
+    ).start()
     done = threading.Event()
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: done.set())

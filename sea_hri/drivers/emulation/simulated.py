@@ -23,8 +23,8 @@ the joints go to motor hold.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -57,12 +57,16 @@ class SimulatedDriverConfig:
         if not (isinstance(self.latency_cycles, int) and 0 <= self.latency_cycles <= 3):
             raise ConfigError(f"simulated driver key 'latency_cycles' must be 0..3, got {self.latency_cycles!r}")
         if not (0.0 <= self.drop_probability < 1.0):
-            raise ConfigError(f"simulated driver key 'drop_probability' must be in [0, 1), got {self.drop_probability!r}")
+            raise ConfigError(
+                f"simulated driver key 'drop_probability' must be in [0, 1), got {self.drop_probability!r}"
+            )
         for key in ("noise_q_rad", "noise_theta_rad", "noise_tau_o_Nm"):
             if not (getattr(self, key) >= 0.0):
                 raise ConfigError(f"simulated driver key {key!r} must be >= 0")
         if self.dq_source not in ("difference", "plant"):
-            raise ConfigError(f"simulated driver key 'dq_source' must be 'difference' or 'plant', got {self.dq_source!r}")
+            raise ConfigError(
+                f"simulated driver key 'dq_source' must be 'difference' or 'plant', got {self.dq_source!r}"
+            )
         if not (isinstance(self.rx_timeout_cycles, int) and self.rx_timeout_cycles >= 1):
             raise ConfigError("simulated driver key 'rx_timeout_cycles' must be an int >= 1")
 
@@ -70,17 +74,24 @@ class SimulatedDriverConfig:
 class SimulatedDriver:
     """:class:`~sea_hri.core.protocols.Driver` over a plant; see the module docstring."""
 
-    def __init__(self, plant, joint_names, stiffness, config: SimulatedDriverConfig = SimulatedDriverConfig(),
-                 calibration: ArmCalibration | None = None, hold: MotorHold = MotorHold(),
-                 external_force: Callable[[object], np.ndarray | None] | None = None) -> None:
+    def __init__(
+        self,
+        plant,
+        joint_names,
+        stiffness,
+        config: SimulatedDriverConfig = SimulatedDriverConfig(),
+        calibration: ArmCalibration | None = None,
+        hold: MotorHold = MotorHold(),
+        external_force: Callable[[object], np.ndarray | None] | None = None,
+    ) -> None:
         """Args:
-            plant: The plant, already reset to the initial state; its ``control_dt_s`` must be ``period_s``.
-            joint_names: Joint names (n,).
-            stiffness: SEA stiffness K (n,) [N·m/rad], used for τ_o without a calibration.
-            config: Imperfections.
-            calibration: Sensor chain to quantise through (None: no quantisation).
-            hold: Gains of the motor hold (safe state).
-            external_force: ``f(plant) -> f_e`` evaluated each step (a human), or None.
+        plant: The plant, already reset to the initial state; its ``control_dt_s`` must be ``period_s``.
+        joint_names: Joint names (n,).
+        stiffness: SEA stiffness K (n,) [N·m/rad], used for τ_o without a calibration.
+        config: Imperfections.
+        calibration: Sensor chain to quantise through (None: no quantisation).
+        hold: Gains of the motor hold (safe state).
+        external_force: ``f(plant) -> f_e`` evaluated each step (a human), or None.
         """
         self.plant = plant
         self.config = config
@@ -95,9 +106,13 @@ class SimulatedDriver:
         derived = {"tau_o": "spring potentiometer (K (θ − q) in simulation)"}
         if config.dq_source == "difference":
             derived["dq"] = f"filtered difference of q, cut-off {config.velocity_cutoff_hz} Hz"
-        self.info = DriverInfo(tuple(joint_names), fields_,
-                               {"q": "rad", "dq": "rad/s", "theta": "rad", "dtheta": "rad/s",
-                                "tau_o": "N·m", "tau": "N·m"}, derived, config.period_s)
+        self.info = DriverInfo(
+            tuple(joint_names),
+            fields_,
+            {"q": "rad", "dq": "rad/s", "theta": "rad", "dtheta": "rad/s", "tau_o": "N·m", "tau": "N·m"},
+            derived,
+            config.period_s,
+        )
         self.health = DriverHealth()
         self._rng = np.random.default_rng(config.seed)
         self._dq_filter = DifferenceFilter(self.n, config.period_s, config.velocity_cutoff_hz)
@@ -210,8 +225,9 @@ class SimulatedDriver:
         if self._bus_lost:
             h.fresh, h.bus_ok, h.detail = False, False, "bus lost"
             return None
-        dropped = self._drops_left > 0 or (self.config.drop_probability > 0
-                                           and self._rng.random() < self.config.drop_probability)
+        dropped = self._drops_left > 0 or (
+            self.config.drop_probability > 0 and self._rng.random() < self.config.drop_probability
+        )
         if dropped:
             self._drops_left = max(0, self._drops_left - 1)
             self.stats["dropped"] += 1

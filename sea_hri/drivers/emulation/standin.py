@@ -12,7 +12,7 @@ positive gains on a passive SEA arm, and makes the protocol tests independent of
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 

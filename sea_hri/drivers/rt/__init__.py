@@ -3,5 +3,13 @@
 from .blackbox import BlackBox, BlackBoxLog, read_blackbox
 from .loop import LoopConfig, LoopResult, LoopStats, RealTimeLoop, blackbox_fields
 
-__all__ = ["BlackBox", "BlackBoxLog", "LoopConfig", "LoopResult", "LoopStats", "RealTimeLoop", "blackbox_fields",
-           "read_blackbox"]
+__all__ = [
+    "BlackBox",
+    "BlackBoxLog",
+    "LoopConfig",
+    "LoopResult",
+    "LoopStats",
+    "RealTimeLoop",
+    "blackbox_fields",
+    "read_blackbox",
+]

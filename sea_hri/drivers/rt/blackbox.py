@@ -19,9 +19,9 @@ import json
 import os
 import struct
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -40,8 +40,9 @@ class BlackBox:
         fsync_period_s: Background fsync period [s] (``0`` disables the thread; fsync at close only).
     """
 
-    def __init__(self, path: str | Path, fields: Sequence[tuple[str, int]], meta: dict | None = None,
-                 fsync_period_s: float = 0.2) -> None:
+    def __init__(
+        self, path: str | Path, fields: Sequence[tuple[str, int]], meta: dict | None = None, fsync_period_s: float = 0.2
+    ) -> None:
         self.path = Path(path)
         self.fields = [(str(n), int(w)) for n, w in fields]
         names = [n for n, _ in self.fields]
@@ -63,8 +64,9 @@ class BlackBox:
         self._stop = threading.Event()
         self._thread = None
         if fsync_period_s > 0:
-            self._thread = threading.Thread(target=self._fsync_loop, args=(fsync_period_s,), daemon=True,
-                                            name="blackbox-fsync")
+            self._thread = threading.Thread(
+                target=self._fsync_loop, args=(fsync_period_s,), daemon=True, name="blackbox-fsync"
+            )
             self._thread.start()
 
     def _fsync_loop(self, period: float) -> None:
@@ -95,7 +97,7 @@ class BlackBox:
             os.close(self.fd)
             self.fd = -1
 
-    def __enter__(self) -> "BlackBox":
+    def __enter__(self) -> BlackBox:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -121,15 +123,15 @@ def read_blackbox(path: str | Path) -> BlackBoxLog:
     if raw[:8] != MAGIC:
         raise ConfigError(f"{path}: not a sea-hri black box (bad magic)")
     (L,) = struct.unpack_from("<I", raw, 8)
-    header = json.loads(raw[12:12 + L].decode())
+    header = json.loads(raw[12 : 12 + L].decode())
     fields = [(n, int(w)) for n, w in header["fields"]]
     width = sum(w for _, w in fields)
-    body = raw[12 + L:]
+    body = raw[12 + L :]
     rec = 8 * width
     count, partial = divmod(len(body), rec)
-    arr = np.frombuffer(body[:count * rec], dtype="<f8").reshape(count, width)
+    arr = np.frombuffer(body[: count * rec], dtype="<f8").reshape(count, width)
     data, o = {}, 0
     for n, w in fields:
-        data[n] = arr[:, o:o + w].copy()
+        data[n] = arr[:, o : o + w].copy()
         o += w
     return BlackBoxLog(data, header.get("meta", {}), count, partial)

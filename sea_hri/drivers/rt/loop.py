@@ -39,14 +39,14 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
 from ...core.errors import ConfigError
-from .blackbox import BlackBox
 from ..safety.supervisor import SafetySupervisor, StopReason
+from .blackbox import BlackBox
 
 
 @dataclass(frozen=True)
@@ -95,18 +95,32 @@ class LoopStats:
 
     def summary(self) -> dict:
         """Percentiles of lateness (jitter) and compute time, in µs, plus counts."""
+
         def pct(a):
             if a.size == 0:
                 return {"p50_us": math.nan, "p99_us": math.nan, "max_us": math.nan}
-            return {"p50_us": float(np.percentile(a, 50) * 1e6), "p99_us": float(np.percentile(a, 99) * 1e6),
-                    "max_us": float(a.max() * 1e6)}
+            return {
+                "p50_us": float(np.percentile(a, 50) * 1e6),
+                "p99_us": float(np.percentile(a, 99) * 1e6),
+                "max_us": float(a.max() * 1e6),
+            }
+
         rate = self.cycles / self.duration_s if self.duration_s > 0 else math.nan
-        return {"period_us": self.period_s * 1e6, "clock": self.clock, "cycles": self.cycles,
-                "overruns": self.overruns, "skipped_periods": self.skipped_periods,
-                "max_consecutive_skipped": self.max_consecutive_skipped,
-                "scheduling": self.scheduling, "duration_s": self.duration_s, "wall_s": self.wall_s, "achieved_rate_hz": rate,
-                "wall_rate_hz": self.cycles / self.wall_s if self.wall_s > 0 else math.nan,
-                "late": pct(self.late_s), "compute": pct(self.compute_s)}
+        return {
+            "period_us": self.period_s * 1e6,
+            "clock": self.clock,
+            "cycles": self.cycles,
+            "overruns": self.overruns,
+            "skipped_periods": self.skipped_periods,
+            "max_consecutive_skipped": self.max_consecutive_skipped,
+            "scheduling": self.scheduling,
+            "duration_s": self.duration_s,
+            "wall_s": self.wall_s,
+            "achieved_rate_hz": rate,
+            "wall_rate_hz": self.cycles / self.wall_s if self.wall_s > 0 else math.nan,
+            "late": pct(self.late_s),
+            "compute": pct(self.compute_s),
+        }
 
 
 @dataclass
@@ -121,7 +135,7 @@ class LoopResult:
     last_tau: np.ndarray
 
 
-def _set_fifo(priority: int, stats: "LoopStats"):
+def _set_fifo(priority: int, stats: LoopStats):
     """Switch the calling thread to SCHED_FIFO; return the previous (policy, param) or None if refused."""
     try:
         old = (os.sched_getscheduler(0), os.sched_getparam(0))
@@ -136,9 +150,26 @@ def _set_fifo(priority: int, stats: "LoopStats"):
 def blackbox_fields(n: int) -> list[tuple[str, int]]:
     """The per-cycle record of the loop: scalars then (n,) arrays (NaN where absent); ``w`` is the
     controller's weight factor (``controller.signals["w"]``) when it has one."""
-    return [("k", 1), ("t", 1), ("wall", 1), ("late", 1), ("compute", 1), ("fresh", 1), ("stopped", 1),
-            ("reason", 1), ("flags", 1), ("skipped", 1), ("q", n), ("dq", n), ("theta", n), ("dtheta", n),
-            ("tau_o", n), ("tau_cmd", n), ("tau_out", n), ("w", 1)]
+    return [
+        ("k", 1),
+        ("t", 1),
+        ("wall", 1),
+        ("late", 1),
+        ("compute", 1),
+        ("fresh", 1),
+        ("stopped", 1),
+        ("reason", 1),
+        ("flags", 1),
+        ("skipped", 1),
+        ("q", n),
+        ("dq", n),
+        ("theta", n),
+        ("dtheta", n),
+        ("tau_o", n),
+        ("tau_cmd", n),
+        ("tau_out", n),
+        ("w", 1),
+    ]
 
 
 class RealTimeLoop:
@@ -153,8 +184,15 @@ class RealTimeLoop:
         on_cycle: ``f(k, measurement | None, tau_out | None)`` after each cycle (tests inject faults here).
     """
 
-    def __init__(self, driver, controller, supervisor: SafetySupervisor, config: LoopConfig = LoopConfig(),
-                 blackbox: BlackBox | None = None, on_cycle: Callable | None = None) -> None:
+    def __init__(
+        self,
+        driver,
+        controller,
+        supervisor: SafetySupervisor,
+        config: LoopConfig = LoopConfig(),
+        blackbox: BlackBox | None = None,
+        on_cycle: Callable | None = None,
+    ) -> None:
         self.driver, self.controller, self.supervisor = driver, controller, supervisor
         self.config = config
         self.blackbox = blackbox
@@ -188,7 +226,7 @@ class RealTimeLoop:
         try:
             try:
                 self.controller.reset(m0)
-            except Exception as exc:  # noqa: BLE001 - a controller that cannot start is a stop
+            except Exception as exc:
                 sup.reset(m0)
                 sup.stop(StopReason.CONTROLLER_ERROR, f"controller reset failed: {exc!r}", 0, 0.0)
             else:
@@ -210,7 +248,7 @@ class RealTimeLoop:
                     if wake - deadline >= T:  # woken after the next period began (preempted): skip to it
                         k_now = int(math.floor((wake - t0) / T))
                         stats.overruns += 1
-                        n_skip = min(k_now, n_cycles + 1) - k   # periods of the run only
+                        n_skip = min(k_now, n_cycles + 1) - k  # periods of the run only
                         stats.skipped_periods += n_skip
                         skipped += n_skip
                         stats.max_consecutive_skipped = max(stats.max_consecutive_skipped, skipped)
@@ -224,7 +262,7 @@ class RealTimeLoop:
                 t = k * T
                 try:
                     m = m0 if k == 0 else drv.read(k)
-                except Exception as exc:  # noqa: BLE001 - a driver that cannot read is a stop, not a crash
+                except Exception as exc:
                     m = None
                     sup.stop(StopReason.DRIVER_ERROR, f"driver read failed: {exc!r}", k, t)
                 ok = sup.check(k, t, m, drv.health, skipped)
@@ -232,7 +270,7 @@ class RealTimeLoop:
                 if ok:
                     try:
                         tau = self.controller.step(m)
-                    except Exception as exc:  # noqa: BLE001 - any controller failure stops the robot
+                    except Exception as exc:
                         sup.stop(StopReason.CONTROLLER_ERROR, f"controller step failed: {exc!r}", k, t)
                 out = sup.filter(k, t, tau if ok else None)
                 try:
@@ -241,13 +279,19 @@ class RealTimeLoop:
                     else:
                         drv.write(out)
                         last_tau[:] = out
-                except Exception as exc:  # noqa: BLE001
+                except Exception as exc:
                     sup.stop(StopReason.DRIVER_ERROR, f"driver write failed: {exc!r}", k, t)
                 if bb is not None:
                     s = sup.state
-                    bb.set("k", k); bb.set("t", t); bb.set("wall", wake - t0); bb.set("late", late[i])
-                    bb.set("fresh", m is not None); bb.set("stopped", s.stopped); bb.set("reason", int(s.reason))
-                    bb.set("flags", s.flags); bb.set("skipped", skipped)
+                    bb.set("k", k)
+                    bb.set("t", t)
+                    bb.set("wall", wake - t0)
+                    bb.set("late", late[i])
+                    bb.set("fresh", m is not None)
+                    bb.set("stopped", s.stopped)
+                    bb.set("reason", int(s.reason))
+                    bb.set("flags", s.flags)
+                    bb.set("skipped", skipped)
                     for name in ("q", "dq", "theta", "dtheta"):
                         bb.set(name, getattr(m, name) if m is not None else nan)
                     bb.set("tau_o", m.tau_o if m is not None and m.tau_o is not None else nan)
@@ -273,7 +317,7 @@ class RealTimeLoop:
                 if real and done > t0 + (k + 1) * T:
                     stats.overruns += 1
                     nxt = int(math.floor((done - t0) / T)) + 1
-                    skipped = min(nxt, n_cycles + 1) - (k + 1)   # periods of the run only
+                    skipped = min(nxt, n_cycles + 1) - (k + 1)  # periods of the run only
                     stats.skipped_periods += skipped
                     stats.max_consecutive_skipped = max(stats.max_consecutive_skipped, skipped)
                     k = nxt

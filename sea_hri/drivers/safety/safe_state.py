@@ -50,7 +50,6 @@ class MotorHold:
             if not (np.isfinite(value) and value >= 0.0):
                 raise ConfigError(f"hold key {key!r} must be finite and >= 0, got {value!r}")
 
-    def torque(self, theta: np.ndarray, dtheta: np.ndarray, tau_o: np.ndarray,
-               theta_hold: np.ndarray) -> np.ndarray:
+    def torque(self, theta: np.ndarray, dtheta: np.ndarray, tau_o: np.ndarray, theta_hold: np.ndarray) -> np.ndarray:
         """Hold torque ``τ_o + K_h (θ_hold − θ) − D_h θ'`` [N·m], arrays (n,)."""
         return tau_o + self.stiffness_Nm_per_rad * (theta_hold - theta) - self.damping_Nms_per_rad * dtheta

@@ -102,13 +102,20 @@ class SafetyLimits:
         return int(self.q_min.shape[0])
 
     @classmethod
-    def for_robot(cls, robot, *, margin_rad: float = 0.0, dq_max: float = 6.0,
-                  dtau_max: float = 5000.0, **kw) -> "SafetyLimits":
+    def for_robot(
+        cls, robot, *, margin_rad: float = 0.0, dq_max: float = 6.0, dtau_max: float = 5000.0, **kw
+    ) -> SafetyLimits:
         """Limits from the robot's joint limits (shrunk by ``margin_rad``) and SEA ``tau_max``."""
         lo, hi = np.asarray(robot.lower_limits, dtype=float), np.asarray(robot.upper_limits, dtype=float)
         n = robot.n
-        return cls(lo + margin_rad, hi - margin_rad, np.full(n, dq_max), np.asarray(robot.sea.tau_max, dtype=float),
-                   np.full(n, dtau_max), **kw)
+        return cls(
+            lo + margin_rad,
+            hi - margin_rad,
+            np.full(n, dq_max),
+            np.asarray(robot.sea.tau_max, dtype=float),
+            np.full(n, dtau_max),
+            **kw,
+        )
 
 
 class EStop:
@@ -154,7 +161,7 @@ class SupervisorState:
     stop_time_s: float = math.nan
     saturated: int = 0
     bridged: int = 0
-    flags: int = 0          # this cycle: bit 0 torque clipped, bit 1 rate clipped, bit 2 frame bridged
+    flags: int = 0  # this cycle: bit 0 torque clipped, bit 1 rate clipped, bit 2 frame bridged
 
 
 class SafetySupervisor:
@@ -188,8 +195,7 @@ class SafetySupervisor:
         if not s.stopped:
             s.stopped, s.reason, s.detail, s.stop_cycle, s.stop_time_s = True, reason, detail, cycle, t
 
-    def check(self, k: int, t: float, m: Measurement | None, health: DriverHealth,
-              skipped_periods: int = 0) -> bool:
+    def check(self, k: int, t: float, m: Measurement | None, health: DriverHealth, skipped_periods: int = 0) -> bool:
         """Check cycle ``k`` at loop time ``t`` [s]; return True when the controller may run on ``m``."""
         s = self.state
         s.flags = 0
@@ -207,8 +213,11 @@ class SafetySupervisor:
             if m.tau_o is not None:
                 total += m.tau_o.sum()
             if not math.isfinite(total):
-                bad = [name for name in ("q", "dq", "theta", "dtheta", "tau_o")
-                       if getattr(m, name) is not None and not np.isfinite(getattr(m, name)).all()]
+                bad = [
+                    name
+                    for name in ("q", "dq", "theta", "dtheta", "tau_o")
+                    if getattr(m, name) is not None and not np.isfinite(getattr(m, name)).all()
+                ]
                 if bad:
                     self.stop(StopReason.NON_FINITE_MEASUREMENT, f"non-finite {', '.join(bad)}", k, t)
                     m = None

@@ -24,7 +24,6 @@ index:sub   name                                    type    unit
 """
 
 from __future__ import annotations
-from . import EDS_PATH
 
 import re
 import sys
@@ -33,6 +32,7 @@ from pathlib import Path
 from canopen import objectdictionary as od
 from canopen.objectdictionary.eds import export_eds
 
+from . import EDS_PATH
 
 
 def _var(name, index, sub, dtype, access="rw", default=None, pdo=False, unit="", desc=""):
@@ -61,16 +61,19 @@ def build() -> od.ObjectDictionary:
     d.add_object(_var("Producer heartbeat time", 0x1017, 0, od.UNSIGNED16, "rw", 0, unit="ms"))
     ident = od.ODRecord("Identity object", 0x1018)
     ident.add_member(_var("Number of entries", 0x1018, 0, od.UNSIGNED8, "ro", 4))
-    for sub, name, val in ((1, "Vendor-ID", 0), (2, "Product code", 0x5EA), (3, "Revision number", 1),
-                           (4, "Serial number", 0)):
+    for sub, name, val in (
+        (1, "Vendor-ID", 0),
+        (2, "Product code", 0x5EA),
+        (3, "Revision number", 1),
+        (4, "Serial number", 0),
+    ):
         ident.add_member(_var(name, 0x1018, sub, od.UNSIGNED32, "ro", val))
     d.add_object(ident)
     d.add_object(_var("Synchronous counter overflow value", 0x1019, 0, od.UNSIGNED8, "rw", 240))
     for k in range(2):
         com = od.ODRecord(f"RPDO{k + 1} communication parameter", 0x1400 + k)
         com.add_member(_var("Highest sub-index supported", 0x1400 + k, 0, od.UNSIGNED8, "ro", 2))
-        com.add_member(_var("COB-ID used by RPDO", 0x1400 + k, 1, od.UNSIGNED32, "rw",
-                            None))
+        com.add_member(_var("COB-ID used by RPDO", 0x1400 + k, 1, od.UNSIGNED32, "rw", None))
         com.add_member(_var("Transmission type", 0x1400 + k, 2, od.UNSIGNED8, "rw", 1))
         d.add_object(com)
         mp = od.ODRecord(f"RPDO{k + 1} mapping parameter", 0x1600 + k)
@@ -91,12 +94,45 @@ def build() -> od.ObjectDictionary:
         for s in range(1, 9):
             mp.add_member(_var(f"Mapped object {s}", 0x1A00 + k, s, od.UNSIGNED32, "rw", 0))
         d.add_object(mp)
-    d.add_object(_var("Spring deflection raw", 0x2001, 0, od.UNSIGNED16, "ro", 32768, True, "ADC counts",
-                      "Linear potentiometer on the SEA spring"))
-    d.add_object(_var("Joint potentiometer raw", 0x2002, 0, od.UNSIGNED16, "ro", 32768, True, "ADC counts",
-                      "Rotary potentiometer on the robot joint"))
-    d.add_object(_var("SYNC counter echo", 0x2003, 0, od.UNSIGNED8, "ro", 0, True, "",
-                      "Counter byte of the last SYNC, sampled with the TPDO data (pairs TPDOs with SYNCs)"))
+    d.add_object(
+        _var(
+            "Spring deflection raw",
+            0x2001,
+            0,
+            od.UNSIGNED16,
+            "ro",
+            32768,
+            True,
+            "ADC counts",
+            "Linear potentiometer on the SEA spring",
+        )
+    )
+    d.add_object(
+        _var(
+            "Joint potentiometer raw",
+            0x2002,
+            0,
+            od.UNSIGNED16,
+            "ro",
+            32768,
+            True,
+            "ADC counts",
+            "Rotary potentiometer on the robot joint",
+        )
+    )
+    d.add_object(
+        _var(
+            "SYNC counter echo",
+            0x2003,
+            0,
+            od.UNSIGNED8,
+            "ro",
+            0,
+            True,
+            "",
+            "Counter byte of the last SYNC, sampled with the TPDO data (pairs TPDOs with SYNCs)",
+        )
+    )
     d.add_object(_var("Error code", 0x603F, 0, od.UNSIGNED16, "ro", 0, True))
     d.add_object(_var("Abort connection option code", 0x6007, 0, od.INTEGER16, "rw", 3))
     d.add_object(_var("Controlword", 0x6040, 0, od.UNSIGNED16, "rw", 0, True))
@@ -124,11 +160,19 @@ def main() -> int:
     """Write the EDS next to this module (or to the path given as first argument)."""
     dest = Path(sys.argv[1]) if len(sys.argv) > 1 else EDS_PATH
     with open(dest, "w") as f:
-        export_eds(build(), f, file_info={"FileName": "sea_drive.eds", "FileVersion": 1,
-                                          "Description": "sea-hri SEA joint drive, CiA 402 CST",
-                                          "CreationDate": "12-13-2026", "CreationTime": "12:00PM",
-                                          "ModificationDate": "12-13-2026",
-                                          "ModificationTime": "12:00PM"})
+        export_eds(
+            build(),
+            f,
+            file_info={
+                "FileName": "sea_drive.eds",
+                "FileVersion": 1,
+                "Description": "sea-hri SEA joint drive, CiA 402 CST",
+                "CreationDate": "12-13-2026",
+                "CreationTime": "12:00PM",
+                "ModificationDate": "12-13-2026",
+                "ModificationTime": "12:00PM",
+            },
+        )
     # canopen's exporter cannot write "$NODEID+..." defaults: add the predefined connection set.
     text = dest.read_text()
     for sec, base in (("1400", 0x200), ("1401", 0x300), ("1800", 0x180), ("1801", 0x280)):
