@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sea_hri.core.errors import ConfigError
-from sea_hri.core.validation import finite_number, finite_vector
+from sea_hri.core.validation import finite_number, finite_vector, positive
 
 
 def test_finite_number():
@@ -24,3 +24,20 @@ def test_finite_vector():
     for bad in ([], [1.0, np.nan], "abc", [[1], [2, 3]]):
         with pytest.raises(ConfigError, match="^trajectory c = "):
             finite_vector("trajectory c", bad)
+
+
+def test_positive():
+    assert positive("k", 2) == 2.0 and isinstance(positive("k", np.int64(3)), float)
+    assert positive("k", 0.0, allow_zero=True) == 0.0
+    assert positive("k", float("inf"), allow_inf=True) == float("inf")
+    with pytest.raises(ConfigError, match=r"^controller dt = 0 must be finite and > 0 \[s\]$"):
+        positive("controller dt", 0, "s")
+    with pytest.raises(ConfigError, match=r"^k = -1.0 must be finite and >= 0$"):
+        positive("k", -1.0, allow_zero=True)
+    with pytest.raises(ConfigError, match=r"^k = inf must be finite and > 0$"):
+        positive("k", float("inf"))
+    with pytest.raises(ConfigError, match=r"^k = nan must be > 0$"):
+        positive("k", float("nan"), allow_inf=True)
+    for bad in (True, "1", None, [1.0]):
+        with pytest.raises(ConfigError, match=r"^k = .* must be a number > 0$"):
+            positive("k", bad)

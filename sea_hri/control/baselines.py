@@ -50,21 +50,12 @@ import pinocchio as pin
 
 from ..core.errors import ConfigError
 from ..core.measurement import Measurement
+from ..core.validation import positive
 from ..model.kinematics import TaskKinematics
 from ..model.robot import SEARobot
 from .trajectory import Trajectory
 
 INTENT_MEASURES = ("force", "tau_o")
-
-
-def _positive(value: float, key: str, *, allow_zero: bool = False, allow_inf: bool = False) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
-    ok = ok and (value >= 0 if allow_zero else value > 0) and (allow_inf or math.isfinite(value))
-    if not ok:
-        raise ConfigError(
-            f"{key} must be a {'finite ' if not allow_inf else ''}number "
-            f"{'>= 0' if allow_zero else '> 0'}, got {value!r}"
-        )
 
 
 @dataclass(frozen=True)
@@ -99,12 +90,12 @@ class SwitchCommon:
             raise ConfigError(f"{self.key}.saturate must be true or false, got {self.saturate!r}")
         if self.intent not in INTENT_MEASURES:
             raise ConfigError(f"{self.key}.intent must be one of {INTENT_MEASURES}, got {self.intent!r}")
-        _positive(self.R, f"{self.key}.R", allow_zero=True)
-        _positive(self.alpha_theta_per_s, f"{self.key}.alpha_theta_per_s")
-        _positive(self.K_theta_Nms_per_rad, f"{self.key}.K_theta_Nms_per_rad")
-        _positive(self.gravity_scale, f"{self.key}.gravity_scale", allow_zero=True)
-        _positive(self.derivative_filter_rad_s, f"{self.key}.derivative_filter_rad_s")
-        _positive(self.control_dt_s, f"{self.key}.control_dt_s")
+        positive(f"{self.key}.R", self.R, allow_zero=True)
+        positive(f"{self.key}.alpha_theta_per_s", self.alpha_theta_per_s)
+        positive(f"{self.key}.K_theta_Nms_per_rad", self.K_theta_Nms_per_rad)
+        positive(f"{self.key}.gravity_scale", self.gravity_scale, allow_zero=True)
+        positive(f"{self.key}.derivative_filter_rad_s", self.derivative_filter_rad_s)
+        positive(f"{self.key}.control_dt_s", self.control_dt_s)
 
 
 @dataclass(frozen=True)
@@ -131,7 +122,7 @@ class ImpedanceSwitchConfig:
             "stiffness_low_N_per_m",
             "damping_low_Ns_per_m",
         ):
-            _positive(getattr(self, name), f"{self.key}.{name}", allow_zero=True)
+            positive(f"{self.key}.{name}", getattr(self, name), allow_zero=True)
 
 
 @dataclass(frozen=True)
@@ -156,12 +147,12 @@ class HardSwitchConfig:
     key: str = field(default="controller.hard_switch", compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        _positive(self.proxy_stiffness_N_per_m, f"{self.key}.proxy_stiffness_N_per_m")
-        _positive(self.proxy_integral_N_per_ms, f"{self.key}.proxy_integral_N_per_ms", allow_zero=True)
-        _positive(self.proxy_damping_Ns_per_m, f"{self.key}.proxy_damping_Ns_per_m", allow_zero=True)
-        _positive(self.proxy_time_constant_s, f"{self.key}.proxy_time_constant_s")
-        _positive(self.proxy_force_limit_N, f"{self.key}.proxy_force_limit_N")
-        _positive(self.damping_Ns_per_m, f"{self.key}.damping_Ns_per_m", allow_zero=True)
+        positive(f"{self.key}.proxy_stiffness_N_per_m", self.proxy_stiffness_N_per_m)
+        positive(f"{self.key}.proxy_integral_N_per_ms", self.proxy_integral_N_per_ms, allow_zero=True)
+        positive(f"{self.key}.proxy_damping_Ns_per_m", self.proxy_damping_Ns_per_m, allow_zero=True)
+        positive(f"{self.key}.proxy_time_constant_s", self.proxy_time_constant_s)
+        positive(f"{self.key}.proxy_force_limit_N", self.proxy_force_limit_N)
+        positive(f"{self.key}.damping_Ns_per_m", self.damping_Ns_per_m, allow_zero=True)
 
 
 class _SwitchedSEAController:

@@ -39,7 +39,6 @@ Example (the paper's two-link scenario, section V-A)::
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -47,6 +46,7 @@ import numpy as np
 
 from ..core.errors import ConfigError, GainConditionError, MeasurementError
 from ..core.measurement import Measurement
+from ..core.validation import positive
 from ..model.kinematics import TaskKinematics
 from ..model.regressor import Regressors, true_parameters
 from ..model.robot import SEARobot
@@ -60,15 +60,6 @@ from .weight import WeightFactor
 
 INTENTS = ("force", "tau_o")
 W_FILTERS = ("second_order", "none")
-
-
-def _positive(name: str, value: object, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-        raise ConfigError(f"controller {name} = {value!r} must be a number")
-    v = float(value)
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise ConfigError(f"controller {name} = {value!r} must be finite and {'>= 0' if allow_zero else '> 0'}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -130,18 +121,18 @@ class ControllerConfig:
             raise ConfigError(f"controller gains must be a Gains, got {type(self.gains).__name__}")
         if not isinstance(self.engagement, EngagementConfig):
             raise ConfigError("controller engagement must be an EngagementConfig")
-        _positive("control_dt_s", self.control_dt_s)
+        positive("controller control_dt_s", self.control_dt_s)
         if self.intent not in INTENTS:
             raise ConfigError(f"controller intent = {self.intent!r}; known: {INTENTS}")
         if self.w_filter not in W_FILTERS:
             raise ConfigError(f"controller w_filter = {self.w_filter!r}; known: {W_FILTERS}")
         if self.theta_d_ddot not in DERIVATIVE_MODES:
             raise ConfigError(f"controller theta_d_ddot = {self.theta_d_ddot!r}; known: {DERIVATIVE_MODES}")
-        _positive("theta_d_ddot_bandwidth_rad_s", self.theta_d_ddot_bandwidth_rad_s)
-        _positive("pinv_damping", self.pinv_damping, allow_zero=True)
-        _positive("null_space_gain_per_s", self.null_space_gain_per_s, allow_zero=True)
-        _positive("regressor_filter_rad_s", self.regressor_filter_rad_s)
-        _positive("leakage_per_s", self.leakage_per_s, allow_zero=True)
+        positive("controller theta_d_ddot_bandwidth_rad_s", self.theta_d_ddot_bandwidth_rad_s)
+        positive("controller pinv_damping", self.pinv_damping, allow_zero=True)
+        positive("controller null_space_gain_per_s", self.null_space_gain_per_s, allow_zero=True)
+        positive("controller regressor_filter_rad_s", self.regressor_filter_rad_s)
+        positive("controller leakage_per_s", self.leakage_per_s, allow_zero=True)
         if (
             isinstance(self.composite_every, bool)
             or not isinstance(self.composite_every, int)
@@ -266,10 +257,10 @@ class HRIController:
         self.x_d = np.zeros(m)
         self.dx_d = np.zeros(m)
         # x_ref, x_ref', x_ref'' and x' live in the robot level's stacked buffers (no copies)
-        self.x_ref, self.dx_ref, self.ddx_ref = self.robot_level._R_rows
+        self.x_ref, self.dx_ref, self.ddx_ref = self.robot_level.reference_rows
         self.e = np.zeros(m)
         self.de = np.zeros(m)
-        self.dx = self.robot_level._X_rows[1]
+        self.dx = self.robot_level.task_rows[1]
         self._zero_m = np.zeros(m)
         self.theta_hat_used = np.zeros(n)
         self.dtheta_hat_used = np.zeros(n)

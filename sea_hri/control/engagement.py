@@ -1,6 +1,6 @@
 """Time shaping of the weight factor and safe re-engagement (beyond the paper).
 
-Two problems of the printed law (``/work/shared/design/equations.md``, last section):
+Two problems of the printed law (``docs/equations.md``, "Where sea-hri differs from the printed law"):
 
 * **``w'`` blows up.** ``q''_r`` needs ``w'``; on the paper's 4 ms force ramp ``w`` crosses
   its band in 0.3 ms (``w' ~ 10⁴ /s``). :class:`WeightShaper` passes the weight (10) through

@@ -25,14 +25,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
-from typing import Union
 
 import numpy as np
 
 from ..core.errors import ConfigError
 
 #: A gain that is the same on every joint (float) or one value per joint / parameter.
-GainValue = Union[float, tuple[float, ...]]
+GainValue = float | tuple[float, ...]
 
 
 def _as_gain(name: str, value: object, positive: bool = True) -> GainValue:
@@ -125,7 +124,7 @@ class Gains:
             raise ConfigError(f"unknown gain(s) {sorted(unknown)}; known: {sorted(known)}")
         values = {f.name: getattr(self, f.name) for f in fields(self)}
         values.update(changes)
-        return Gains(**values)  # type: ignore[arg-type]
+        return Gains(**values)
 
 
 #: The four gain settings of the paper's gain study (Fig. 7); ``L_*`` as in V-A.

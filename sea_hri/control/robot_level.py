@@ -154,8 +154,9 @@ class RobotLevel:
         self._R = np.zeros((3, m))  # rows x_ref, x_ref', x_ref''
         self._X = np.zeros((2, m))  # rows x, x' = J q'
         self._UD = np.zeros((2, m))  # rows u (then v = u − J k_n e_n), u'
-        # the row views, made once: callers may pass them (identity is checked, no copy then)
-        self._R_rows, self._X_rows, self._UD_rows = tuple(self._R), tuple(self._X), tuple(self._UD)
+        # the row views, made once and public: the controller writes x_ref, x_ref', x_ref'' into
+        # reference_rows and reads x' from task_rows[1]; passing them back to reference() copies nothing
+        self.reference_rows, self.task_rows, self._UD_rows = tuple(self._R), tuple(self._X), tuple(self._UD)
         self._R_head, self._R_tail = self._R[:2], self._R[1:]
         self._tmp_m = np.zeros(m)
         self._E2 = np.zeros(2 * n)  # [k_n e_n, −k_n q']
@@ -231,8 +232,8 @@ class RobotLevel:
         docstring's ``q''_r`` (``(J⁺)'v = J'ᵀy − J⁺(J'Jᵀy + JJ'ᵀy)``, ``J⁺J q' = J⁺ x'``).
         ``P = A⁻¹[J | J']`` is formed once: ``[Jᵀy, J'ᵀy] = vᵀP`` and ``J⁺u'' = u''ᵀ P[:, :n]``
         (``J_pinv`` is a view of ``P[:, :n]ᵀ``). For ``w = 1, w' = 0`` the products by ``w, w'``
-        are skipped (same values). The inputs may be the object's own buffers (``_R_rows``,
-        ``_X_rows``): then they are not copied.
+        are skipped (same values). The inputs may be the object's own buffers (``reference_rows``,
+        ``task_rows``): then they are not copied.
         """
         # A = J Jᵀ + λ² I, factorized once (explicit inverse of an m×m matrix)
         A = _dot(J, J.T, self._A)
@@ -241,8 +242,8 @@ class RobotLevel:
         self._dJ_left[...] = dJ
         self._dJ_right[...] = dJ
         P = _dot(A_inv, self._J_dJ, self._P)  # A⁻¹ [J | J'], so J⁺ = P[:, :n]ᵀ
-        R0, R1, R2 = self._R_rows
-        X0, X1 = self._X_rows
+        R0, R1, R2 = self.reference_rows
+        X0, X1 = self.task_rows
         if x_ref is not R0:
             R0[...] = x_ref
         if dx_ref is not R1:

@@ -44,20 +44,24 @@ class Measurement:
             m: Expected task dimension of ``f_e`` (skipped when ``None``).
         """
         if not np.isfinite(self.t):
-            raise MeasurementError(f"measurement time is not finite: {self.t!r}")
+            raise MeasurementError(f"measurement time is not finite: {self.t!r}", field="t")
         for name in ("q", "dq", "theta", "dtheta", "tau_o"):
             value = getattr(self, name)
             if value is None:
                 if name == "tau_o":
                     continue
-                raise MeasurementError(f"measurement field {name!r} is missing")
+                raise MeasurementError(f"measurement field {name!r} is missing", field=name)
             if np.shape(value) != (n,):
-                raise MeasurementError(f"measurement field {name!r} has shape {np.shape(value)}, expected ({n},)")
+                raise MeasurementError(
+                    f"measurement field {name!r} has shape {np.shape(value)}, expected ({n},)", field=name
+                )
             if not np.all(np.isfinite(value)):
-                raise MeasurementError(f"measurement field {name!r} is not finite: {value!r}")
+                raise MeasurementError(f"measurement field {name!r} is not finite: {value!r}", field=name)
         if self.f_e is not None:
             if m is not None and np.shape(self.f_e) != (m,):
-                raise MeasurementError(f"measurement field 'f_e' has shape {np.shape(self.f_e)}, expected ({m},)")
+                raise MeasurementError(
+                    f"measurement field 'f_e' has shape {np.shape(self.f_e)}, expected ({m},)", field="f_e"
+                )
             if not np.all(np.isfinite(self.f_e)):
-                raise MeasurementError(f"measurement field 'f_e' is not finite: {self.f_e!r}")
+                raise MeasurementError(f"measurement field 'f_e' is not finite: {self.f_e!r}", field="f_e")
         return self

@@ -116,6 +116,7 @@ class Obstacle:
         if self.shape == "sphere":
             return self.radius_m
         if self.shape == "box":
+            assert self.size_m is not None  # required for a box (checked on construction)
             return 0.5 * float(np.linalg.norm(self.size_m))
         if self.shape == "cylinder":
             return math.hypot(self.radius_m, 0.5 * self.length_m)
@@ -126,6 +127,7 @@ class Obstacle:
         if self.shape == "sphere":
             return coal.Sphere(self.radius_m)
         if self.shape == "box":
+            assert self.size_m is not None  # required for a box (checked on construction)
             return coal.Box(*[float(s) for s in self.size_m])
         if self.shape == "cylinder":
             return coal.Cylinder(self.radius_m, self.length_m)
@@ -291,8 +293,8 @@ class ClearanceMonitor:
                 series[i] = np.min(np.where(pair_present[i], exact[i], np.inf))
         # lower bounds everywhere, then exact minimum per obstacle by pruning
         lower = np.full((N, P), np.inf)
-        for i in np.flatnonzero(pair_present.any(axis=1)):
-            lower[i] = np.where(pair_present[i], self.lower_bounds(q[i]), np.inf)
+        for k in np.flatnonzero(pair_present.any(axis=1)):
+            lower[k] = np.where(pair_present[k], self.lower_bounds(q[k]), np.inf)
         best_pair: dict[int, tuple[float, int, int]] = {}
         for j, obstacle in enumerate(self.obstacles):
             cols = np.flatnonzero(self._pair_obstacle == j)

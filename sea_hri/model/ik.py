@@ -9,7 +9,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..core.errors import ConfigError
-from ..model.robot import SEARobot
+from .kinematics import TaskKinematics
+from .robot import SEARobot
 
 if sys.version_info >= (3, 11):
     pass
@@ -32,7 +33,6 @@ def solve_ik(
     Raises:
         ConfigError: no convergence (``initial.x0_m`` out of reach); the message gives the residual.
     """
-    from ..model.kinematics import TaskKinematics
 
     kin = TaskKinematics(robot)
     target = np.asarray(x_target, dtype=float)

@@ -410,7 +410,7 @@ class BaseParameters:
     """
 
     def __init__(self, regressors: Regressors, samples: int = 60, seed: int = 0, tol: float = 1e-8) -> None:
-        from scipy.linalg import qr
+        from scipy.linalg import qr  # lazy: scipy.linalg costs ~0.3 s of start-up, only base parameters need it
 
         robot = regressors.robot
         rng = np.random.default_rng(seed)

@@ -39,7 +39,7 @@ TASK_KINDS: dict[str, tuple[int, ...] | None] = {
 }
 
 
-def _readonly(values: Sequence[float]) -> np.ndarray:
+def _readonly(values: Sequence[float] | np.ndarray) -> np.ndarray:
     array = np.array(values, dtype=float)
     array.setflags(write=False)
     return array
@@ -111,7 +111,7 @@ def check_joint_values(joint: str, values: Mapping[str, float], where: str) -> N
     for key, value in values.items():
         label, ok, rule = rules[key]
         if not (isinstance(value, (int, float, np.floating)) and not math.isnan(value) and ok(value)):
-            raise SEAParameterError(f"{where}: joint {joint!r}: {label} {value!r} {rule}")
+            raise SEAParameterError(f"{where}: joint {joint!r}: {label} {value!r} {rule}", path=where, joint=joint)
 
 
 @dataclass(frozen=True)
@@ -186,7 +186,10 @@ class SEARobot:
             raise RobotModelError(f"{self.name}: q0 has shape {self.q0.shape}, expected ({self.n},)")
         if self.task.kind != "joint" and not self.model.existFrame(self.task.frame):
             frames = [f.name for f in self.model.frames]
-            raise RobotModelError(f"{self.urdf_path}: task frame {self.task.frame!r} does not exist; frames: {frames}")
+            raise RobotModelError(
+                f"{self.urdf_path}: task frame {self.task.frame!r} does not exist; frames: {frames}",
+                path=str(self.urdf_path),
+            )
 
     # -- sizes ---------------------------------------------------------------------------------
     @property

@@ -230,7 +230,7 @@ def compile_step(method: str, h: float, K: np.ndarray, B: np.ndarray, D_theta: n
         final[DTH] = Y0[DTH] + h * k1[DTH]
         final[Q] = Y0[Q] + h * final[V]
         final[TH] = Y0[TH] + h * final[DTH]
-        stage = (stage_map(Y0),)
+        stage: tuple[np.ndarray, ...] = (stage_map(Y0),)
     else:
         tab = _TABLEAUS[method]
         ks: list[np.ndarray] = []

@@ -47,8 +47,8 @@ symplectic Euler 2.0. Of the configurations measured, RK4 at dt_s = control_dt_s
 the fewest ABA calls per simulated second (4000) and is still more accurate than every Heun
 or symplectic-Euler row; the cheap methods only pay off where a coarse answer is enough.
 Symplectic Euler keeps a bounded (not drifting) energy error on an undamped system (shown on
-a linear elastic joint in ``tests/test_integrators.py``). With ``D_q = D_θ = 0`` and no input, RK4 at dt_s = 1e-4 s conserves the
-energy over 10 s to a relative 1.7e-11 (two_link), 1.9e-11 (ur5), 1.7e-9 (panda).
+a linear elastic joint in ``tests/test_integrators.py``). With ``D_q = D_θ = 0`` and no input,
+RK4 at dt_s = 1e-4 s conserves the energy over 10 s to a relative 1.7e-11 (two_link), 1.9e-11 (ur5), 1.7e-9 (panda).
 
 Example::
 
@@ -80,7 +80,7 @@ from ..model.robot import TASK_KINDS, SEARobot
 from .integrators import METHODS, StepMaps, compile_step
 from .noise import NoiseConfig
 
-__all__ = ["ElasticJointPlant", "NoiseConfig", "Plant", "PlantConfig"]
+__all__ = ["ElasticJointPlant", "NoiseConfig", "PlantConfig", "integer_substeps"]
 
 
 def integer_substeps(control_dt_s: float, dt_s: float) -> int | None:
@@ -130,8 +130,10 @@ class PlantConfig:
 
     @property
     def substeps(self) -> int:
-        """Internal steps per control period, ``control_dt_s / dt_s``."""
-        return integer_substeps(self.control_dt_s, self.dt_s)
+        """Internal steps per control period, ``control_dt_s / dt_s`` (an integer: checked on construction)."""
+        k = integer_substeps(self.control_dt_s, self.dt_s)
+        assert k is not None  # __post_init__ refused any other ratio
+        return k
 
 
 def _square_norm(x: np.ndarray) -> float:

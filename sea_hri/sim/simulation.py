@@ -76,7 +76,9 @@ class SimulationLog:
             missing = [k for k in NPZ_KEYS if k not in data]
             if missing:
                 raise ConfigError(f"{path}: not a simulation log, missing keys {missing}")
-            return cls(**{k: np.array(data[k]) for k in NPZ_KEYS})
+            arrays = {k: np.array(data[k]) for k in NPZ_KEYS}
+        t, q, dq, theta, dtheta, theta_d, tau, e_o, x, x_d, f_e, w = (arrays[k] for k in NPZ_KEYS)
+        return cls(t, q, dq, theta, dtheta, theta_d, tau, e_o, x, x_d, f_e, w)
 
 
 def _measurement_now(plant: Any, robot: Any) -> Measurement:
