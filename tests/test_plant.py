@@ -154,7 +154,9 @@ def test_energy_conserved_without_damping_and_input(robots, name, tol):
     assert dev / abs(E0) < tol
     # the run is not trivial: energy moved between the terms
     terms = plant.energy_terms()
-    assert max(abs(terms[k] - terms0[k]) for k in terms) > 0.05 * abs(E0)
+    names = ("link_kinetic", "rotor_kinetic", "spring", "gravity")
+    assert max(abs(getattr(terms, k) - getattr(terms0, k)) for k in names) > 0.05 * abs(E0)
+    assert plant.energy() == terms.total
 
 
 @pytest.mark.parametrize("name", ["two_link", "panda"])

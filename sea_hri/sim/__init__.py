@@ -3,7 +3,7 @@ closed-loop runner. Nothing here imports the controller: a run takes any
 :class:`~sea_hri.core.protocols.Controller`."""
 
 from .noise import NoiseConfig
-from .plant import ElasticJointPlant, PlantConfig
+from .plant import ElasticJointPlant, EnergyTerms, PlantConfig
 from .simulation import SimulationLog, simulate
 
-__all__ = ["ElasticJointPlant", "NoiseConfig", "PlantConfig", "SimulationLog", "simulate"]
+__all__ = ["ElasticJointPlant", "EnergyTerms", "NoiseConfig", "PlantConfig", "SimulationLog", "simulate"]

@@ -80,7 +80,7 @@ from ..model.robot import TASK_KINDS, SEARobot
 from .integrators import METHODS, StepMaps, compile_step
 from .noise import NoiseConfig
 
-__all__ = ["ElasticJointPlant", "NoiseConfig", "PlantConfig", "integer_substeps"]
+__all__ = ["ElasticJointPlant", "EnergyTerms", "NoiseConfig", "PlantConfig", "integer_substeps"]
 
 
 def integer_substeps(control_dt_s: float, dt_s: float) -> int | None:
@@ -88,6 +88,27 @@ def integer_substeps(control_dt_s: float, dt_s: float) -> int | None:
     ratio = control_dt_s / dt_s
     k = round(ratio)
     return k if k >= 1 and abs(ratio - k) <= 1e-9 * ratio else None
+
+
+@dataclass(frozen=True)
+class EnergyTerms:
+    """The mechanical energy of the elastic-joint plant by term [J].
+
+    ``link_kinetic = ½ q'ᵀ M(q) q'``, ``rotor_kinetic = ½ θ'ᵀ B θ'``,
+    ``spring = ½ (θ − q)ᵀ K (θ − q)``, ``gravity`` = Pinocchio's potential energy (zero at the
+    world origin). With ``D_q = D_θ = 0``, ``τ = 0`` and ``f_e = 0`` their sum is conserved by
+    eqs (3)-(4); in general ``E' = τᵀθ' + (Jᵀf_e)ᵀq' − q'ᵀD_q q' − θ'ᵀD_θ θ'``.
+    """
+
+    link_kinetic: float
+    rotor_kinetic: float
+    spring: float
+    gravity: float
+
+    @property
+    def total(self) -> float:
+        """The sum of the four terms [J]."""
+        return float(sum((self.link_kinetic, self.rotor_kinetic, self.spring, self.gravity)))
 
 
 @dataclass(frozen=True)
@@ -324,28 +345,21 @@ class ElasticJointPlant:
         return self._dtheta.copy()
 
     def energy(self) -> float:
-        """Total mechanical energy [J], the sum of :meth:`energy_terms`."""
-        return float(sum(self.energy_terms().values()))
+        """Total mechanical energy [J], :attr:`EnergyTerms.total` of :meth:`energy_terms`."""
+        return self.energy_terms().total
 
-    def energy_terms(self) -> dict[str, float]:
-        """Energy terms [J] of the true state.
-
-        ``link_kinetic = ½ q'ᵀ M(q) q'``, ``rotor_kinetic = ½ θ'ᵀ B θ'``,
-        ``spring = ½ (θ − q)ᵀ K (θ − q)``, ``gravity`` = Pinocchio's potential energy
-        (zero at the world origin). With ``D_q = D_θ = 0``, ``τ = 0`` and ``f_e = 0`` their
-        sum is conserved by eqs (3)-(4); in general
-        ``E' = τᵀθ' + (Jᵀf_e)ᵀq' − q'ᵀD_q q' − θ'ᵀD_θ θ'``.
-        """
+    def energy_terms(self) -> EnergyTerms:
+        """The energy terms [J] of the true state (see :class:`EnergyTerms`)."""
         qc = self.robot.configuration(self._q)
         M = pin.crba(self._model, self._edata, qc)
         M = np.triu(M) + np.triu(M, 1).T
         dq, dth, defl = self._dq, self._dtheta, self._theta - self._q
-        return {
-            "link_kinetic": 0.5 * float(dq @ M @ dq),
-            "rotor_kinetic": 0.5 * float(np.sum(self._B * dth * dth)),
-            "spring": 0.5 * float(np.sum(self._K * defl * defl)),
-            "gravity": float(pin.computePotentialEnergy(self._model, self._edata, qc)),
-        }
+        return EnergyTerms(
+            link_kinetic=0.5 * float(dq @ M @ dq),
+            rotor_kinetic=0.5 * float(np.sum(self._B * dth * dth)),
+            spring=0.5 * float(np.sum(self._K * defl * defl)),
+            gravity=float(pin.computePotentialEnergy(self._model, self._edata, qc)),
+        )
 
     def interaction_torque(self, q: np.ndarray, f_e: np.ndarray) -> np.ndarray:
         """``τ_e = J(q)ᵀ f_e`` [N·m] (5) at link angles ``q`` [rad], by the plant's own code path.
