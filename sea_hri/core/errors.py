@@ -8,7 +8,7 @@ besides the message::
     ├── RobotModelError            a robot description cannot be loaded      (path, joint)
     │   └── SEAParameterError      SEA parameters missing or non-physical
     ├── ConfigError                a configuration value is invalid           (key)
-    │   └── GainConditionError     gains violate (34), (39) or (62)
+    │   └── GainConditionError     gains violate (34) or (62)
     ├── MeasurementError           a measurement is unusable                  (field)
     │   └── StaleMeasurementError  a measurement is older than allowed        (age_s, max_age_s)
     ├── DriverError                hardware (or emulated hardware) failed      (node)
@@ -55,7 +55,10 @@ class ConfigError(SeaHriError):
 
 
 class GainConditionError(ConfigError):
-    """Controller gains violate the stability conditions (34), (39) or (62) of the paper."""
+    """Controller gains violate the required stability conditions (34) or (62) of the paper.
+
+    Condition (39) is reported by :func:`sea_hri.control.gains.check_gains` but advisory (see there).
+    """
 
 
 class MeasurementError(SeaHriError):
