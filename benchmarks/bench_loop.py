@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import os
 import subprocess
 import sys
 import time
@@ -28,11 +29,26 @@ import time
 import numpy as np
 
 from sea_hri import Measurement, load_robot
-from sea_hri.drivers import (ArmCalibration, CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig,
-                             DriverHealth, DriverInfo, EmulatedArm, JointCalibration, LoopConfig, MotorPDController,
-                             RealTimeLoop, SafetyLimits, SafetySupervisor, SimulatedDriver, SimulatedDriverConfig)
-from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 from sea_hri.control.trajectory import Sinusoid
+from sea_hri.drivers import (
+    ArmCalibration,
+    CanBusConfig,
+    CanopenDriver,
+    CanopenDriverConfig,
+    DriveConfig,
+    DriverHealth,
+    DriverInfo,
+    EmulatedArm,
+    JointCalibration,
+    LoopConfig,
+    MotorPDController,
+    RealTimeLoop,
+    SafetyLimits,
+    SafetySupervisor,
+    SimulatedDriver,
+    SimulatedDriverConfig,
+)
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 
 _count = itertools.count()
 
@@ -76,11 +92,13 @@ def limits(robot, **kw):
 
 def report(name, res):
     s = res.stats.summary()
-    print(f"{name:58s} cycles {s['cycles']:6d}  rate {s['achieved_rate_hz']:7.1f} Hz  "
-          f"late p50/p99/max {s['late']['p50_us']:6.1f}/{s['late']['p99_us']:7.1f}/{s['late']['max_us']:8.1f} us  "
-          f"compute p50/p99 {s['compute']['p50_us']:6.1f}/{s['compute']['p99_us']:7.1f} us  "
-          f"overruns {s['overruns']:5d}  skipped {s['skipped_periods']:5d}"
-          + (f"  STOP {res.reason.name}" if res.stopped else ""))
+    print(
+        f"{name:58s} cycles {s['cycles']:6d}  rate {s['achieved_rate_hz']:7.1f} Hz  "
+        f"late p50/p99/max {s['late']['p50_us']:6.1f}/{s['late']['p99_us']:7.1f}/{s['late']['max_us']:8.1f} us  "
+        f"compute p50/p99 {s['compute']['p50_us']:6.1f}/{s['compute']['p99_us']:7.1f} us  "
+        f"overruns {s['overruns']:5d}  skipped {s['skipped_periods']:5d}"
+        + (f"  STOP {res.reason.name}" if res.stopped else "")
+    )
     return s
 
 
@@ -88,12 +106,21 @@ def canopen_stack(robot, period, clock, seconds, timeout=None, **lim):
     ch = f"bench-{next(_count)}"
     cal = ArmCalibration([JointCalibration()])
     arm = EmulatedArm(robot, [3], cal, channel=ch, period_s=period).start()
-    drv = CanopenDriver(CanopenDriverConfig(CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), period_s=period,
-                                            tpdo_timeout_s=timeout, bus_lost_after_cycles=10**6))
+    drv = CanopenDriver(
+        CanopenDriverConfig(
+            CanBusConfig("virtual", ch),
+            (DriveConfig("joint", 3),),
+            period_s=period,
+            tpdo_timeout_s=timeout,
+            bus_lost_after_cycles=10**6,
+        )
+    )
     # motor PD stand-in; softer below 500 Hz (kp = 200 with one period of latency needs >= 500 Hz)
     kp, kd = (200.0, 10.0) if period <= 2e-3 else (20.0, 1.0)
     ctrl = MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi), kp=kp, kd=kd)
-    loop = RealTimeLoop(drv, ctrl, SafetySupervisor(limits(robot, **lim), period), LoopConfig(period_s=period, clock=clock))
+    loop = RealTimeLoop(
+        drv, ctrl, SafetySupervisor(limits(robot, **lim), period), LoopConfig(period_s=period, clock=clock)
+    )
     t = time.perf_counter()
     res = loop.run(seconds)
     wall = time.perf_counter() - t
@@ -104,20 +131,24 @@ def canopen_stack(robot, period, clock, seconds, timeout=None, **lim):
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=3.0)
-    ap.add_argument("--fifo", type=int, default=None, metavar="PRIO",
-                    help="run the whole process (every thread) under SCHED_FIFO PRIO (needs CAP_SYS_NICE)")
+    ap.add_argument(
+        "--fifo",
+        type=int,
+        default=None,
+        metavar="PRIO",
+        help="run the whole process (every thread) under SCHED_FIFO PRIO (needs CAP_SYS_NICE)",
+    )
     a = ap.parse_args()
     if a.fifo is not None:
-        import os
-
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(a.fifo))  # threads created later inherit it
     T = 1e-3
     robot = load_robot("one_joint")
-    import os
-
-    print(f"real-time loop, {a.seconds:.1f} s per setup, time.perf_counter, sleep + {LoopConfig().spin_s * 1e6:.0f} us spin; "
-          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (other processes compete for the cores); "
-          f"scheduling {'SCHED_FIFO ' + str(a.fifo) if a.fifo is not None else 'SCHED_OTHER'}")
+    print(
+        f"real-time loop, {a.seconds:.1f} s per setup, time.perf_counter, "
+        f"sleep + {LoopConfig().spin_s * 1e6:.0f} us spin; "
+        f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (other processes compete for the cores); "
+        f"scheduling {'SCHED_FIFO ' + str(a.fifo) if a.fifo is not None else 'SCHED_OTHER'}"
+    )
     late = []
     t0 = time.perf_counter()
     for k in range(1, int(a.seconds / T) + 1):
@@ -127,42 +158,81 @@ def main() -> int:
             time.sleep(r)
         late.append(time.perf_counter() - d)
     late = np.array(late) * 1e6
-    print(f"{'0. plain sleep-until-deadline loop, no work, 1 kHz':58s} late p50/p99/max {np.percentile(late, 50):6.1f}/"
-          f"{np.percentile(late, 99):7.1f}/{late.max():8.1f} us")
-    report("1. bare loop, 1 kHz", RealTimeLoop(NullDriver(T), NullController(),
-                                              SafetySupervisor(limits(robot), T), LoopConfig(T)).run(a.seconds))
+    print(
+        f"{'0. plain sleep-until-deadline loop, no work, 1 kHz':58s} late p50/p99/max {np.percentile(late, 50):6.1f}/"
+        f"{np.percentile(late, 99):7.1f}/{late.max():8.1f} us"
+    )
+    report(
+        "1. bare loop, 1 kHz",
+        RealTimeLoop(NullDriver(T), NullController(), SafetySupervisor(limits(robot), T), LoopConfig(T)).run(a.seconds),
+    )
     plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
-    drv = SimulatedDriver(plant, robot.joint_names, robot.sea.K, SimulatedDriverConfig(period_s=T),
-                          ArmCalibration([JointCalibration()]))
-    report("2. SimulatedDriver + plant + PD, 1 kHz", RealTimeLoop(
-        drv, MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi)), SafetySupervisor(limits(robot), T),
-        LoopConfig(T)).run(a.seconds))
+    drv = SimulatedDriver(
+        plant, robot.joint_names, robot.sea.K, SimulatedDriverConfig(period_s=T), ArmCalibration([JointCalibration()])
+    )
+    report(
+        "2. SimulatedDriver + plant + PD, 1 kHz",
+        RealTimeLoop(
+            drv,
+            MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi)),
+            SafetySupervisor(limits(robot), T),
+            LoopConfig(T),
+        ).run(a.seconds),
+    )
     for period in (1e-3, 2e-3, 5e-3, 10e-3):
         res, wall, drv = canopen_stack(robot, period, "real", a.seconds, max_age_s=1.0)
         report(f"3. CANopen + emulated CiA 402 drive + PD, {1 / period:.0f} Hz", res)
-        print(f"   incomplete cycles (TPDOs later than 0.6 T) {drv.stats['incomplete']} of {drv.stats['cycles']}, "
-              f"late frames discarded {drv.stats['late_frames']}")
+        print(
+            f"   incomplete cycles (TPDOs later than 0.6 T) {drv.stats.incomplete} of {drv.stats.cycles}, "
+            f"late frames discarded {drv.stats.late_frames}"
+        )
     res, wall, drv = canopen_stack(robot, T, "virtual", a.seconds, timeout=0.05)
-    print(f"4. CANopen + emulated drive, virtual clock (lock-step): {res.stats.cycles} cycles in {wall:.2f} s wall "
-          f"= {res.stats.cycles / wall:.0f} cycles/s sustained ({res.stats.cycles / wall * T:.2f} x real time at 1 kHz)")
+    print(
+        f"4. CANopen + emulated drive, virtual clock (lock-step): {res.stats.cycles} cycles in {wall:.2f} s wall "
+        f"= {res.stats.cycles / wall:.0f} cycles/s sustained ({res.stats.cycles / wall * T:.2f} x real time at 1 kHz)"
+    )
     try:
-        import msgpack  # noqa: F401
+        import msgpack  # noqa: F401  # only probes whether the optional udp_multicast dependency is installed
     except ImportError:
         print("5. skipped: python-can's udp_multicast interface needs msgpack (pip install msgpack)")
         return 0
     group = "239.74.163.7"
-    emu = subprocess.Popen([sys.executable, "-W", "ignore::RuntimeWarning", "-m", "sea_hri.drivers.emulation.emulated_drive", "--robot", "one_joint",
-                            "--nodes", "3", "--interface", "udp_multicast", "--channel", group],
-                           stdout=subprocess.PIPE, text=True)
+    emu = subprocess.Popen(
+        [
+            sys.executable,
+            "-W",
+            "ignore::RuntimeWarning",
+            "-m",
+            "sea_hri.drivers.emulation.emulated_drive",
+            "--robot",
+            "one_joint",
+            "--nodes",
+            "3",
+            "--interface",
+            "udp_multicast",
+            "--channel",
+            group,
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert emu.stdout.readline().strip() == "ready"
-        drv = CanopenDriver(CanopenDriverConfig(CanBusConfig("udp_multicast", group), (DriveConfig("joint", 3),),
-                                                period_s=T, bus_lost_after_cycles=10**6))
+        drv = CanopenDriver(
+            CanopenDriverConfig(
+                CanBusConfig("udp_multicast", group),
+                (DriveConfig("joint", 3),),
+                period_s=T,
+                bus_lost_after_cycles=10**6,
+            )
+        )
         ctrl = MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi))
         res = RealTimeLoop(drv, ctrl, SafetySupervisor(limits(robot, max_age_s=1.0), T), LoopConfig(T)).run(a.seconds)
         report("5. CANopen master 1 kHz, emulated drive in another process (UDP)", res)
-        print(f"   incomplete cycles {drv.stats['incomplete']} of {drv.stats['cycles']}, "
-              f"late frames discarded {drv.stats['late_frames']}")
+        print(
+            f"   incomplete cycles {drv.stats.incomplete} of {drv.stats.cycles}, "
+            f"late frames discarded {drv.stats.late_frames}"
+        )
     finally:
         emu.terminate()
         emu.wait(10)

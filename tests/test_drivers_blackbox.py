@@ -9,8 +9,8 @@ import time
 import numpy as np
 import pytest
 
-from sea_hri.drivers import BlackBox, read_blackbox
 from sea_hri.core.errors import ConfigError
+from sea_hri.drivers import BlackBox, read_blackbox
 
 CHILD = r"""
 import math, os, signal, sys
@@ -45,7 +45,7 @@ def test_round_trip(tmp_path):
     log = read_blackbox(p)
     assert log.records == 10 and log.partial_bytes == 0 and log.meta == {"robot": "x"}
     np.testing.assert_array_equal(log["q"][:, 1], -np.arange(10))
-    with open(p, "ab") as f:        # a torn last record is ignored and reported
+    with open(p, "ab") as f:  # a torn last record is ignored and reported
         f.write(b"\x00" * 5)
     log = read_blackbox(p)
     assert log.records == 10 and log.partial_bytes == 5

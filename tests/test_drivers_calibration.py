@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sea_hri.drivers.calibration import ArmCalibration, JointCalibration
 from sea_hri.core.errors import ConfigError
+from sea_hri.drivers.calibration import ArmCalibration, JointCalibration
 
 
 def test_hand_computed_conversions():
@@ -28,8 +28,12 @@ def test_hand_computed_conversions():
 
 
 def test_round_trips_within_one_quantum():
-    cal = ArmCalibration([JointCalibration(), JointCalibration(motor_direction=-1, encoder_offset_counts=1234,
-                                                               spring_gain_m_per_V=-0.02)])
+    cal = ArmCalibration(
+        [
+            JointCalibration(),
+            JointCalibration(motor_direction=-1, encoder_offset_counts=1234, spring_gain_m_per_V=-0.02),
+        ]
+    )
     rng = np.random.default_rng(1)
     for _ in range(50):
         theta = rng.uniform(-1, 1, 2)
@@ -39,7 +43,9 @@ def test_round_trips_within_one_quantum():
         res_theta = 0.04 / 4096
         assert np.all(np.abs(cal.theta(cal.counts(theta)) - theta) <= res_theta * 1.0001)
         assert np.all(np.abs(cal.q(cal.joint_raw(q)) - q) <= 0.5 * math.radians(340) / 65536 * 1.0001)
-        assert np.all(np.abs(cal.tau_o(cal.spring_raw(tau_o)) - tau_o) <= 0.5 * 5 / 65536 * 0.02 * 20000 * 0.05 * 1.0001)
+        assert np.all(
+            np.abs(cal.tau_o(cal.spring_raw(tau_o)) - tau_o) <= 0.5 * 5 / 65536 * 0.02 * 20000 * 0.05 * 1.0001
+        )
         back = cal.torque_from_raw(cal.torque_raw(tau))
         assert np.all(np.abs(back - tau) <= 0.5 * cal.torque_resolution() * 1.0001)
 

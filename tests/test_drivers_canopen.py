@@ -7,17 +7,34 @@ see benchmarks/bench_loop.py for the real-clock figures).
 """
 
 import math
+import sys
+import time
 import uuid
 
 import numpy as np
 import pytest
 
 from sea_hri import load_robot
-from sea_hri.drivers import (ArmCalibration, CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig, Driver,
-                             EmulatedArm, EStop, JointCalibration, LoopConfig, MotorPDController, RealTimeLoop,
-                             SafetyLimits, SafetySupervisor, State, StopReason)
+from sea_hri.core.errors import DriveFaultError, DriverError
+from sea_hri.drivers import (
+    ArmCalibration,
+    CanBusConfig,
+    CanopenDriver,
+    CanopenDriverConfig,
+    DriveConfig,
+    Driver,
+    EmulatedArm,
+    EStop,
+    JointCalibration,
+    LoopConfig,
+    MotorPDController,
+    RealTimeLoop,
+    SafetyLimits,
+    SafetySupervisor,
+    State,
+    StopReason,
+)
 from sea_hri.drivers.canopen.od import build_eds
-from sea_hri.core.errors import DriverError
 
 T = 1e-3
 
@@ -40,7 +57,11 @@ class JointTrajectory:
         self.m = self.a.size
 
     def evaluate(self, t):
-        return self.o + self.a * math.sin(self.w * t), self.a * self.w * math.cos(self.w * t), -self.a * self.w**2 * math.sin(self.w * t)
+        return (
+            self.o + self.a * math.sin(self.w * t),
+            self.a * self.w * math.cos(self.w * t),
+            -self.a * self.w**2 * math.sin(self.w * t),
+        )
 
 
 def rig(robot, ids=None, q0=None, timeout=0.2, period=T):
@@ -48,15 +69,17 @@ def rig(robot, ids=None, q0=None, timeout=0.2, period=T):
     ids = ids or list(range(3, 3 + robot.n))
     cal = ArmCalibration([JointCalibration()] * robot.n)
     arm = EmulatedArm(robot, ids, cal, channel=ch, q0=q0).start()
-    cfg = CanopenDriverConfig(CanBusConfig("virtual", ch),
-                              tuple(DriveConfig(j, i) for j, i in zip(robot.joint_names, ids)),
-                              period_s=period, tpdo_timeout_s=timeout)
+    cfg = CanopenDriverConfig(
+        CanBusConfig("virtual", ch),
+        tuple(DriveConfig(j, i) for j, i in zip(robot.joint_names, ids)),
+        period_s=period,
+        tpdo_timeout_s=timeout,
+    )
     return arm, CanopenDriver(cfg)
 
 
 def test_shipped_eds_is_what_the_builder_writes(tmp_path):
     out = tmp_path / "x.eds"
-    import sys
     argv, sys.argv = sys.argv, ["build_eds", str(out)]
     try:
         build_eds.main()
@@ -104,20 +127,36 @@ def test_startup_resets_a_faulted_drive(one_joint):
 def test_rated_torque_mismatch_is_refused(one_joint):
     ch = f"test-{uuid.uuid4().hex[:8]}"
     arm = EmulatedArm(one_joint, [3], ArmCalibration([JointCalibration()]), channel=ch).start()
-    cfg = CanopenDriverConfig(CanBusConfig("virtual", ch),
-                              (DriveConfig("joint", 3, JointCalibration(motor_rated_torque_Nm=0.2)),))
+    cfg = CanopenDriverConfig(
+        CanBusConfig("virtual", ch), (DriveConfig("joint", 3, JointCalibration(motor_rated_torque_Nm=0.2)),)
+    )
     try:
-        with pytest.raises(DriverError, match="0x6076"):
+        with pytest.raises(DriverError, match="0x6076") as err:
             CanopenDriver(cfg).open()
+        assert err.value.node == 3
+    finally:
+        arm.stop()
+
+
+def test_a_drive_that_does_not_enable_is_a_drive_fault(one_joint):
+    ch = f"test-{uuid.uuid4().hex[:8]}"
+    arm = EmulatedArm(one_joint, [3], ArmCalibration([JointCalibration()]), channel=ch).start()
+    cfg = CanopenDriverConfig(CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), enable_timeout_s=1e-9)
+    try:
+        with pytest.raises(DriveFaultError, match="did not reach OPERATION_ENABLED") as err:
+            CanopenDriver(cfg).open()
+        assert err.value.node == 3 and err.value.state == "SWITCH_ON_DISABLED" and err.value.code == 0
     finally:
         arm.stop()
 
 
 def test_missing_drive_is_a_clear_error(one_joint):
-    cfg = CanopenDriverConfig(CanBusConfig("virtual", f"empty-{uuid.uuid4().hex[:6]}"), (DriveConfig("joint", 9),),
-                              sdo_timeout_s=0.05)
-    with pytest.raises(DriverError, match="joint 'joint' \\(node 9\\)"):
+    cfg = CanopenDriverConfig(
+        CanBusConfig("virtual", f"empty-{uuid.uuid4().hex[:6]}"), (DriveConfig("joint", 9),), sdo_timeout_s=0.05
+    )
+    with pytest.raises(DriverError, match="joint 'joint' \\(node 9\\)") as err:
         CanopenDriver(cfg).open()
+    assert err.value.node == 9
 
 
 def test_cyclic_measurements_follow_the_plant(two_link):
@@ -136,7 +175,7 @@ def test_cyclic_measurements_follow_the_plant(two_link):
             drv.write(two_link.gravity(m.q) + 5.0 * np.sin(k * T * 10))
         assert arm.states() == (State.OPERATION_ENABLED,) * 2
         assert abs(arm.plant.dtheta).max() > 0.01  # the torques moved the motors
-        assert drv.stats["late_frames"] == 0
+        assert drv.stats.late_frames == 0
     finally:
         drv.close()
         arm.stop()
@@ -144,6 +183,7 @@ def test_cyclic_measurements_follow_the_plant(two_link):
 
 
 # --- faults injected on the emulated bus: time from fault to safe state (virtual clock, 1 kHz) --------------------
+
 
 def run_with_fault(robot, inject, k_fault=150, cycles=300, controller=None, q0=None, linger=0.005):
     arm, drv = rig(robot, q0=q0, timeout=0.05)
@@ -154,9 +194,11 @@ def run_with_fault(robot, inject, k_fault=150, cycles=300, controller=None, q0=N
     def on_cycle(k, m, out):
         if k == k_fault - 1:
             inject(arm, e)
+
     try:
-        res = RealTimeLoop(drv, ctrl, sup, LoopConfig(T, clock="virtual", linger_after_stop_s=linger),
-                           on_cycle=on_cycle).run(cycles * T)
+        res = RealTimeLoop(
+            drv, ctrl, sup, LoopConfig(T, clock="virtual", linger_after_stop_s=linger), on_cycle=on_cycle
+        ).run(cycles * T)
     finally:
         arm.stop()
     assert arm.exception is None
@@ -165,8 +207,11 @@ def run_with_fault(robot, inject, k_fault=150, cycles=300, controller=None, q0=N
 
 CAN_FAULTS = {
     "drive fault (EMCY + statusword)": (lambda a, e: a.inject_fault("joint1", 0x2310), StopReason.DRIVE_FAULT, 1),
-    "stale measurements (joint2's TPDOs dropped)": (lambda a, e: a.drop_tpdos(10**6, "joint2"),
-                                                    StopReason.STALE_MEASUREMENT, 2),
+    "stale measurements (joint2's TPDOs dropped)": (
+        lambda a, e: a.drop_tpdos(10**6, "joint2"),
+        StopReason.STALE_MEASUREMENT,
+        2,
+    ),
     "loss of the bus (wire cut)": (lambda a, e: a.cut_bus(), StopReason.BUS_LOST, 2),
     "emergency stop": (lambda a, e: e.trigger("test"), StopReason.ESTOP, 1),
 }
@@ -181,8 +226,10 @@ def test_fault_to_safe_state_on_the_bus(two_link, name):
     held = arm.hold_since
     assert all(h is not None for h in held), held
     worst = max(held) - k_fault
-    print(f"{name}: fault before SYNC {k_fault}; supervisor stop in cycle {res.stop_cycle}; motors held from "
-          f"periods {held} -> {worst} period(s) = {worst * T * 1e3:.0f} ms")
+    print(
+        f"{name}: fault before SYNC {k_fault}; supervisor stop in cycle {res.stop_cycle}; motors held from "
+        f"periods {held} -> {worst} period(s) = {worst * T * 1e3:.0f} ms"
+    )
     assert 0 <= worst <= max_periods
     assert all(s in (State.QUICK_STOP_ACTIVE, State.FAULT) for s in arm.states())
 
@@ -199,7 +246,8 @@ def test_nan_command_and_position_limit_on_the_bus(one_joint):
             self.k += 1
             if self.kind == "nan":
                 return np.array([np.nan]) if self.k >= 100 else np.zeros(1) + one_joint.sea.K * (m.theta - m.q)
-            return np.array([25.0]) + one_joint.sea.K * (m.theta - m.q)   # drives the joint into its limit
+            return np.array([25.0]) + one_joint.sea.K * (m.theta - m.q)  # drives the joint into its limit
+
     res, arm = run_with_fault(one_joint, lambda a, e: None, cycles=300, controller=Bad("nan"))
     assert res.reason is StopReason.NON_FINITE_COMMAND and arm.hold_since[0] == res.stop_cycle + 1
     res, arm = run_with_fault(one_joint, lambda a, e: None, cycles=3000, controller=Bad("push"), linger=0.05)
@@ -214,8 +262,9 @@ def test_real_clock_protocol_run_at_100_hz(one_joint):
     P = 0.01
     arm, drv = rig(one_joint, timeout=None, period=P)
     # a protocol test on the real clock, not a watchdog test: bridge up to 3 late samples on a loaded machine
-    sup = SafetySupervisor(SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=3,
-                                                  max_age_s=3.5 * P), P)
+    sup = SafetySupervisor(
+        SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=3, max_age_s=3.5 * P), P
+    )
     ctrl = MotorPDController(one_joint, JointTrajectory([0.28], math.pi, [0.0]), kp=20.0, kd=1.0)  # soft at 100 Hz
     try:
         res = RealTimeLoop(drv, ctrl, sup, LoopConfig(P)).run(0.5)
@@ -223,12 +272,14 @@ def test_real_clock_protocol_run_at_100_hz(one_joint):
         arm.stop()
     st = res.stats
     s = st.summary()
-    print(f"real clock 100 Hz CANopen: {st.cycles} cycles, late p99 {s['late']['p99_us']:.0f} us, "
-          f"compute p50/p99 {s['compute']['p50_us']:.0f}/{s['compute']['p99_us']:.0f} us, overruns {st.overruns}")
+    print(
+        f"real clock 100 Hz CANopen: {st.cycles} cycles, late p99 {s['late']['p99_us']:.0f} us, "
+        f"compute p50/p99 {s['compute']['p50_us']:.0f}/{s['compute']['p99_us']:.0f} us, overruns {st.overruns}"
+    )
     assert not res.stopped, (res.reason, res.detail)
     assert st.cycles + st.skipped_periods == 51
-    assert arm.period_s == P          # 0x1006 written by the master set the drive cycle
-    assert arm.k >= 50                # physics clocked by the SYNC counter, skipped periods included
+    assert arm.period_s == P  # 0x1006 written by the master set the drive cycle
+    assert arm.k >= 50  # physics clocked by the SYNC counter, skipped periods included
 
 
 def test_skipped_periods_still_run_the_physics(one_joint):
@@ -239,9 +290,9 @@ def test_skipped_periods_still_run_the_physics(one_joint):
         drv.open()
         drv.read(1)
         drv.write(np.zeros(1))
-        m = drv.read(5)              # periods 2, 3, 4 skipped
+        m = drv.read(5)  # periods 2, 3, 4 skipped
         assert arm.k == 5 and arm.sampled[0] == pytest.approx(5 * T) and m.t == pytest.approx(5 * T)
-        m = drv.read(245)            # counter wraps (1..240)
+        m = drv.read(245)  # counter wraps (1..240)
         assert arm.k == 245 and arm.sampled[0] == pytest.approx(245 * T)
         assert isinstance(drv, Driver)
     finally:
@@ -259,8 +310,11 @@ def test_velocity_estimate_from_the_joint_pot(one_joint):
             if k > 500:
                 errs.append(m.dq[0] - arm.sampled[2][0])
             q_d = 0.3 * math.sin(2.0 * k * T)
-            drv.write(one_joint.gravity(np.array([q_d])) + 200 * (q_d + one_joint.gravity(np.array([q_d])) / 50
-                                                                 - m.theta) - 10 * m.dtheta)
+            drv.write(
+                one_joint.gravity(np.array([q_d]))
+                + 200 * (q_d + one_joint.gravity(np.array([q_d])) / 50 - m.theta)
+                - 10 * m.dtheta
+            )
         errs = np.array(errs)
         print(f"q' estimate error: max {np.abs(errs).max():.4f} rad/s, mean {errs.mean():.5f} rad/s")
         # 30 Hz filtered difference of a 16-bit pot: lag ~5 ms on a 0.6 rad/s motion, no bias
@@ -279,15 +333,15 @@ def test_send_error_is_bus_loss(one_joint):
 
     def on_cycle(k, m, out):
         if k == 99:
-            drv.network.bus.shutdown()     # every later send raises
-    import time
+            drv.network.bus.shutdown()  # every later send raises
 
     try:
-        res = RealTimeLoop(drv, ctrl, sup, LoopConfig(T, clock="virtual", linger_after_stop_s=0.0),
-                           on_cycle=on_cycle).run(0.3)
+        res = RealTimeLoop(
+            drv, ctrl, sup, LoopConfig(T, clock="virtual", linger_after_stop_s=0.0), on_cycle=on_cycle
+        ).run(0.3)
         assert res.reason is StopReason.BUS_LOST and res.stop_cycle == 100, (res.reason, res.detail)
         assert "send failed" in res.detail
-        assert arm.k == 99                   # the last SYNC the drive heard
+        assert arm.k == 99  # the last SYNC the drive heard
         t_end = time.monotonic() + 2.0
         while not arm.holding.all() and time.monotonic() < t_end:
             time.sleep(0.01)

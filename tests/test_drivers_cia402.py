@@ -2,14 +2,33 @@
 
 import pytest
 
-from sea_hri.drivers.canopen.cia402 import (CW_DISABLE_VOLTAGE, CW_ENABLE_OPERATION, CW_FAULT_RESET, CW_QUICK_STOP,
-                                    CW_SHUTDOWN, DriveStateMachine, State, decode_state, enable_step)
+from sea_hri.drivers.canopen.cia402 import (
+    CW_DISABLE_VOLTAGE,
+    CW_ENABLE_OPERATION,
+    CW_FAULT_RESET,
+    CW_QUICK_STOP,
+    CW_SHUTDOWN,
+    DriveStateMachine,
+    State,
+    decode_state,
+    enable_step,
+)
 
 
-@pytest.mark.parametrize("sw,state", [
-    (0x0000, State.NOT_READY_TO_SWITCH_ON), (0x0250, State.SWITCH_ON_DISABLED), (0x0231, State.READY_TO_SWITCH_ON),
-    (0x0233, State.SWITCHED_ON), (0x0237, State.OPERATION_ENABLED), (0x0217, State.QUICK_STOP_ACTIVE),
-    (0x021F, State.FAULT_REACTION_ACTIVE), (0x0218, State.FAULT), (0x0008, State.FAULT)])
+@pytest.mark.parametrize(
+    "sw,state",
+    [
+        (0x0000, State.NOT_READY_TO_SWITCH_ON),
+        (0x0250, State.SWITCH_ON_DISABLED),
+        (0x0231, State.READY_TO_SWITCH_ON),
+        (0x0233, State.SWITCHED_ON),
+        (0x0237, State.OPERATION_ENABLED),
+        (0x0217, State.QUICK_STOP_ACTIVE),
+        (0x021F, State.FAULT_REACTION_ACTIVE),
+        (0x0218, State.FAULT),
+        (0x0008, State.FAULT),
+    ],
+)
 def test_decode(sw, state):
     assert decode_state(sw) is state
 
@@ -17,8 +36,17 @@ def test_decode(sw, state):
 def test_every_drive_state_round_trips_through_its_statusword():
     sm = DriveStateMachine()
     for s in State:
+        if s is State.UNKNOWN:  # no drive is ever in it: it names a statusword that encodes no state
+            continue
         sm.state = s
         assert decode_state(sm.statusword()) is s
+
+
+@pytest.mark.parametrize("sw", [0x0001, 0x0041, 0x0004, 0x0022])
+def test_a_statusword_that_encodes_no_state_is_reported(sw):
+    assert decode_state(sw) is State.UNKNOWN
+    with pytest.raises(ValueError, match="UNKNOWN"):
+        enable_step(State.UNKNOWN, 0)
 
 
 def walk(sm, max_steps=10):

@@ -2,11 +2,14 @@
 
 import argparse
 import json
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
-
-from sea_hri.drivers import read_blackbox
 from sea_hri.app.drive import main, register
+from sea_hri.drivers import read_blackbox
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -22,8 +25,17 @@ def test_register_adds_drive_subcommand():
 
 def test_dry_run_end_to_end(tmp_path, capsys):
     out = tmp_path / "run"
-    rc = main(["drive", str(ROOT / "drives" / "one_joint_pd_emulated.toml"), "--dry-run", "--duration", "0.5",
-               "--out", str(out)])
+    rc = main(
+        [
+            "drive",
+            str(ROOT / "drives" / "one_joint_pd_emulated.toml"),
+            "--dry-run",
+            "--duration",
+            "0.5",
+            "--out",
+            str(out),
+        ]
+    )
     text = capsys.readouterr().out
     assert rc == 0, text
     summary = json.loads((out / "summary.json").read_text())
@@ -43,9 +55,11 @@ def test_bad_config_exit_code_2(tmp_path, capsys):
 
 def test_no_drives_on_the_bus_exit_code_2(tmp_path, capsys):
     p = tmp_path / "hw.toml"
-    p.write_text('robot = "one_joint"\n[bus]\ninterface = "virtual"\nchannel = "nobody-here"\n'
-                 '[driver]\nsdo_timeout_s = 0.05\n[[drives]]\njoint = "joint"\nnode_id = 3\n'
-                 '[controller]\nkind = "pd"\ntrajectory = { kind = "constant", x = [0.0] }\n')
+    p.write_text(
+        'robot = "one_joint"\n[bus]\ninterface = "virtual"\nchannel = "nobody-here"\n'
+        '[driver]\nsdo_timeout_s = 0.05\n[[drives]]\njoint = "joint"\nnode_id = 3\n'
+        '[controller]\nkind = "pd"\ntrajectory = { kind = "constant", x_rad = [0.0] }\n'
+    )
     assert main(["drive", str(p), "--duration", "0.1", "--out", str(tmp_path / "o")]) == 2
     assert "node 3" in capsys.readouterr().err
 
@@ -54,8 +68,10 @@ def test_scenario_dry_run_needs_a_force_sensor_for_force_intent(tmp_path, capsys
     """paper_fig6 uses intent "force": the SEA drives measure τ_o, not f_e, so the controller refuses to
     start and the supervisor stops cleanly (exit 1), with the reason in the summary."""
     p = tmp_path / "fig6.toml"
-    p.write_text(f'scenario = "{ROOT / "scenarios" / "paper_fig6.toml"}"\n[loop]\nperiod_s = 0.001\n'
-                 '[[drives]]\njoint = "joint1"\nnode_id = 3\n[[drives]]\njoint = "joint2"\nnode_id = 4\n')
+    p.write_text(
+        f'scenario = "{ROOT / "scenarios" / "paper_fig6.toml"}"\n[loop]\nperiod_s = 0.001\n'
+        '[[drives]]\njoint = "joint1"\nnode_id = 3\n[[drives]]\njoint = "joint2"\nnode_id = 4\n'
+    )
     out = tmp_path / "o"
     assert main(["drive", str(p), "--dry-run", "--duration", "0.2", "--out", str(out)]) == 1
     summary = json.loads((out / "summary.json").read_text())
@@ -64,15 +80,25 @@ def test_scenario_dry_run_needs_a_force_sensor_for_force_intent(tmp_path, capsys
 
 def test_sigterm_is_the_emergency_stop(tmp_path):
     """SIGTERM (or SIGINT) presses the e-stop: the joints go to motor hold, the run ends with exit code 1."""
-    import signal
-    import subprocess
-    import sys
-    import time
 
     out = tmp_path / "o"
-    proc = subprocess.Popen([sys.executable, "-m", "sea_hri.app.drive", "drive",
-                             str(ROOT / "drives" / "one_joint_pd_emulated.toml"), "--dry-run", "--duration", "60",
-                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sea_hri.app.drive",
+            "drive",
+            str(ROOT / "drives" / "one_joint_pd_emulated.toml"),
+            "--dry-run",
+            "--duration",
+            "60",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     bb = out / "blackbox.bin"
     t_end = time.monotonic() + 60
     while time.monotonic() < t_end and (not bb.exists() or bb.stat().st_size < 200 * 18 * 8):  # ~200 cycles

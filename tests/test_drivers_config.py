@@ -6,14 +6,18 @@ import numpy as np
 import pytest
 
 from sea_hri import load_robot
-from sea_hri.drivers.config import assemble, load_drive_config, parse_drive_config
 from sea_hri.core.errors import ConfigError
+from sea_hri.drivers.config import assemble, load_drive_config, parse_drive_config
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVES = sorted((ROOT / "drives").glob("*.toml"))
 
-BASE = {"robot": "one_joint", "loop": {"period_s": 0.001}, "drives": [{"joint": "joint", "node_id": 3}],
-        "controller": {"kind": "pd", "trajectory": {"kind": "constant", "x": [0.1]}}}
+BASE = {
+    "robot": "one_joint",
+    "loop": {"period_s": 0.001},
+    "drives": [{"joint": "joint", "node_id": 3}],
+    "controller": {"kind": "pd", "trajectory": {"kind": "constant", "x_rad": [0.1]}},
+}
 
 
 def doc(**over):
@@ -40,13 +44,20 @@ def test_minimal_config_and_defaults():
     assert type(asm.controller).__name__ == "MotorPDController"
 
 
-@pytest.mark.parametrize("over,key", [
-    ({"colour": 1}, "colour"), ({"loop": {"period": 1}}, "loop.period"),
-    ({"drives": [{"joint": "joint", "node_id": 3, "calibration": {"lead": 1}}]}, "drives[0].calibration.lead"),
-    ({"drives": [{"joint": "joint", "node_id": 300}]}, "node_id"),
-    ({"drives": [{"joint": "joint", "node_id": 3}, {"joint": "j2", "node_id": 3}]}, "duplicate node_id"),
-    ({"limits": {"q_max": 1}}, "limits.q_max"), ({"drives": []}, "drives"),
-    ({"loop": {"clock": "wall"}}, "clock"), ({"controller": {}}, "controller")])
+@pytest.mark.parametrize(
+    "over,key",
+    [
+        ({"colour": 1}, "colour"),
+        ({"loop": {"period": 1}}, "loop.period"),
+        ({"drives": [{"joint": "joint", "node_id": 3, "calibration": {"lead": 1}}]}, "drives[0].calibration.lead"),
+        ({"drives": [{"joint": "joint", "node_id": 300}]}, "node_id"),
+        ({"drives": [{"joint": "joint", "node_id": 3}, {"joint": "j2", "node_id": 3}]}, "duplicate node_id"),
+        ({"limits": {"q_max": 1}}, "limits.q_max"),
+        ({"drives": []}, "drives"),
+        ({"loop": {"clock": "wall"}}, "clock"),
+        ({"controller": {}}, "controller"),
+    ],
+)
 def test_bad_keys_are_named(over, key):
     with pytest.raises(ConfigError, match=key.replace("[", "\\[").replace("]", "\\]")):
         parse_drive_config(doc(**over))
@@ -67,13 +78,69 @@ def test_limit_vectors_must_match_the_robot():
 def test_scenario_key_uses_sea_hri_scenario(tmp_path):
     cfg_path = tmp_path / "arm.toml"
     scen = ROOT / "scenarios" / "paper_fig6.toml"
-    cfg_path.write_text(f'scenario = "{scen}"\n[loop]\nperiod_s = 0.001\n'
-                        '[[drives]]\njoint = "joint1"\nnode_id = 3\n[[drives]]\njoint = "joint2"\nnode_id = 4\n')
+    cfg_path.write_text(
+        f'scenario = "{scen}"\n[loop]\nperiod_s = 0.001\n'
+        '[[drives]]\njoint = "joint1"\nnode_id = 3\n[[drives]]\njoint = "joint2"\nnode_id = 4\n'
+    )
     cfg = load_drive_config(cfg_path)
     asm = assemble(cfg)
     assert asm.robot.name == "two_link" and type(asm.controller).__name__ == "HRIController"
     np.testing.assert_allclose(asm.q0, asm.q0)  # q0 from the scenario's inverse kinematics
     assert asm.human is not None
-    bad = parse_drive_config({**doc(), "scenario": str(scen), "loop": {"period_s": 0.002}}, cfg_path)
+    base = {k: v for k, v in doc().items() if k != "controller"}
+    bad = parse_drive_config({**base, "scenario": str(scen), "loop": {"period_s": 0.002}}, cfg_path)
     with pytest.raises(ConfigError, match="control period"):
         assemble(bad)
+
+
+def test_inline_controller_uses_the_scenario_vocabulary():
+    """Units in the key names; gains and intent as in scenarios; intent defaults to tau_o."""
+    proposed = {
+        "kind": "proposed",
+        "trajectory": {"kind": "sinusoid", "offset_rad": 0.0, "amplitude_rad": 0.28, "omega_rad_s": 3.14159},
+        "gains": {"alpha_q_per_s": 4.0, "K_q_Nms_per_rad": 20.0},
+        "intent": {"R_Nm": 14.3},
+    }
+    cfg = parse_drive_config(doc(controller=proposed))
+    assert cfg.controller is not None and cfg.controller.intent == "tau_o" and cfg.controller.R == 14.3
+    asm = assemble(cfg)
+    assert type(asm.controller).__name__ == "HRIController"
+    pd = {"kind": "pd", "kp_Nm_per_rad": 150.0, "trajectory": {"kind": "constant", "x_rad": 0.1}}
+    assert parse_drive_config(doc(controller=pd)).controller.kp_Nm_per_rad == 150.0
+
+
+@pytest.mark.parametrize(
+    "controller,key",
+    [
+        ({"kind": "pd", "kp": 1.0, "trajectory": {"kind": "constant", "x_rad": 0.1}}, "controller.kp"),
+        ({"kind": "pd", "trajectory": {"kind": "constant", "x": 0.1}}, "controller.trajectory.x_rad"),
+        (
+            {"kind": "proposed", "trajectory": {"kind": "constant", "x_rad": 0.1}, "gains": {"alpha_q": 1.0}},
+            "controller.gains.alpha_q",
+        ),
+        (
+            {"kind": "proposed", "trajectory": {"kind": "constant", "x_rad": 0.1}, "intent": {"R_N": 1.0}},
+            "controller.intent.R_N",
+        ),
+        (
+            {
+                "kind": "pd",
+                "trajectory": {"kind": "sinusoid", "offset_rad": 0.0, "amplitude_m": 0.1, "omega_rad_s": 1.0},
+            },
+            "controller.trajectory.amplitude_m",
+        ),
+        (
+            {"kind": "proposed", "trajectory": {"kind": "constant", "x_rad": 0.1}, "config": {"intent": "force"}},
+            "controller.config.intent",
+        ),
+    ],
+)
+def test_bad_controller_keys_are_named(controller, key):
+    with pytest.raises(ConfigError, match=key):
+        parse_drive_config(doc(controller=controller))
+
+
+def test_trajectory_unit_must_match_the_task():
+    cfg = parse_drive_config(doc(controller={"kind": "pd", "trajectory": {"kind": "constant", "x_m": 0.1}}))
+    with pytest.raises(ConfigError, match="rad"):
+        assemble(cfg)

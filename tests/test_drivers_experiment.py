@@ -16,16 +16,37 @@ plant alone: a driver comparison would then test the controller). The scenario r
 
 import math
 import uuid
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sea_hri import load_robot
-from sea_hri.drivers import (ArmCalibration, CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig,
-                             EmulatedArm, JointCalibration, LoopConfig, MotorPDController, RealTimeLoop, SafetyLimits,
-                             SafetySupervisor, SimulatedDriver, SimulatedDriverConfig)
-from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.app.drive import run_drive
 from sea_hri.control.trajectory import Sinusoid
+from sea_hri.drivers import (
+    ArmCalibration,
+    CanBusConfig,
+    CanopenDriver,
+    CanopenDriverConfig,
+    DriveConfig,
+    EmulatedArm,
+    JointCalibration,
+    LoopConfig,
+    MotorPDController,
+    RealTimeLoop,
+    SafetyLimits,
+    SafetySupervisor,
+    SimulatedDriver,
+    SimulatedDriverConfig,
+    read_blackbox,
+)
+from sea_hri.drivers.config import load_drive_config
+from sea_hri.model.kinematics import TaskKinematics
+from sea_hri.scenario import build, build_robot, load_scenario
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.sim.simulation import simulate
 
 T = 1e-3
 DURATION = 3.0
@@ -39,7 +60,6 @@ def robot():
 @pytest.fixture(scope="module")
 def vb_robot():
     """The arm of scenarios/paper_exp1.toml (one_joint with the scenario's SEA overrides, e.g. B)."""
-    from sea_hri.scenario import build_robot, load_scenario
 
     return build_robot(load_scenario("paper_exp1"))
 
@@ -50,7 +70,6 @@ def traj():
 
 def hri_controller(robot):
     """The HRIController of scenarios/paper_exp1.toml (V-B gains but K_q, intent tau_o, R = 14.3 N·m)."""
-    from sea_hri.scenario import build, load_scenario
 
     setup = build(load_scenario("paper_exp1"), robot=robot)
     return setup.controller
@@ -65,8 +84,9 @@ def require_hri_tracks(robot):
     controller, not the drivers."""
     if not _HRI_STATUS:
         mx, _ = tracking(run_plant_alone(robot, hri_controller(robot)))
-        _HRI_STATUS.append(None if mx < 0.1 else
-                           f"HRIController does not track V-B on the plant alone (max |q - q_d| = {mx:.3f} rad)")
+        _HRI_STATUS.append(
+            None if mx < 0.1 else f"HRIController does not track V-B on the plant alone (max |q - q_d| = {mx:.3f} rad)"
+        )
     assert _HRI_STATUS[0] is None, _HRI_STATUS[0]
 
 
@@ -110,16 +130,22 @@ def run_loop(robot, ctrl, driver, dtau_max=5000.0):
 def run_simulated(robot, ctrl, dtau_max=5000.0):
     plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
     plant.reset(robot.q0)
-    drv = SimulatedDriver(plant, robot.joint_names, robot.sea.K, SimulatedDriverConfig(T, latency_cycles=1),
-                          ArmCalibration([JointCalibration()]))
+    drv = SimulatedDriver(
+        plant,
+        robot.joint_names,
+        robot.sea.K,
+        SimulatedDriverConfig(T, latency_cycles=1),
+        ArmCalibration([JointCalibration()]),
+    )
     return run_loop(robot, ctrl, drv, dtau_max)
 
 
 def run_canopen(robot, ctrl, dtau_max=5000.0):
     ch = f"vb-{uuid.uuid4().hex[:8]}"
     arm = EmulatedArm(robot, [3], ArmCalibration([JointCalibration()]), channel=ch).start()
-    drv = CanopenDriver(CanopenDriverConfig(CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), period_s=T,
-                                            tpdo_timeout_s=0.2))
+    drv = CanopenDriver(
+        CanopenDriverConfig(CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), period_s=T, tpdo_timeout_s=0.2)
+    )
     try:
         return run_loop(robot, ctrl, drv, dtau_max)
     finally:
@@ -141,8 +167,10 @@ def compare(robot, make, name, dtau_max=5000.0):
     for k, (mx, rms) in figures.items():
         w = runs[k].w
         sat = getattr(runs[k], "saturated", 0)
-        print(f"V-B {name} on {k:16s}: max |q - q_d| (t >= 1 s) = {mx:.4f} rad, rms = {rms:.4f} rad, "
-              f"w in [{min(w):.3f}, {max(w):.3f}]" + (f", {sat} cycles rate/torque-limited" if k != "plant alone" else ""))
+        print(
+            f"V-B {name} on {k:16s}: max |q - q_d| (t >= 1 s) = {mx:.4f} rad, rms = {rms:.4f} rad, "
+            f"w in [{min(w):.3f}, {max(w):.3f}]" + (f", {sat} cycles rate/torque-limited" if k != "plant alone" else "")
+        )
     # the protocol stack is transparent: CANopen == SimulatedDriver (same sensor chain, same latency)
     np.testing.assert_allclose(can.q, sim.q, atol=1e-9)
     np.testing.assert_allclose(can.w, sim.w, atol=1e-9)
@@ -150,11 +178,13 @@ def compare(robot, make, name, dtau_max=5000.0):
 
 
 def test_vb_with_the_pd_stand_in(robot):
-    figures, alone, sim, can = compare(robot, lambda: MotorPDController(robot, traj(), kp=200.0, kd=10.0), "PD stand-in")
+    figures, alone, sim, can = compare(
+        robot, lambda: MotorPDController(robot, traj(), kp=200.0, kd=10.0), "PD stand-in"
+    )
     mx_alone, _ = figures["plant alone"]
     mx_can, _ = figures["CANopen"]
-    assert mx_can < 0.1 and mx_alone < 0.1          # the paper's "tracking error < 0.1 rad"
-    assert abs(mx_can - mx_alone) < 0.01             # sensors + one period of latency change it by < 10 mrad
+    assert mx_can < 0.1 and mx_alone < 0.1  # the paper's "tracking error < 0.1 rad"
+    assert abs(mx_can - mx_alone) < 0.01  # sensors + one period of latency change it by < 10 mrad
 
 
 def test_vb_with_hri_controller(vb_robot):
@@ -162,12 +192,13 @@ def test_vb_with_hri_controller(vb_robot):
     CST latency leave the tracking of the plant-alone run unchanged to a few mrad."""
     robot = vb_robot
     require_hri_tracks(robot)
-    figures, alone, sim, can = compare(robot, lambda: hri_controller(robot), "HRIController, no rate limit",
-                                       dtau_max=1e6)
+    figures, alone, sim, can = compare(
+        robot, lambda: hri_controller(robot), "HRIController, no rate limit", dtau_max=1e6
+    )
     mx_alone, _ = figures["plant alone"]
     mx_can, _ = figures["CANopen"]
     assert min(can.w) == pytest.approx(1.0) and min(alone.w) == pytest.approx(1.0)  # R = 14.3: robot in charge
-    assert mx_can < 0.1 and mx_alone < 0.1          # the paper's "tracking error < 0.1 rad"
+    assert mx_can < 0.1 and mx_alone < 0.1  # the paper's "tracking error < 0.1 rad"
     assert abs(mx_can - mx_alone) < 0.005
 
 
@@ -179,16 +210,16 @@ def test_vb_with_hri_controller_and_the_default_rate_limit(vb_robot):
     sim = run_simulated(robot, hri_controller(robot))
     can = run_canopen(robot, hri_controller(robot))
     mx, rms = tracking(can)
-    print(f"V-B HRIController on CANopen, dtau_max 5000 N·m/s: max |q - q_d| (t >= 1 s) = {mx:.4f} rad, "
-          f"rms {rms:.4f} rad, {can.saturated} of {len(can.t)} cycles rate/torque-limited")
+    print(
+        f"V-B HRIController on CANopen, dtau_max 5000 N·m/s: max |q - q_d| (t >= 1 s) = {mx:.4f} rad, "
+        f"rms {rms:.4f} rad, {can.saturated} of {len(can.t)} cycles rate/torque-limited"
+    )
     np.testing.assert_allclose(can.q, sim.q, atol=1e-9)
     assert mx < 0.1 and can.saturated == 0
 
 
 def run_scenario_on_simulated_driver(name, duration, latency, calibrated):
     """A shipped scenario on SimulatedDriver (its human applied to the plant), supervisor rate limit off."""
-    from sea_hri.model.kinematics import TaskKinematics
-    from sea_hri.scenario import build, load_scenario
 
     st = build(load_scenario(name))
     r = st.robot
@@ -197,14 +228,22 @@ def run_scenario_on_simulated_driver(name, duration, latency, calibrated):
     def human(p):
         kin.update(p.q, p.dq)
         return st.human.force(p.t, kin.x, kin.J @ p.dq)
+
     plant = ElasticJointPlant(r, PlantConfig(control_dt_s=T))
     plant.reset(st.q0)
     cfg = SimulatedDriverConfig(T, latency_cycles=latency, dq_source="difference" if calibrated else "plant")
-    drv = SimulatedDriver(plant, r.joint_names, r.sea.K, cfg, ArmCalibration([JointCalibration()]) if calibrated else None,
-                          external_force=human)
+    drv = SimulatedDriver(
+        plant,
+        r.joint_names,
+        r.sea.K,
+        cfg,
+        ArmCalibration([JointCalibration()]) if calibrated else None,
+        external_force=human,
+    )
     rec = Recorder(st.controller)
-    sup = SafetySupervisor(SafetyLimits(np.array([-1.4]), np.array([1.4]), np.array([6.0]), np.asarray(r.sea.tau_max),
-                                        np.array([1e6])), T)
+    sup = SafetySupervisor(
+        SafetyLimits(np.array([-1.4]), np.array([1.4]), np.array([6.0]), np.asarray(r.sea.tau_max), np.array([1e6])), T
+    )
     res = RealTimeLoop(drv, rec, sup, LoopConfig(T, clock="virtual")).run(duration)
     return res, np.array(rec.t), np.array(rec.q), np.array(rec.w)
 
@@ -220,38 +259,32 @@ def test_vb_experiment_scenario_with_human_pushes(vb_robot, tmp_path, exp):
     alone, and so does experiment 3 (switching): robot in charge 89.0 % vs 88.7 % of the time (with the printed
     observer gain beta = 60 the one period of CST latency made it chatter: 69.5 % vs 86.9 %)."""
     require_hri_tracks(vb_robot)
-    from dataclasses import replace
-    from pathlib import Path
-
-    from sea_hri.drivers import read_blackbox
-    from sea_hri.app.drive import run_drive
-    from sea_hri.drivers.config import load_drive_config
-    from sea_hri.scenario import build, load_scenario
-    from sea_hri.sim.simulation import simulate
 
     duration = 3.5
     setup = build(load_scenario(f"paper_exp{exp}"))
     log = simulate(setup.plant, setup.controller, setup.human, duration)
     cfg = load_drive_config(Path(__file__).resolve().parents[1] / "drives" / f"paper_exp{exp}_emulated.toml")
-    cfg = replace(cfg, limits={**cfg.limits, "dtau_max_Nm_per_s": 1e6})   # rate limit off (see above)
+    cfg = replace(cfg, limits=replace(cfg.limits, dtau_max_Nm_per_s=(1e6,)))  # rate limit off (see above)
     run = run_drive(cfg, dry_run=True, duration_s=duration, out_dir=tmp_path)
     assert not run.result.stopped, (run.result.reason, run.result.detail)
     bb = read_blackbox(run.blackbox_path)
     _, _, q_sim, w_sim = run_scenario_on_simulated_driver(f"paper_exp{exp}", duration, 1, True)
-    np.testing.assert_allclose(bb["q"][:, 0], q_sim, atol=1e-9)       # CANopen == SimulatedDriver
+    np.testing.assert_allclose(bb["q"][:, 0], q_sim, atol=1e-9)  # CANopen == SimulatedDriver
     np.testing.assert_allclose(bb["w"][:, 0], w_sim, atol=1e-9)
     _, t0, q0, w0 = run_scenario_on_simulated_driver(f"paper_exp{exp}", duration, 0, False)
     n = min(len(q0), len(log.q))
     np.testing.assert_allclose(t0[:n], log.t[:n], atol=1e-12)
-    np.testing.assert_allclose(q0[:n], log.q[:n, 0], atol=1e-6)        # ideal driver == plant alone
+    np.testing.assert_allclose(q0[:n], log.q[:n, 0], atol=1e-6)  # ideal driver == plant alone
     late = log.t >= 1.0
     err_alone = float(np.abs(log.q[late, 0] - log.x_d[late, 0]).max())
     err_can = run.summary["tracking"]["max_abs_err_after_1s_rad"]
     in_charge_alone = float(np.mean(log.w > 0.5))
     in_charge_can = run.summary["w"]["fraction_robot_in_charge"]
-    print(f"V-B exp {exp} with a push: max |q - q_d| after 1 s: plant alone {err_alone:.4f} rad, emulated CANopen "
-          f"{err_can:.4f} rad; w in [{run.summary['w']['min']:.3f}, {run.summary['w']['max']:.3f}] vs "
-          f"[{log.w.min():.3f}, {log.w.max():.3f}]; robot in charge (w > 0.5) {100 * in_charge_can:.1f} % vs "
-          f"{100 * in_charge_alone:.1f} % of the time")
-    assert abs(err_can - err_alone) < 0.01              # the push moves the arm alike on both
+    print(
+        f"V-B exp {exp} with a push: max |q - q_d| after 1 s: plant alone {err_alone:.4f} rad, emulated CANopen "
+        f"{err_can:.4f} rad; w in [{run.summary['w']['min']:.3f}, {run.summary['w']['max']:.3f}] vs "
+        f"[{log.w.min():.3f}, {log.w.max():.3f}]; robot in charge (w > 0.5) {100 * in_charge_can:.1f} % vs "
+        f"{100 * in_charge_alone:.1f} % of the time"
+    )
+    assert abs(err_can - err_alone) < 0.01  # the push moves the arm alike on both
     assert in_charge_can == pytest.approx(in_charge_alone, abs=0.02)  # and the modes switch alike

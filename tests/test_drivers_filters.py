@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sea_hri.drivers.filters import DifferenceFilter
 from sea_hri.core.errors import ConfigError
+from sea_hri.drivers.filters import DifferenceFilter
 
 
 def test_ramp_converges_to_its_slope():
@@ -41,7 +41,7 @@ def test_sinusoid_matches_the_discrete_transfer_function_and_the_continuous_one_
     H = (1 - a) * (1 - z1) / (T * (1 - a * z1))
     t_eval = ts[1:][-500:]
     np.testing.assert_allclose(out[-500:], abs(H) * np.sin(w * t_eval + np.angle(H)), atol=1e-9 * w)
-    Hc = 1j * w / (1 + 1j * w / (2 * math.pi * fc))   # the continuous s ω_c / (s + ω_c)
+    Hc = 1j * w / (1 + 1j * w / (2 * math.pi * fc))  # the continuous s ω_c / (s + ω_c)
     assert abs(H - Hc) / abs(Hc) < 0.02
 
 

@@ -1,18 +1,31 @@
 """Real-time loop: absolute-time scheduling, jitter measurement, overrun/skip policy, virtual clock."""
 
 import math
+import os
 import time
 
 import numpy as np
 import pytest
 
 from sea_hri import Measurement, load_robot
-from sea_hri.drivers import (BlackBox, DriverHealth, DriverInfo, LoopConfig, MotorPDController, RealTimeLoop,
-                             SafetyLimits, SafetySupervisor, SimulatedDriver, SimulatedDriverConfig, StopReason,
-                             blackbox_fields, read_blackbox)
-from sea_hri.core.errors import ConfigError
-from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 from sea_hri.control.trajectory import Sinusoid
+from sea_hri.core.errors import ConfigError, SafetyStop
+from sea_hri.drivers import (
+    BlackBox,
+    DriverHealth,
+    DriverInfo,
+    LoopConfig,
+    MotorPDController,
+    RealTimeLoop,
+    SafetyLimits,
+    SafetySupervisor,
+    SimulatedDriver,
+    SimulatedDriverConfig,
+    StopReason,
+    blackbox_fields,
+    read_blackbox,
+)
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +50,7 @@ class FakeDriver:
 
     def read(self, k):
         self.reads.append((k, time.perf_counter()))
-        if len(self.reads) in self.delays:      # delay the n-th read (whatever its k)
+        if len(self.reads) in self.delays:  # delay the n-th read (whatever its k)
             time.sleep(self.delays[len(self.reads)])
         return Measurement(k * self.info.period_s, self.z, self.z, self.z, self.z, None, self.z)
 
@@ -60,8 +73,10 @@ class Zero:
 
 
 def sup(period, **kw):
-    return SafetySupervisor(SafetyLimits(np.array([-1.0]), np.array([1.0]), np.array([5.0]), np.array([10.0]),
-                                         np.array([1e4]), **kw), period)
+    return SafetySupervisor(
+        SafetyLimits(np.array([-1.0]), np.array([1.0]), np.array([5.0]), np.array([10.0]), np.array([1e4]), **kw),
+        period,
+    )
 
 
 def test_real_clock_absolute_schedule():
@@ -73,8 +88,8 @@ def test_real_clock_absolute_schedule():
     assert st.cycles + st.skipped_periods == 101
     assert np.all(st.late_s >= 0) and np.isfinite(st.summary()["late"]["p99_us"])
     for k, t in drv.reads:
-        assert t >= st.t0 + k * T         # never early: cycle k starts at or after t0 + kT
-    assert not res.stopped
+        assert t >= st.t0 + k * T  # never early: cycle k starts at or after t0 + kT
+    assert not res.stopped and res.safety_stop is None
 
 
 def test_overrun_is_counted_and_skips_to_the_next_period():
@@ -84,9 +99,9 @@ def test_overrun_is_counted_and_skips_to_the_next_period():
     ks = [k for k, _ in drv.reads]
     k20 = ks[19]
     assert res.stats.overruns >= 1 and res.stats.skipped_periods >= 2
-    assert ks[20] >= k20 + 3         # that cycle ended after t0 + (k + 2.5) T: k+1, k+2 skipped
+    assert ks[20] >= k20 + 3  # that cycle ended after t0 + (k + 2.5) T: k+1, k+2 skipped
     t_next = drv.reads[20][1]
-    assert t_next >= res.stats.t0 + ks[20] * T   # and the next one starts on its own period boundary
+    assert t_next >= res.stats.t0 + ks[20] * T  # and the next one starts on its own period boundary
     assert not res.stopped
 
 
@@ -103,41 +118,58 @@ def test_controller_exception_stops():
             if m.t > 0.01:
                 raise RuntimeError("boom")
             return np.zeros(1)
+
     T = 1e-3
     drv = FakeDriver(T)
     res = RealTimeLoop(drv, Boom(), sup(T), LoopConfig(T, clock="virtual")).run(0.1)
     assert res.reason is StopReason.CONTROLLER_ERROR and "boom" in res.detail and drv.stopped > 0
+    stop = res.safety_stop  # the stop as an exception: reason, cycle, and the controller's error as its cause
+    assert isinstance(stop, SafetyStop) and stop.reason == "CONTROLLER_ERROR" and stop.cycle == res.stop_cycle
+    assert isinstance(stop.__cause__, RuntimeError)
+    with pytest.raises(SafetyStop):
+        res.raise_for_stop()
 
 
 def test_virtual_clock_is_deterministic_and_logged(robot, tmp_path):
     def run(path):
         T = 1e-3
         plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
-        drv = SimulatedDriver(plant, robot.joint_names, robot.sea.K,
-                              SimulatedDriverConfig(T, noise_q_rad=1e-3, drop_probability=0.01, seed=5))
+        drv = SimulatedDriver(
+            plant,
+            robot.joint_names,
+            robot.sea.K,
+            SimulatedDriverConfig(T, noise_q_rad=1e-3, drop_probability=0.01, seed=5),
+        )
         bb = BlackBox(path, blackbox_fields(1), fsync_period_s=0)
-        res = RealTimeLoop(drv, MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi)),
-                           SafetySupervisor(SafetyLimits.for_robot(robot), T), LoopConfig(T, clock="virtual"),
-                           bb).run(0.5)
+        res = RealTimeLoop(
+            drv,
+            MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi)),
+            SafetySupervisor(SafetyLimits.for_robot(robot), T),
+            LoopConfig(T, clock="virtual"),
+            bb,
+        ).run(0.5)
         bb.close()
         return res, read_blackbox(path)
+
     r1, l1 = run(tmp_path / "a.bin")
     r2, l2 = run(tmp_path / "b.bin")
     assert l1.records == 501 and not r1.stopped
     np.testing.assert_array_equal(l1["k"][:, 0], np.arange(501))
     np.testing.assert_array_equal(l1["tau_out"], l2["tau_out"])
-    assert np.isnan(l1["q"][:, 0]).sum() == (l1["fresh"][:, 0] == 0).sum() > 0   # dropped frames logged as NaN
+    assert np.isnan(l1["q"][:, 0]).sum() == (l1["fresh"][:, 0] == 0).sum() > 0  # dropped frames logged as NaN
     assert r1.stats.late_s.size == 0
 
 
 def test_fifo_scheduling_is_applied_or_reported():
-    import os
-
     T = 2e-3
     before = os.sched_getscheduler(0)
-    res = RealTimeLoop(FakeDriver(T), Zero(), sup(T, max_skipped_periods=10**6), LoopConfig(T, rt_priority=10)).run(0.05)
-    assert res.stats.scheduling == "SCHED_FIFO 10" or res.stats.scheduling.startswith("SCHED_OTHER (SCHED_FIFO 10 refused")
-    assert os.sched_getscheduler(0) == before   # restored after the run
+    res = RealTimeLoop(FakeDriver(T), Zero(), sup(T, max_skipped_periods=10**6), LoopConfig(T, rt_priority=10)).run(
+        0.05
+    )
+    assert res.stats.scheduling == "SCHED_FIFO 10" or res.stats.scheduling.startswith(
+        "SCHED_OTHER (SCHED_FIFO 10 refused"
+    )
+    assert os.sched_getscheduler(0) == before  # restored after the run
 
 
 def test_loop_config_validation():
@@ -155,6 +187,7 @@ def test_driver_exception_is_a_stop_not_a_crash():
             if k == 5:
                 raise OSError("adapter unplugged")
             return super().read(k)
+
     T = 1e-3
     drv = Broken(T)
     res = RealTimeLoop(drv, Zero(), sup(T), LoopConfig(T, clock="virtual")).run(0.05)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from sea_hri import load_robot
-from sea_hri.drivers import ArmCalibration, Driver, JointCalibration, SimulatedDriver, SimulatedDriverConfig
 from sea_hri.core.errors import ConfigError
+from sea_hri.drivers import ArmCalibration, Driver, JointCalibration, SimulatedDriver, SimulatedDriverConfig
 from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 
 
@@ -62,6 +62,7 @@ def test_noise_and_drops_are_seeded(robot):
             out.append(np.nan if m is None else m.q[0])
             d.write(d.K * (d.plant.theta - d.plant.q))
         return np.array(out)
+
     a, b, c = run(3), run(3), run(4)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(np.isnan(a), np.isnan(c))
@@ -102,9 +103,9 @@ def test_motor_hold_keeps_the_arm_up_where_zero_torque_lets_it_fall(robot):
         held.safe_stop()
         q_free.append(free.read(k).q[0])
         free.write(np.zeros(1))
-    assert max(abs(np.array(q_held) - q0)) < 0.02       # hangs on the loaded spring, next to where it was
-    assert min(q_free) < q0 - 0.5                       # zero motor torque: the arm falls
-    assert abs(held.plant.theta[0] - held._theta_hold[0]) < 1e-3
+    assert max(abs(np.array(q_held) - q0)) < 0.02  # hangs on the loaded spring, next to where it was
+    assert min(q_free) < q0 - 0.5  # zero motor torque: the arm falls
+    assert abs(held.plant.theta[0] - held._held.theta_hold[0]) < 1e-3
 
 
 def test_drive_watchdog_holds_when_commands_stop(robot):
@@ -114,9 +115,9 @@ def test_drive_watchdog_holds_when_commands_stop(robot):
     assert not d.holding
     d.read(1)
     d.read(2)
-    assert not d.holding    # one command (cycle 1) missing: bridged
+    assert not d.holding  # one command (cycle 1) missing: bridged
     d.read(3)
-    assert d.holding        # two missing (cycles 1, 2): the drive quick-stops by itself
+    assert d.holding  # two missing (cycles 1, 2): the drive quick-stops by itself
 
 
 def test_config_validation():

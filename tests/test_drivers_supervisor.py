@@ -6,11 +6,21 @@ import numpy as np
 import pytest
 
 from sea_hri import Measurement, load_robot
-from sea_hri.drivers import (DriverHealth, EStop, LoopConfig, MotorPDController, RealTimeLoop, SafetyLimits,
-                             SafetySupervisor, SimulatedDriver, SimulatedDriverConfig, StopReason)
-from sea_hri.core.errors import ConfigError
-from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 from sea_hri.control.trajectory import Sinusoid
+from sea_hri.core.errors import ConfigError, StaleMeasurementError
+from sea_hri.drivers import (
+    DriverHealth,
+    EStop,
+    LoopConfig,
+    MotorPDController,
+    RealTimeLoop,
+    SafetyLimits,
+    SafetySupervisor,
+    SimulatedDriver,
+    SimulatedDriverConfig,
+    StopReason,
+)
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 
 T = 1e-3
 
@@ -23,8 +33,12 @@ def robot():
 def limits(**kw):
     base = dict(q_min=[-1.0], q_max=[1.0], dq_max=[5.0], tau_max=[10.0], dtau_max=[1000.0])
     base.update(kw)
-    return SafetyLimits(**{k: np.asarray(v, dtype=float) if k not in ("max_age_s", "max_skipped_periods") else v
-                           for k, v in base.items()})
+    return SafetyLimits(
+        **{
+            k: np.asarray(v, dtype=float) if k not in ("max_age_s", "max_skipped_periods") else v
+            for k, v in base.items()
+        }
+    )
 
 
 def meas(t, q=0.0, dq=0.0):
@@ -38,18 +52,26 @@ def test_torque_and_rate_saturation():
     assert s.check(1, T, meas(T), h)
     out = s.filter(1, T, np.array([0.5]))
     assert out[0] == pytest.approx(0.5) and s.state.flags == 0
-    out = s.filter(2, 2 * T, np.array([100.0]))          # rate: at most 1000 N·m/s * 1 ms = 1 N·m per cycle
+    out = s.filter(2, 2 * T, np.array([100.0]))  # rate: at most 1000 N·m/s * 1 ms = 1 N·m per cycle
     assert out[0] == pytest.approx(1.5) and s.state.flags & 2
     for k in range(3, 40):
         out = s.filter(k, k * T, np.array([100.0]))
-    assert out[0] == pytest.approx(10.0) and s.state.flags & 1   # torque limit
+    assert out[0] == pytest.approx(10.0) and s.state.flags & 1  # torque limit
     assert not s.state.stopped and s.state.saturated > 0
 
 
-@pytest.mark.parametrize("case,reason", [
-    ("estop", StopReason.ESTOP), ("bus", StopReason.BUS_LOST), ("fault", StopReason.DRIVE_FAULT),
-    ("nan", StopReason.NON_FINITE_MEASUREMENT), ("qlim", StopReason.POSITION_LIMIT),
-    ("dqlim", StopReason.VELOCITY_LIMIT), ("skip", StopReason.LOOP_OVERRUN)])
+@pytest.mark.parametrize(
+    "case,reason",
+    [
+        ("estop", StopReason.ESTOP),
+        ("bus", StopReason.BUS_LOST),
+        ("fault", StopReason.DRIVE_FAULT),
+        ("nan", StopReason.NON_FINITE_MEASUREMENT),
+        ("qlim", StopReason.POSITION_LIMIT),
+        ("dqlim", StopReason.VELOCITY_LIMIT),
+        ("skip", StopReason.LOOP_OVERRUN),
+    ],
+)
 def test_each_stop_reason_stops_in_the_same_cycle(case, reason):
     e = EStop()
     s = SafetySupervisor(limits(), T, e)
@@ -85,9 +107,12 @@ def test_watchdog_bridges_one_frame_and_stops_on_the_second():
     assert s.check(1, T, meas(T), h)
     s.filter(1, T, np.array([0.5]))
     assert not s.check(2, 2 * T, None, h) and not s.state.stopped
-    assert s.filter(2, 2 * T, None)[0] == pytest.approx(0.5)   # previous command repeated
+    assert s.filter(2, 2 * T, None)[0] == pytest.approx(0.5)  # previous command repeated
     assert not s.check(3, 3 * T, None, h)
     assert s.state.reason is StopReason.STALE_MEASUREMENT and s.state.stop_cycle == 3
+    cause = s.state.cause  # the watchdog reports the stale sample as a StaleMeasurementError
+    assert isinstance(cause, StaleMeasurementError) and cause.max_age_s == s.max_age_s
+    assert cause.age_s is not None and cause.age_s > cause.max_age_s
 
 
 def test_nan_command_stops():
@@ -116,6 +141,7 @@ def test_limits_validation(robot):
 
 # --- fault-to-safe-state, closed loop on the simulated driver (virtual clock, 1 kHz, latency 1) ------------------
 
+
 def closed_loop(robot, inject, k_fault=200, cycles=400, q0=0.0, lim=None, controller=None):
     plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
     plant.reset(np.array([q0]))
@@ -127,8 +153,10 @@ def closed_loop(robot, inject, k_fault=200, cycles=400, q0=0.0, lim=None, contro
     def on_cycle(k, m, out):
         if k == k_fault - 1:
             inject(drv, e)
-    res = RealTimeLoop(drv, ctrl, sup, LoopConfig(T, clock="virtual", linger_after_stop_s=0.01),
-                       on_cycle=on_cycle).run(cycles * T)
+
+    res = RealTimeLoop(drv, ctrl, sup, LoopConfig(T, clock="virtual", linger_after_stop_s=0.01), on_cycle=on_cycle).run(
+        cycles * T
+    )
     return res, drv
 
 
@@ -150,8 +178,11 @@ def test_fault_to_safe_state_time(robot, name):
     assert res.stopped and res.reason is reason, (res.reason, res.detail)
     assert drv.hold_since_cycle is not None
     periods = drv.hold_since_cycle - k_fault
-    print(f"{name}: fault at cycle {k_fault}, supervisor stop at {res.stop_cycle}, motors held from {drv.hold_since_cycle}"
-          f" -> {periods} period(s)")
+    print(
+        f"{name}: fault at cycle {k_fault}, supervisor stop at {res.stop_cycle}, "
+        f"motors held from {drv.hold_since_cycle}"
+        f" -> {periods} period(s)"
+    )
     assert 0 <= periods <= max_periods
 
 
@@ -167,17 +198,29 @@ def test_limit_to_safe_state_time(robot, which):
 
         def step(self, m):
             return np.array([push]) + robot.sea.K * (m.theta - m.q)
+
     lim = SafetyLimits.for_robot(robot, margin_rad=0.5, dq_max=6.0 if which == "position" else 2.0)
     plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
-    drv = SimulatedDriver(plant, robot.joint_names, robot.sea.K,
-                          SimulatedDriverConfig(period_s=T, latency_cycles=1, dq_source="plant"))
+    drv = SimulatedDriver(
+        plant, robot.joint_names, robot.sea.K, SimulatedDriverConfig(period_s=T, latency_cycles=1, dq_source="plant")
+    )
     seen = []
-    res = RealTimeLoop(drv, Push(), SafetySupervisor(lim, T), LoopConfig(T, clock="virtual"),
-                       on_cycle=lambda k, m, out: seen.append((k, m))).run(5.0)
+    res = RealTimeLoop(
+        drv,
+        Push(),
+        SafetySupervisor(lim, T),
+        LoopConfig(T, clock="virtual"),
+        on_cycle=lambda k, m, out: seen.append((k, m)),
+    ).run(5.0)
     want = StopReason.POSITION_LIMIT if which == "position" else StopReason.VELOCITY_LIMIT
     assert res.reason is want, (res.reason, res.detail)
-    first_bad = next(k for k, m in seen if m is not None and (
-        (m.q[0] > lim.q_max[0]) if which == "position" else (abs(m.dq[0]) > lim.dq_max[0])))
-    print(f"{which} limit: first sample beyond it in cycle {first_bad}, stop in {res.stop_cycle}, "
-          f"motor held from {drv.hold_since_cycle}")
+    first_bad = next(
+        k
+        for k, m in seen
+        if m is not None and ((m.q[0] > lim.q_max[0]) if which == "position" else (abs(m.dq[0]) > lim.dq_max[0]))
+    )
+    print(
+        f"{which} limit: first sample beyond it in cycle {first_bad}, stop in {res.stop_cycle}, "
+        f"motor held from {drv.hold_since_cycle}"
+    )
     assert res.stop_cycle == first_bad and drv.hold_since_cycle == first_bad + 1

@@ -1,11 +1,12 @@
-"""``sea-hri drive CONFIG [--dry-run] [--duration S] [--out DIR] [--clock real|virtual]``: run a controller on SEA drives.
+"""``sea-hri drive CONFIG [--dry-run] [--duration S] [--out DIR] [--clock real|virtual]``: SEA drives.
 
-The CLI helper's ``sea_hri/cli.py`` calls :func:`register` with its subparsers. ``--dry-run``
-starts emulated CiA 402 drives (:class:`~sea_hri.drivers.emulation.emulated_drive.EmulatedArm`, the plant
-behind them) on a private python-can ``virtual`` channel and runs the same CANopen driver, loop
-and supervisor against them; a dry run uses the virtual clock (lock-step, deterministic) unless
-``--clock real`` is given: the emulator shares the Python process and, on a small machine, does
-not hold 1 kHz in real time (see ``benchmarks/bench_loop.py``). ``--out DIR`` receives ``blackbox.bin`` (every cycle) and
+Runs a controller on CANopen SEA drives. ``sea_hri/app/cli.py`` calls :func:`register` with its
+subparsers. ``--dry-run`` starts emulated CiA 402 drives
+(:class:`~sea_hri.drivers.emulation.emulated_drive.EmulatedArm`, the plant behind them) on a private
+python-can ``virtual`` channel and runs the same CANopen driver, loop and supervisor against them;
+a dry run uses the virtual clock (lock-step, deterministic) unless ``--clock real`` is given: the
+emulator shares the Python process and, on a small machine, does not hold 1 kHz in real time (see
+``benchmarks/bench_loop.py``). ``--out DIR`` receives ``blackbox.bin`` (every cycle) and
 ``summary.json`` (loop timing, stop reason, tracking error). SIGINT / SIGTERM press the
 emergency stop (the joints go to motor hold; the run then ends). Exit codes: 0 run completed
 without a safety stop, 1 the supervisor stopped the robot (reason in the summary), 2 bad
@@ -20,8 +21,10 @@ import math
 import os
 import sys
 import tempfile
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,8 +34,10 @@ from ..drivers.canopen.driver import CanBusConfig, CanopenDriver
 from ..drivers.config import DriveSystemConfig, assemble, load_drive_config
 from ..drivers.emulation.emulated_drive import EmulatedArm
 from ..drivers.rt.blackbox import BlackBox, read_blackbox
-from ..drivers.rt.loop import LoopResult, RealTimeLoop, blackbox_fields
+from ..drivers.rt.loop import LoopResult, OnCycle, RealTimeLoop, blackbox_fields
 from ..drivers.safety.supervisor import EStop, SafetySupervisor
+from ..model.kinematics import TaskKinematics
+from ..sim.plant import ElasticJointPlant, PlantConfig
 
 
 @dataclass
@@ -40,7 +45,7 @@ class DriveRun:
     """Outcome of :func:`run_drive`: loop result, summary dict, black box path, emulator (dry run)."""
 
     result: LoopResult
-    summary: dict
+    summary: dict[str, Any]
     blackbox_path: Path
     emulator: EmulatedArm | None
 
@@ -52,7 +57,7 @@ def run_drive(
     duration_s: float | None = None,
     out_dir: str | Path | None = None,
     estop: EStop | None = None,
-    on_cycle=None,
+    on_cycle: OnCycle | None = None,
     channel: str | None = None,
     clock: str | None = None,
 ) -> DriveRun:
@@ -60,11 +65,9 @@ def run_drive(
 
     ``clock`` overrides ``loop.clock`` (a dry run defaults to ``"virtual"``).
     """
-    from dataclasses import replace as _replace
-
     clock = clock or ("virtual" if dry_run else cfg.loop.clock)
     if clock != cfg.loop.clock:
-        cfg = _replace(cfg, loop=_replace(cfg.loop, clock=clock))
+        cfg = replace(cfg, loop=replace(cfg.loop, clock=clock))
     asm = assemble(cfg)
     robot = asm.robot
     limits = cfg.safety_limits(robot)
@@ -76,24 +79,20 @@ def run_drive(
     driver_cfg = cfg.driver
     if cfg.loop.clock == "virtual" and driver_cfg.tpdo_timeout_s is None:
         # lock-step: the TPDO wait is not a real-time budget; 0.6 T of wall time is too short for Python
-        driver_cfg = _replace(driver_cfg, tpdo_timeout_s=0.1)
+        driver_cfg = replace(driver_cfg, tpdo_timeout_s=0.1)
     emulator = None
     if dry_run:
-        from dataclasses import replace
-
-        from ..model.kinematics import TaskKinematics
-        from ..sim.plant import PlantConfig
-
         ch = channel or f"sea-hri-dry-{os.getpid()}-{id(cfg)}"
         driver_cfg = replace(driver_cfg, bus=CanBusConfig("virtual", ch, driver_cfg.bus.bitrate))
-        ext = None
-        if asm.human is not None:
+        ext: Callable[[float, ElasticJointPlant], np.ndarray | None] | None = None
+        human = asm.human
+        if human is not None:
             kin = TaskKinematics(robot)
 
-            def ext(t, plant):
+            def ext(t: float, plant: ElasticJointPlant) -> np.ndarray | None:
                 q, dq = plant.q, plant.dq
                 kin.update(q, dq)
-                return asm.human.force(t, kin.x, kin.J @ dq)
+                return human.force(t, kin.x, kin.J @ dq)
 
         emulator = EmulatedArm(
             robot,
@@ -173,8 +172,6 @@ def _handler(args: argparse.Namespace) -> int:
         pass
     try:
         if args.rt_priority is not None:
-            from dataclasses import replace
-
             cfg = replace(cfg, loop=replace(cfg.loop, rt_priority=args.rt_priority))
         run = run_drive(
             cfg, dry_run=args.dry_run, duration_s=args.duration, out_dir=args.out, estop=estop, clock=args.clock
@@ -201,19 +198,21 @@ def _handler(args: argparse.Namespace) -> int:
     if "tracking" in s:
         print(
             f"tracking: max |q - q_d| = {s['tracking']['max_abs_err_rad']:.4f} rad "
-            f"({s['tracking']['max_abs_err_after_1s_rad']:.4f} rad after 1 s), rms {s['tracking']['rms_err_rad']:.4f} rad"
+            f"({s['tracking']['max_abs_err_after_1s_rad']:.4f} rad after 1 s), "
+            f"rms {s['tracking']['rms_err_rad']:.4f} rad"
         )
     if "w" in s:
         print(
             f"weight factor w in [{s['w']['min']:.3f}, {s['w']['max']:.3f}], "
             f"robot in charge (w > 0.5) {100 * s['w']['fraction_robot_in_charge']:.1f} % of the cycles"
         )
-    print(f"supervisor: {'STOPPED (' + s['reason'] + ': ' + s['detail'] + ')' if s['stopped'] else 'no stop'}")
+    stop = run.result.safety_stop
+    print(f"supervisor: {'no stop' if stop is None else f'STOPPED ({stop.reason}: {run.result.detail})'}")
     print(f"log: {run.blackbox_path} ({s['records']} records)")
-    return 1 if s["stopped"] else 0
+    return 0 if stop is None else 1
 
 
-def register(subparsers) -> argparse.ArgumentParser:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> argparse.ArgumentParser:
     """Add the ``drive`` subcommand to an argparse ``subparsers`` object; returns its parser."""
     p = subparsers.add_parser(
         "drive",

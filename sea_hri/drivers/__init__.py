@@ -1,10 +1,11 @@
 """Driver layer for real SEA joints: driver protocol, simulated and CANopen (CiA 402 CST) drivers,
 calibration of the SEA sensor chain, emulated drives, real-time loop, safety supervisor, black box.
 
-Subpackages and modules: :mod:`~.canopen` (CiA 402 driver and state machine, object dictionary), :mod:`~.safety` (supervisor,
-safe state), :mod:`~.rt` (loop, black box), :mod:`~.emulation` (emulated and simulated drives, stand-in
-controller), :mod:`~.calibration`, :mod:`~.filters`, :mod:`~.config`. The protocol is
-:class:`sea_hri.core.protocols.Driver`; the ``sea-hri drive`` command is :mod:`sea_hri.app.drive`.
+Subpackages and modules: :mod:`~.canopen` (CiA 402 driver and state machine, object dictionary),
+:mod:`~.safety` (supervisor, safe state), :mod:`~.rt` (loop, black box), :mod:`~.emulation`
+(emulated and simulated drives, stand-in controller), :mod:`~.calibration`, :mod:`~.filters`,
+:mod:`~.config`. The protocol is :class:`sea_hri.core.protocols.Driver`; the ``sea-hri drive``
+command is :mod:`sea_hri.app.drive`.
 """
 
 from ..core.protocols import Driver, DriverHealth, DriverInfo

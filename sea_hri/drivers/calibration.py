@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import ConfigError
+from ..core.tables import Table
 
 
 @dataclass(frozen=True)
@@ -104,16 +105,23 @@ class JointCalibration:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], where: str = "calibration") -> JointCalibration:
-        """Build from a TOML table; unknown keys raise :class:`ConfigError` naming ``where.key``."""
-        names = {f.name for f in fields(cls)}
-        for key in data:
-            if key not in names:
-                raise ConfigError(f"unknown key {where}.{key} (known: {', '.join(sorted(names))})")
+        """Build from a TOML table; a bad or unknown key raises :class:`ConfigError` naming ``where.key``."""
+        t = Table(data, where)
+        values: dict[str, Any] = {}
+        for f in fields(cls):
+            if not t.has(f.name):
+                continue
+            if isinstance(f.default, int):
+                value = t.raw(f.name)
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise ConfigError(f"{t.key(f.name)} must be an integer, got {value!r}")
+                values[f.name] = value
+            else:
+                values[f.name] = t.number(f.name)
+        t.finish()
         try:
-            return cls(**dict(data))
+            return cls(**values)
         except ConfigError as exc:
-            raise ConfigError(f"{where}: {exc}") from None
-        except TypeError as exc:  # pragma: no cover - defensive
             raise ConfigError(f"{where}: {exc}") from None
 
 

@@ -1,7 +1,9 @@
 """Drive configuration files (TOML): drives, node ids, calibration, limits, loop, controller.
 
-Schema (units in the key names where they are not SI-obvious; every unknown key is a
-:class:`~sea_hri.core.errors.ConfigError` naming the dotted key)::
+Read with the package's one table reader (:class:`sea_hri.core.tables.Table`): every bad or
+unknown key is a :class:`~sea_hri.core.errors.ConfigError` naming the dotted key, worded as in
+scenario files. Units are in the key names; the inline ``[controller]`` uses the keys of a
+scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
 
     robot = "one_joint"              # shipped robot name or robot .toml / URDF path (relative to this file)
     scenario = "paper_exp1"          # optional: a sea_hri.scenario file (path or shipped name) gives robot, trajectory,
@@ -12,6 +14,7 @@ Schema (units in the key names where they are not SI-obvious; every unknown key 
     duration_s = 4.0
     spin_s = 0.0002                  # busy-wait before each deadline
     linger_after_stop_s = 0.02
+    switch_interval_s = 5e-5         # sys.setswitchinterval with the real clock
     rt_priority = 50                 # optional: SCHED_FIFO priority of the loop thread (Linux, CAP_SYS_NICE)
     [bus]                            # python-can
     interface = "socketcan"          # virtual, socketcan, pcan, kvaser, ...
@@ -21,6 +24,8 @@ Schema (units in the key names where they are not SI-obvious; every unknown key 
     tpdo_timeout_s = 0.0006          # default 0.6 period (virtual clock: 0.1 s of wall time)
     bus_lost_after_cycles = 2
     velocity_cutoff_hz = 30.0
+    sdo_timeout_s = 0.5
+    enable_timeout_s = 2.0
     [[drives]]                       # one per joint, in the robot's joint order
     joint = "joint"
     node_id = 3
@@ -34,13 +39,19 @@ Schema (units in the key names where they are not SI-obvious; every unknown key 
     dtau_max_Nm_per_s = 5000.0
     max_age_s = 0.0015               # watchdog, default 1.5 period
     max_skipped_periods = 2
-    [controller]                     # when there is no scenario
+    [controller]                     # when there is no scenario (an error next to one)
     kind = "proposed"                # proposed (HRIController) | pd (MotorPDController stand-in)
-    intent = "tau_o"                 # proposed only
-    trajectory = { kind = "sinusoid", offset = 0.0, amplitude = 0.28, omega = 3.14159 }
-    [controller.gains]               # proposed: sea_hri.control.Gains fields (alpha_q, K_q, ..., R, kappa)
+    kp_Nm_per_rad = 200.0            # pd only
+    kd_Nms_per_rad = 10.0            # pd only
+    [controller.trajectory]          # lengths in the task's unit: _rad (pd, or a joint task) or _m
+    kind = "sinusoid"                # sinusoid: offset_rad, amplitude_rad, omega_rad_s, phase_rad = 0
+    offset_rad = 0.0                 # constant: x_rad
+    amplitude_rad = 0.28
+    omega_rad_s = 3.14159
+    [controller.gains]               # proposed: the scenario gain keys (alpha_q_per_s, K_q_Nms_per_rad, ...)
+    [controller.intent]              # proposed: measure = "tau_o" (default; SEA drives measure τ_o) | "force",
+                                     # R_Nm (tau_o) or R_N (force) = 2.0, kappa = 0.7
     [controller.config]              # proposed: other ControllerConfig fields
-    # pd: kp = 200.0, kd = 10.0
     [emulation]                      # --dry-run only
     plant_dt_s = 0.0001
     hold_stiffness_Nm_per_rad = 2000.0
@@ -51,7 +62,6 @@ Schema (units in the key names where they are not SI-obvious; every unknown key 
 
 from __future__ import annotations
 
-import math
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -60,9 +70,22 @@ from typing import Any
 
 import numpy as np
 
+from ..control import ControllerConfig, Gains, HRIController
+from ..control.trajectory import Constant, Sinusoid, Trajectory
 from ..core.errors import ConfigError
+from ..core.protocols import Controller
+from ..core.tables import Table
+from ..interaction.human import HumanModel
+from ..model.loading import load_robot
+from ..model.regressor import true_parameters
+from ..model.robot import SEARobot
+from ..scenario import build as build_scenario
+from ..scenario import load_scenario, resolve_scenario_path
+from ..scenario.reading import dataclass_from_table
+from ..scenario.schema import GAIN_KEYS, VECTOR_GAINS
 from .calibration import JointCalibration
 from .canopen.driver import CanBusConfig, CanopenDriverConfig, DriveConfig
+from .emulation.standin import MotorPDController
 from .rt.loop import LoopConfig
 from .safety.safe_state import MotorHold
 from .safety.supervisor import SafetyLimits
@@ -72,37 +95,79 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-_TOP = {"robot", "scenario", "loop", "bus", "driver", "drives", "limits", "controller", "emulation", "blackbox"}
-_LOOP = {"period_s", "clock", "duration_s", "spin_s", "linger_after_stop_s", "switch_interval_s", "rt_priority"}
-_BUS = {"interface", "channel", "bitrate"}
-_DRIVER = {"tpdo_timeout_s", "bus_lost_after_cycles", "velocity_cutoff_hz", "sdo_timeout_s", "enable_timeout_s"}
-_LIMITS = {
-    "q_min_rad",
-    "q_max_rad",
-    "dq_max_rad_s",
-    "tau_max_Nm",
-    "dtau_max_Nm_per_s",
-    "max_age_s",
-    "max_skipped_periods",
-}
-_CONTROLLER = {"kind", "intent", "trajectory", "gains", "config", "kp", "kd"}
-_EMULATION = {"plant_dt_s", "hold_stiffness_Nm_per_rad", "hold_damping_Nms_per_rad"}
-_BLACKBOX = {"fsync_period_s"}
+CONTROLLER_KINDS = ("proposed", "pd")
+TRAJECTORY_KINDS = ("sinusoid", "constant")
+_LENGTH_UNITS = ("rad", "m")
 
 
-def _table(doc: Mapping[str, Any], key: str, allowed: set[str], where: str) -> dict[str, Any]:
-    value = doc.get(key, {})
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{where}{key} must be a table")
-    for k in value:
-        if k not in allowed:
-            raise ConfigError(f"unknown key {where}{key}.{k} (known: {', '.join(sorted(allowed))})")
-    return dict(value)
+@dataclass(frozen=True)
+class LimitsSection:
+    """``[limits]`` as read (``None``: take the default from the robot, see :meth:`DriveSystemConfig.safety_limits`).
+
+    Vectors have one entry per joint, or one for every joint. SI: rad, rad/s, N·m, N·m/s, s.
+    """
+
+    q_min_rad: tuple[float, ...] | None = None
+    q_max_rad: tuple[float, ...] | None = None
+    dq_max_rad_s: tuple[float, ...] | None = None
+    tau_max_Nm: tuple[float, ...] | None = None
+    dtau_max_Nm_per_s: tuple[float, ...] | None = None
+    max_age_s: float | None = None
+    max_skipped_periods: int = 2
+
+
+@dataclass(frozen=True)
+class TrajectorySection:
+    """``[controller.trajectory]`` as read; lengths in ``unit`` (``"rad"`` or ``"m"``), ``omega_rad_s`` [rad/s],
+    ``phase_rad`` [rad]. ``offset``/``amplitude`` for a sinusoid, ``x`` for a constant."""
+
+    kind: str
+    unit: str
+    offset: tuple[float, ...] = ()
+    amplitude: tuple[float, ...] = ()
+    omega_rad_s: float = 0.0
+    phase_rad: float = 0.0
+    x: tuple[float, ...] = ()
+
+    def build(self) -> Trajectory:
+        """The :class:`~sea_hri.control.trajectory.Trajectory`."""
+        if self.kind == "sinusoid":
+            return Sinusoid(self.offset, self.amplitude, self.omega_rad_s, self.phase_rad)
+        return Constant(self.x)
+
+
+@dataclass(frozen=True)
+class ControllerSection:
+    """The inline ``[controller]`` (no scenario).
+
+    Attributes:
+        kind: ``"proposed"`` (:class:`~sea_hri.control.HRIController`) or ``"pd"``
+            (:class:`~sea_hri.drivers.emulation.standin.MotorPDController`).
+        trajectory: The desired trajectory.
+        gains: ``Gains`` field name -> value, from the scenario gain keys (proposed).
+        intent: ``"tau_o"`` (default) or ``"force"`` (proposed).
+        R: Radius of the force region [N·m] (tau_o) or [N] (force); kappa: ``κ`` of the weight factor.
+        config: Other ``ControllerConfig`` fields (proposed), as in the file.
+        kp_Nm_per_rad, kd_Nms_per_rad: Gains of the PD stand-in.
+    """
+
+    kind: str
+    trajectory: TrajectorySection
+    gains: tuple[tuple[str, float | tuple[float, ...]], ...] = ()
+    intent: str = "tau_o"
+    R: float = 2.0
+    kappa: float = 0.7
+    config: Mapping[str, Any] = field(default_factory=dict)
+    kp_Nm_per_rad: float = 200.0
+    kd_Nms_per_rad: float = 10.0
 
 
 @dataclass(frozen=True)
 class DriveSystemConfig:
-    """A parsed drive configuration file (see the module docstring). Paths are absolute."""
+    """A parsed drive configuration file (see the module docstring). Paths are absolute.
+
+    ``controller`` is ``None`` when a ``scenario`` gives the controller.
+    """
 
     source: Path
     robot: str | None
@@ -110,100 +175,246 @@ class DriveSystemConfig:
     loop: LoopConfig
     duration_s: float
     driver: CanopenDriverConfig
-    limits: Mapping[str, Any] = field(default_factory=dict)
-    controller: Mapping[str, Any] = field(default_factory=dict)
+    limits: LimitsSection = field(default_factory=LimitsSection)
+    controller: ControllerSection | None = None
     hold: MotorHold = field(default_factory=MotorHold)
     plant_dt_s: float = 1e-4
     fsync_period_s: float = 0.2
 
-    def safety_limits(self, robot) -> SafetyLimits:
+    def safety_limits(self, robot: SEARobot) -> SafetyLimits:
         """Resolve ``[limits]`` against the robot (defaults: URDF limits, SEA ``tau_max``)."""
         n = robot.n
         lim = self.limits
 
-        def vec(key: str, default) -> np.ndarray:
-            v = np.asarray(lim.get(key, default), dtype=float)
-            if v.ndim == 0:
-                v = np.full(n, float(v))
+        def vec(key: str, value: tuple[float, ...] | None, default: Any) -> np.ndarray:
+            v = np.asarray(default if value is None else value, dtype=float)
+            if v.ndim == 0 or v.shape == (1,):
+                v = np.full(n, float(v.reshape(-1)[0]))
             if v.shape != (n,):
-                raise ConfigError(f"limits.{key} must be a scalar or {n} values, got {v.tolist()}")
+                raise ConfigError(f"limits.{key} must have {n} entries (one per joint) or 1, got {v.tolist()}")
             return v
 
         try:
             return SafetyLimits(
-                q_min=vec("q_min_rad", robot.lower_limits),
-                q_max=vec("q_max_rad", robot.upper_limits),
-                dq_max=vec("dq_max_rad_s", 6.0),
-                tau_max=vec("tau_max_Nm", robot.sea.tau_max),
-                dtau_max=vec("dtau_max_Nm_per_s", 5000.0),
-                max_age_s=lim.get("max_age_s"),
-                max_skipped_periods=int(lim.get("max_skipped_periods", 2)),
+                q_min=vec("q_min_rad", lim.q_min_rad, robot.lower_limits),
+                q_max=vec("q_max_rad", lim.q_max_rad, robot.upper_limits),
+                dq_max=vec("dq_max_rad_s", lim.dq_max_rad_s, 6.0),
+                tau_max=vec("tau_max_Nm", lim.tau_max_Nm, robot.sea.tau_max),
+                dtau_max=vec("dtau_max_Nm_per_s", lim.dtau_max_Nm_per_s, 5000.0),
+                max_age_s=lim.max_age_s,
+                max_skipped_periods=lim.max_skipped_periods,
             )
         except ConfigError as exc:
-            raise ConfigError(f"{self.source}: {exc}") from None
+            raise ConfigError(f"{self.source}: {exc}", key=exc.key) from None
+
+
+def _numbers(t: Table, keys: tuple[str, ...], *, minimum: float = 0.0) -> dict[str, float]:
+    """The keys present in ``t``, as numbers > ``minimum`` (absent keys keep the dataclass default)."""
+    return {k: v for k in keys if t.has(k) and (v := t.number(k, minimum=minimum, strict_min=True)) is not None}
+
+
+def _parse_loop(t: Table) -> tuple[LoopConfig, float]:
+    kw: dict[str, Any] = _numbers(t, ("period_s", "switch_interval_s"))
+    for key in ("spin_s", "linger_after_stop_s"):
+        if t.has(key):
+            kw[key] = t.number(key, minimum=0.0)
+    if t.has("clock"):
+        kw["clock"] = t.string("clock", choices=("real", "virtual"))
+    if t.has("rt_priority"):
+        kw["rt_priority"] = t.integer("rt_priority", 0, minimum=1)
+    duration = t.number("duration_s", 4.0, minimum=0.0, strict_min=True)
+    t.finish()
+    assert duration is not None
+    return LoopConfig(**kw), duration
+
+
+def _parse_bus(t: Table) -> CanBusConfig:
+    kw: dict[str, Any] = {k: t.string(k) for k in ("interface", "channel") if t.has(k)}
+    if t.has("bitrate"):
+        kw["bitrate"] = t.integer("bitrate", 0, minimum=1)
+    t.finish()
+    return CanBusConfig(**kw)
+
+
+def _parse_drives(raw: Any) -> tuple[DriveConfig, ...]:
+    if not isinstance(raw, list) or not raw:
+        raise ConfigError("drives must be a non-empty array of tables [[drives]] with joint, node_id", key="drives")
+    drives = []
+    for i, doc in enumerate(raw):
+        t = Table(doc, f"drives[{i}]")
+        joint = t.string("joint", required=True)
+        if not t.has("node_id"):
+            raise ConfigError(f"{t.key('node_id')} is required", key=t.key("node_id"))
+        node_id = t.integer("node_id", 0, minimum=1)
+        cal = JointCalibration.from_mapping(t.raw("calibration", {}), t.key("calibration"))
+        t.finish()
+        assert joint is not None
+        drives.append(DriveConfig(joint, node_id, cal))
+    return tuple(drives)
+
+
+def _parse_limits(t: Table) -> LimitsSection:
+    vectors = {
+        k: t.vector(k, allow_scalar=True)
+        for k in ("q_min_rad", "q_max_rad", "dq_max_rad_s", "tau_max_Nm", "dtau_max_Nm_per_s")
+    }
+    section = LimitsSection(
+        **vectors,
+        max_age_s=t.number("max_age_s", minimum=0.0, strict_min=True),
+        max_skipped_periods=t.integer("max_skipped_periods", 2),
+    )
+    t.finish()
+    return section
+
+
+def _length(t: Table, base: str, unit: str | None, *, required: bool) -> tuple[tuple[float, ...], str | None]:
+    """The length vector ``base_rad`` or ``base_m`` (one unit for the whole trajectory) and the unit."""
+    present = [u for u in _LENGTH_UNITS if t.has(f"{base}_{u}")]
+    if len(present) > 1 or (present and unit is not None and present[0] != unit):
+        other = present[-1] if unit is None else present[0]
+        raise ConfigError(f"{t.key(f'{base}_{other}')}: give every length of the trajectory in one unit (rad or m)")
+    if not present:
+        if required:
+            raise ConfigError(f"{t.key(f'{base}_rad')} (or {base}_m) is required")
+        return (), unit
+    value = t.vector(f"{base}_{present[0]}", allow_scalar=True)
+    assert value is not None
+    return value, present[0]
+
+
+def _parse_trajectory(t: Table) -> TrajectorySection:
+    kind = t.string("kind", required=True, choices=TRAJECTORY_KINDS)
+    assert kind is not None
+    if kind == "sinusoid":
+        offset, unit = _length(t, "offset", None, required=True)
+        amplitude, unit = _length(t, "amplitude", unit, required=True)
+        omega = t.number("omega_rad_s", required=True)
+        phase = t.number("phase_rad", 0.0)
+        t.finish()
+        assert unit is not None and omega is not None and phase is not None
+        return TrajectorySection(kind, unit, offset=offset, amplitude=amplitude, omega_rad_s=omega, phase_rad=phase)
+    x, unit = _length(t, "x", None, required=True)
+    t.finish()
+    assert unit is not None
+    return TrajectorySection(kind, unit, x=x)
+
+
+def _parse_controller(t: Table) -> ControllerSection:
+    kind = t.string("kind", "proposed", choices=CONTROLLER_KINDS)
+    assert kind is not None
+    if not t.has("trajectory"):
+        raise ConfigError(f"{t.key('trajectory')} is required (a table with kind = 'sinusoid' or 'constant')")
+    trajectory = _parse_trajectory(t.table("trajectory"))
+    if kind == "pd":
+        for key in ("gains", "intent", "config"):
+            if t.has(key):
+                raise ConfigError(f"{t.key(key)} is only read when controller.kind = 'proposed'")
+        kp = t.number("kp_Nm_per_rad", 200.0, minimum=0.0)
+        kd = t.number("kd_Nms_per_rad", 10.0, minimum=0.0)
+        t.finish()
+        assert kp is not None and kd is not None
+        return ControllerSection(kind, trajectory, kp_Nm_per_rad=kp, kd_Nms_per_rad=kd)
+    for key in ("kp_Nm_per_rad", "kd_Nms_per_rad"):
+        if t.has(key):
+            raise ConfigError(f"{t.key(key)} is only read when controller.kind = 'pd'")
+    gains_t = t.table("gains")
+    gains: list[tuple[str, float | tuple[float, ...]]] = []
+    for key, fld in GAIN_KEYS.items():
+        if not gains_t.has(key):
+            continue
+        if fld in VECTOR_GAINS:
+            vector = gains_t.vector(key, allow_scalar=True)
+            assert vector is not None
+            gains.append((fld, vector[0] if len(vector) == 1 else vector))
+        else:
+            number = gains_t.number(key, minimum=0.0, strict_min=True)
+            assert number is not None
+            gains.append((fld, number))
+    gains_t.finish()
+    intent_t = t.table("intent")
+    measure = intent_t.string("measure", "tau_o", choices=("force", "tau_o"))
+    right, wrong = ("R_N", "R_Nm") if measure == "force" else ("R_Nm", "R_N")
+    if intent_t.has(wrong):
+        raise ConfigError(
+            f"{intent_t.key(wrong)}: the measure {measure!r} has its radius in "
+            f"{'N' if measure == 'force' else 'N·m'}: use {intent_t.key(right)}"
+        )
+    R = intent_t.number(right, 2.0, minimum=0.0, allow_inf=True)
+    kappa = intent_t.number("kappa", 0.7)
+    intent_t.finish()
+    config_t = t.table("config")
+    for reserved, where in (("gains", "gains"), ("control_dt_s", "loop.period_s"), ("intent", "intent.measure")):
+        if config_t.has(reserved):
+            raise ConfigError(f"{config_t.key(reserved)} is set elsewhere ({t.key(where)})")
+    config_t.used.update(config_t.doc)
+    t.finish()
+    assert measure is not None and R is not None and kappa is not None
+    return ControllerSection(
+        kind, trajectory, gains=tuple(gains), intent=measure, R=R, kappa=kappa, config=dict(config_t.doc)
+    )
+
+
+def _resolve_scenario(name: str, base: Path) -> Path:
+    path = (base / name).resolve()
+    if path.is_file():
+        return path
+    try:  # a shipped scenario name, e.g. "paper_exp1"
+        return resolve_scenario_path(name).resolve()
+    except ConfigError as exc:
+        raise ConfigError(f"scenario: {exc}", key="scenario") from None
 
 
 def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") -> DriveSystemConfig:
-    """Validate a TOML document (already parsed) into a :class:`DriveSystemConfig`."""
+    """Validate a TOML document (already parsed) into a :class:`DriveSystemConfig`.
+
+    Raises:
+        ConfigError: a bad or unknown key (the message starts with ``source`` and names the dotted key).
+    """
     source = Path(source)
     base = source.parent if source.suffix else Path(".")
-    for k in doc:
-        if k not in _TOP:
-            raise ConfigError(f"{source}: unknown top-level key {k!r} (known: {', '.join(sorted(_TOP))})")
     try:
-        loop_t = _table(doc, "loop", _LOOP, "")
-        duration = float(loop_t.pop("duration_s", 4.0))
-        if not (math.isfinite(duration) and duration > 0):
-            raise ConfigError(f"loop.duration_s must be positive, got {duration!r}")
-        loop = LoopConfig(**loop_t)
-        bus = CanBusConfig(**_table(doc, "bus", _BUS, ""))
-        drv_t = _table(doc, "driver", _DRIVER, "")
-        drives_doc = doc.get("drives")
-        if not isinstance(drives_doc, list) or not drives_doc:
-            raise ConfigError("key 'drives' must be a non-empty array of tables [[drives]]")
-        drives = []
-        for i, d in enumerate(drives_doc):
-            where = f"drives[{i}]"
-            for k in d:
-                if k not in ("joint", "node_id", "calibration"):
-                    raise ConfigError(f"unknown key {where}.{k} (known: calibration, joint, node_id)")
-            if "joint" not in d or "node_id" not in d:
-                raise ConfigError(f"{where} needs 'joint' and 'node_id'")
-            cal = JointCalibration.from_mapping(d.get("calibration", {}), f"{where}.calibration")
-            drives.append(DriveConfig(str(d["joint"]), d["node_id"], cal))
-        driver = CanopenDriverConfig(bus, tuple(drives), period_s=loop.period_s, **drv_t)
-        limits = _table(doc, "limits", _LIMITS, "")
-        controller = _table(doc, "controller", _CONTROLLER, "")
-        emu = _table(doc, "emulation", _EMULATION, "")
-        hold = MotorHold(emu.get("hold_stiffness_Nm_per_rad", 2000.0), emu.get("hold_damping_Nms_per_rad", 20.0))
-        plant_dt = float(emu.get("plant_dt_s", 1e-4))
-        bb = _table(doc, "blackbox", _BLACKBOX, "")
+        top = Table(doc, "")
+        robot = top.string("robot")
+        scenario = top.string("scenario")
+        if scenario is None and robot is None:
+            raise ConfigError("give 'robot' (and [controller]) or 'scenario'")
+        if robot is not None and (robot.endswith(".toml") or robot.endswith(".urdf")):
+            robot = str((base / robot).resolve())
+        loop, duration = _parse_loop(top.table("loop"))
+        bus = _parse_bus(top.table("bus"))
+        driver_t = top.table("driver")
+        driver_kw: dict[str, Any] = _numbers(
+            driver_t, ("tpdo_timeout_s", "velocity_cutoff_hz", "sdo_timeout_s", "enable_timeout_s")
+        )
+        if driver_t.has("bus_lost_after_cycles"):
+            driver_kw["bus_lost_after_cycles"] = driver_t.integer("bus_lost_after_cycles", 0, minimum=1)
+        driver_t.finish()
+        drives = _parse_drives(top.raw("drives"))
+        driver = CanopenDriverConfig(bus, drives, period_s=loop.period_s, **driver_kw)
+        limits = _parse_limits(top.table("limits"))
+        controller = None
+        if scenario is not None:
+            if top.has("controller"):
+                raise ConfigError("controller: the scenario gives the controller; omit [controller]", key="controller")
+        elif not top.has("controller") or not top.doc["controller"]:
+            raise ConfigError("without 'scenario', a [controller] table is required", key="controller")
+        else:
+            controller = _parse_controller(top.table("controller"))
+        emu = top.table("emulation")
+        stiffness = emu.number("hold_stiffness_Nm_per_rad", 2000.0, minimum=0.0)
+        damping = emu.number("hold_damping_Nms_per_rad", 20.0, minimum=0.0)
+        assert stiffness is not None and damping is not None
+        hold = MotorHold(stiffness, damping)
+        plant_dt = emu.number("plant_dt_s", 1e-4, minimum=0.0, strict_min=True)
+        emu.finish()
+        bb = top.table("blackbox")
+        fsync = bb.number("fsync_period_s", 0.2, minimum=0.0)
+        bb.finish()
+        scen = None if scenario is None else _resolve_scenario(scenario, base)
+        top.finish()
     except ConfigError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
-    except TypeError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
-    scenario = doc.get("scenario")
-    robot = doc.get("robot")
-    if scenario is None and robot is None:
-        raise ConfigError(f"{source}: give 'robot' (and [controller]) or 'scenario'")
-    if scenario is None and not controller:
-        raise ConfigError(f"{source}: without 'scenario', a [controller] table is required")
-    if robot is not None and not isinstance(robot, str):
-        raise ConfigError(f"{source}: 'robot' must be a string")
-    if robot is not None and (robot.endswith(".toml") or robot.endswith(".urdf")):
-        robot = str((base / robot).resolve())
-    scen = None
-    if scenario is not None:
-        if not isinstance(scenario, str):
-            raise ConfigError(f"{source}: 'scenario' must be a path or a shipped scenario name")
-        scen = (base / scenario).resolve()
-        if not scen.is_file():
-            try:  # a shipped scenario name, e.g. "paper_exp1"
-                from ..scenario import resolve_scenario_path
-
-                scen = resolve_scenario_path(scenario).resolve()
-            except ConfigError as exc:
-                raise ConfigError(f"{source}: scenario: {exc}") from None
+        raise ConfigError(f"{source}: {exc}", key=exc.key) from None
+    assert plant_dt is not None and fsync is not None
     return DriveSystemConfig(
         source=source,
         robot=robot,
@@ -215,7 +426,7 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         controller=controller,
         hold=hold,
         plant_dt_s=plant_dt,
-        fsync_period_s=float(bb.get("fsync_period_s", 0.2)),
+        fsync_period_s=fsync,
     )
 
 
@@ -233,75 +444,75 @@ def load_drive_config(path: str | Path) -> DriveSystemConfig:
 
 @dataclass
 class Assembly:
-    """What :func:`assemble` builds: robot, controller, trajectory, initial q, human (or None)."""
+    """What :func:`assemble` builds: robot, controller, trajectory, initial ``q0`` [rad], human (or None)."""
 
-    robot: Any
-    controller: Any
-    trajectory: Any
+    robot: SEARobot
+    controller: Controller
+    trajectory: Trajectory
     q0: np.ndarray
-    human: Any = None
+    human: HumanModel | None = None
 
 
-def _trajectory(spec: Mapping[str, Any], m: int):
-    from ..control.trajectory import Constant, Sinusoid
+def _check_trajectory_unit(c: ControllerSection, robot: SEARobot) -> None:
+    """The inline trajectory's lengths must be in the unit of what the controller tracks."""
+    task = "joint" if c.kind == "pd" else robot.task.kind
+    unit = "rad" if task == "joint" else "m"
+    if c.trajectory.unit != unit:
+        what = "the pd stand-in tracks joint angles" if c.kind == "pd" else f"the robot's task is {task!r}"
+        raise ConfigError(
+            f"controller.trajectory: {what}, whose length unit is {unit!r}: give the lengths as *_{unit}",
+            key="controller.trajectory",
+        )
 
-    kind = spec.get("kind")
+
+def _build_hri(c: ControllerSection, robot: SEARobot, trajectory: Trajectory, period_s: float) -> HRIController:
+    values: dict[str, Any] = dict(c.gains)
+    values["R"] = c.R
+    values["kappa"] = c.kappa
     try:
-        if kind == "sinusoid":
-            return Sinusoid(spec.get("offset", 0.0), spec["amplitude"], spec["omega"], spec.get("phase", 0.0))
-        if kind == "constant":
-            return Constant(spec["x"])
-    except KeyError as exc:
-        raise ConfigError(f"controller.trajectory: missing key {exc.args[0]!r}") from None
-    raise ConfigError(f"controller.trajectory.kind must be 'sinusoid' or 'constant', got {kind!r}")
+        gains = Gains(**values)
+    except TypeError as exc:
+        raise ConfigError(f"controller.gains: {exc}", key="controller.gains") from None
+    extra = {"gains": gains, "control_dt_s": period_s, "intent": c.intent}
+    config = dataclass_from_table(ControllerConfig, Table(c.config, "controller.config"), extra=extra)
+    return HRIController(
+        robot, trajectory, config, psi_q0=true_parameters(robot), psi_theta0=np.array(robot.sea.D_theta)
+    )
 
 
 def assemble(cfg: DriveSystemConfig) -> Assembly:
     """Load the robot and build the controller (from the scenario, or the inline [controller])."""
-    from ..model.loading import load_robot
-
-    if cfg.scenario is not None:
-        try:
-            from .. import scenario as scen_mod
-        except ImportError as exc:  # pragma: no cover - scenario module is part of the package
-            raise ConfigError(f"{cfg.source}: 'scenario' needs sea_hri.scenario ({exc})") from None
-        sc = scen_mod.load_scenario(cfg.scenario)
-        if abs(sc.control_dt_s - cfg.loop.period_s) > 1e-12:
+    try:
+        if cfg.scenario is not None:
+            sc = load_scenario(cfg.scenario)
+            if abs(sc.control_dt_s - cfg.loop.period_s) > 1e-12:
+                raise ConfigError(
+                    f"loop.period_s = {cfg.loop.period_s} but the scenario's control period "
+                    f"is {sc.control_dt_s} (simulation.control_rate_hz)",
+                    key="loop.period_s",
+                )
+            setup = build_scenario(sc)
+            return Assembly(
+                setup.robot, setup.controller, setup.trajectory, np.asarray(setup.q0, dtype=float), setup.human
+            )
+        c = cfg.controller
+        assert c is not None  # parse_drive_config requires [controller] without a scenario
+        assert cfg.robot is not None  # parse_drive_config requires 'robot' without a scenario
+        robot = load_robot(cfg.robot)
+        names = tuple(d.joint for d in cfg.driver.drives)
+        if names != tuple(robot.joint_names):
             raise ConfigError(
-                f"{cfg.source}: loop.period_s = {cfg.loop.period_s} but the scenario's control period "
-                f"is {sc.control_dt_s} (simulation.control_rate_hz)"
+                f"drives name joints {list(names)}, the robot {robot.name!r} has "
+                f"{list(robot.joint_names)} (same order required)",
+                key="drives",
             )
-        setup = scen_mod.build(sc)
-        return Assembly(setup.robot, setup.controller, setup.trajectory, np.asarray(setup.q0, dtype=float), setup.human)
-    robot = load_robot(cfg.robot)
-    names = tuple(d.joint for d in cfg.driver.drives)
-    if names != tuple(robot.joint_names):
-        raise ConfigError(
-            f"{cfg.source}: drives name joints {list(names)}, the robot {robot.name!r} has "
-            f"{list(robot.joint_names)} (same order required)"
-        )
-    c = cfg.controller
-    traj = _trajectory(c.get("trajectory", {}), robot.m)
-    kind = c.get("kind", "proposed")
-    if kind == "pd":
-        from .emulation.standin import MotorPDController
-
-        ctrl = MotorPDController(robot, traj, kp=float(c.get("kp", 200.0)), kd=float(c.get("kd", 10.0)))
-    elif kind == "proposed":
-        from ..control import ControllerConfig, Gains, HRIController
-        from ..model.regressor import true_parameters
-
-        try:
-            gains = Gains(**dict(c.get("gains", {})))
-            config = ControllerConfig(
-                gains=gains,
-                control_dt_s=cfg.loop.period_s,
-                intent=c.get("intent", "force"),
-                **dict(c.get("config", {})),
-            )
-        except TypeError as exc:
-            raise ConfigError(f"{cfg.source}: controller: {exc}") from None
-        ctrl = HRIController(robot, traj, config, psi_q0=true_parameters(robot), psi_theta0=np.array(robot.sea.D_theta))
-    else:
-        raise ConfigError(f"{cfg.source}: controller.kind must be 'proposed' or 'pd', got {kind!r}")
+        _check_trajectory_unit(c, robot)
+        traj = c.trajectory.build()
+        ctrl: Controller
+        if c.kind == "pd":
+            ctrl = MotorPDController(robot, traj, kp=c.kp_Nm_per_rad, kd=c.kd_Nms_per_rad)
+        else:
+            ctrl = _build_hri(c, robot, traj, cfg.loop.period_s)
+    except ConfigError as exc:  # the subclass (GainConditionError) is kept
+        raise type(exc)(f"{cfg.source}: {exc}", key=exc.key) from None
     return Assembly(robot, ctrl, traj, np.asarray(robot.q0, dtype=float))

@@ -20,6 +20,9 @@ QUICK_STOP_ACTIVE      0x006F  0x0007
 FAULT_REACTION_ACTIVE  0x004F  0x000F
 FAULT                  0x004F  0x0008
 ====================== ======= =======
+
+A statusword that matches none of these patterns (e.g. 0x0001) is no CiA 402 state: it decodes
+to :attr:`State.UNKNOWN`, which the driver reports as a fault.
 """
 
 from __future__ import annotations
@@ -31,20 +34,17 @@ CW_SWITCH_ON = 0x0007
 CW_ENABLE_OPERATION = 0x000F
 CW_DISABLE_VOLTAGE = 0x0000
 CW_QUICK_STOP = 0x0002
-CW_DISABLE_OPERATION = 0x0007
 CW_FAULT_RESET = 0x0080
 
-SW_FAULT = 1 << 3
 SW_VOLTAGE_ENABLED = 1 << 4
 SW_QUICK_STOP = 1 << 5
-SW_WARNING = 1 << 7
 SW_REMOTE = 1 << 9
 
 MODE_CST = 10  #: cyclic synchronous torque mode (0x6060)
 
 
 class State(Enum):
-    """CiA 402 drive states."""
+    """CiA 402 drive states, and ``UNKNOWN`` for a statusword that encodes none of them."""
 
     NOT_READY_TO_SWITCH_ON = "NOT_READY_TO_SWITCH_ON"
     SWITCH_ON_DISABLED = "SWITCH_ON_DISABLED"
@@ -54,6 +54,7 @@ class State(Enum):
     QUICK_STOP_ACTIVE = "QUICK_STOP_ACTIVE"
     FAULT_REACTION_ACTIVE = "FAULT_REACTION_ACTIVE"
     FAULT = "FAULT"
+    UNKNOWN = "UNKNOWN"
 
 
 _PATTERNS = (
@@ -79,11 +80,11 @@ _STATUS_BITS = {
 
 
 def decode_state(statusword: int) -> State:
-    """The :class:`State` encoded in a statusword (0x6041)."""
+    """The :class:`State` encoded in a statusword (0x6041); :attr:`State.UNKNOWN` when it matches no pattern."""
     for mask, value, state in _PATTERNS:
         if statusword & mask == value:
             return state
-    return State.NOT_READY_TO_SWITCH_ON  # pragma: no cover - every 7-bit pattern above is exhaustive enough
+    return State.UNKNOWN
 
 
 def enable_step(state: State, last_controlword: int) -> int:
@@ -91,6 +92,9 @@ def enable_step(state: State, last_controlword: int) -> int:
 
     In FAULT the fault-reset bit must see a rising edge: when the previous controlword already had
     bit 7 set this returns 0 first (so the next call sets it again).
+
+    Raises:
+        ValueError: ``state`` is :attr:`State.UNKNOWN` (no transition leads out of an unknown state).
     """
     if state in (State.FAULT, State.FAULT_REACTION_ACTIVE):
         return 0x0000 if last_controlword & CW_FAULT_RESET else CW_FAULT_RESET
@@ -102,7 +106,7 @@ def enable_step(state: State, last_controlword: int) -> int:
         return CW_ENABLE_OPERATION
     if state is State.QUICK_STOP_ACTIVE:
         return CW_DISABLE_VOLTAGE
-    raise ValueError(state)  # pragma: no cover
+    raise ValueError(f"no CiA 402 transition from state {state.value}")
 
 
 class DriveStateMachine:

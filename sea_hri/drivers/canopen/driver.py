@@ -7,8 +7,12 @@ Built on ``canopen`` (NMT, SDO, PDO configuration) and ``python-can`` (the bus).
    must list CST);
 2. SDO configuration: 0x6060 = 10 (CST), 0x1006 = period [µs], 0x60C2 = period [ms, index −3],
    0x605A = 6 (quick stop then stay in QUICK STOP ACTIVE: motor hold), 0x605E = 2 (fault reaction:
-   quick stop ramp, not a free-wheeling motor), 0x6007 = 3 (quick stop when the master is lost), 0x6072 (max torque, per mille) from the calibration; 0x6076 (motor rated
-   torque, mN·m, the unit of every torque object) is read and must match the calibration;
+   quick stop ramp, not a free-wheeling motor), 0x6007 = 3 (abort connection option: quick stop),
+   0x6072 (max torque, per mille) from the calibration; 0x6076 (motor rated torque, mN·m, the unit
+   of every torque object) is read and must match the calibration. Not configured yet: anything
+   that makes a drive *detect* the loss of its master (no heartbeat 0x1016/0x1017, no node
+   guarding, no RPDO deadline), so 0x6007 never fires on a real drive (see
+   :mod:`sea_hri.drivers.safety.safe_state`);
 3. PDO mapping for the cyclic exchange, all synchronous (transmission type 1):
    RPDO1 (0x200 + id) = controlword 0x6040 (U16) + target torque 0x6071 (I16);
    TPDO1 (0x180 + id) = statusword 0x6041 (U16) + position actual 0x6064 (I32, motor encoder) +
@@ -25,7 +29,9 @@ send one RPDO per drive. TPDOs are paired with their SYNC by the counter echo in
 TPDO2 by following the accepted TPDO1 of the same node, CAN keeps a sender's frame order): a
 frame that answers an older SYNC (late) is discarded and counted, never taken for fresh data.
 Drive faults are read from the statusword and EMCY (0x80 + id); a drive that leaves OPERATION
-ENABLED on its own is reported as a fault (code 0xFF00). No frame at all for
+ENABLED on its own is reported as a fault (code 0xFF00), and so is a statusword that encodes no
+CiA 402 state (code 0xFF01). A drive that does not reach OPERATION ENABLED at start-up raises
+:class:`~sea_hri.core.errors.DriveFaultError` (node, error code, state). No frame at all for
 ``bus_lost_after_cycles`` consecutive cycles, or a send error, means the bus is lost; missing
 frames of some drives only make the sample stale (the supervisor's watchdog decides).
 
@@ -39,15 +45,18 @@ from __future__ import annotations
 import math
 import struct
 import threading
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import can
 import canopen
 import numpy as np
 from canopen.sdo.exceptions import SdoCommunicationError, SdoError
 
-from ...core.errors import ConfigError, DriverError
+from ...core.errors import ConfigError, DriveFaultError, DriverError
 from ...core.measurement import Measurement
 from ...core.protocols import DriverHealth, DriverInfo
 from ..calibration import ArmCalibration, JointCalibration
@@ -59,6 +68,26 @@ _RPDO = struct.Struct("<Hh")
 _TPDO1 = struct.Struct("<HiB")
 _TPDO2 = struct.Struct("<iHH")
 FAULT_NOT_ENABLED = 0xFF00  #: pseudo error code: the drive left OPERATION ENABLED by itself
+FAULT_UNKNOWN_STATE = 0xFF01  #: pseudo error code: the statusword encodes no CiA 402 state
+
+_FrameCallback = Callable[[int, bytearray, float], None]
+
+
+@dataclass(frozen=True)
+class CanopenDriverStats:
+    """Counters of a :class:`CanopenDriver` since it was made (a snapshot).
+
+    Attributes:
+        cycles: Cycles read (SYNCs whose TPDOs were waited for).
+        incomplete: Cycles whose TPDOs did not all arrive within the TPDO wait.
+        send_errors: Frames python-can refused to send.
+        late_frames: TPDOs discarded because they answered an older SYNC.
+    """
+
+    cycles: int = 0
+    incomplete: int = 0
+    send_errors: int = 0
+    late_frames: int = 0
 
 
 @dataclass(frozen=True)
@@ -144,6 +173,7 @@ class CanopenDriver:
         self.n = n = len(config.drives)
         self.cal = ArmCalibration([d.calibration for d in config.drives])
         names = tuple(d.joint for d in config.drives)
+        self._node_ids = tuple(d.node_id for d in config.drives)
         self.info = DriverInfo(
             names,
             ("q", "dq", "theta", "dtheta", "tau_o"),
@@ -158,7 +188,6 @@ class CanopenDriver:
         self.health = DriverHealth()
         self.network: canopen.Network | None = None
         self.nodes: list[canopen.RemoteNode] = []
-        self._cob = {}
         self._status = np.zeros(n, dtype=np.int64)
         self._counts = np.zeros(n, dtype=np.int64)
         self._vel = np.zeros(n, dtype=np.int64)
@@ -178,13 +207,18 @@ class CanopenDriver:
         self._silent_cycles = 0
         self._stopping = False
         self._last_k: int | None = None
-        self.stats = {"cycles": 0, "incomplete": 0, "send_errors": 0, "late_frames": 0}
+        self._n_cycles = self._n_incomplete = self._n_send_errors = self._n_late_frames = 0
+
+    @property
+    def stats(self) -> CanopenDriverStats:
+        """The counters so far."""
+        return CanopenDriverStats(self._n_cycles, self._n_incomplete, self._n_send_errors, self._n_late_frames)
 
     # --- start-up -------------------------------------------------------------------------------
     def open(self) -> Measurement:
         cfg = self.config
         net = canopen.Network()
-        kwargs = {"interface": cfg.bus.interface, "channel": cfg.bus.channel}
+        kwargs: dict[str, Any] = {"interface": cfg.bus.interface, "channel": cfg.bus.channel}
         if cfg.bus.interface in ("virtual", "udp_multicast"):  # software buses: no bit rate
             kwargs["receive_own_messages"] = False
         else:
@@ -194,25 +228,29 @@ class CanopenDriver:
         except (can.CanError, OSError, ValueError) as exc:
             raise DriverError(f"cannot open CAN bus {cfg.bus.interface}:{cfg.bus.channel}: {exc}") from exc
         self.network = net
+        node_id: int | None = None  # the node being brought up, for the error
         try:
-            for j, d in enumerate(cfg.drives):
+            for d in cfg.drives:
+                node_id = d.node_id
                 node = net.add_node(d.node_id, self.eds)
                 node.sdo.RESPONSE_TIMEOUT = cfg.sdo_timeout_s
                 self.nodes.append(node)
-                self._configure(j, d, node)
-            for j, node in enumerate(self.nodes):
-                net.subscribe(0x180 + node.id, self._make_tpdo_cb(j, 0))
-                net.subscribe(0x280 + node.id, self._make_tpdo_cb(j, 1))
-                net.subscribe(0x80 + node.id, self._make_emcy_cb(j))
+                self._configure(d, node)
+            for j, (node, nid) in enumerate(zip(self.nodes, self._node_ids)):
+                node_id = nid
+                net.subscribe(0x180 + nid, self._make_tpdo_cb(j, 0))
+                net.subscribe(0x280 + nid, self._make_tpdo_cb(j, 1))
+                net.subscribe(0x80 + nid, self._make_emcy_cb(j))
                 node.nmt.state = "OPERATIONAL"
             for j, node in enumerate(self.nodes):
+                node_id = self._node_ids[j]
                 self._enable(j, node)
         except (SdoError, DriverError) as exc:
             self.nodes = []
             self.close()
             if isinstance(exc, DriverError):
                 raise
-            raise DriverError(f"SDO error during start-up: {exc}") from exc
+            raise DriverError(f"SDO error during start-up (node {node_id}): {exc}", node=node_id) from exc
         self.write(np.zeros(self.n))
         m = None
         for _ in range(5):  # first cycle: not time-critical, wait up to 50 ms per try
@@ -224,30 +262,31 @@ class CanopenDriver:
             raise DriverError(f"no cyclic data from the drives after start-up ({self.health.detail})")
         return m
 
-    def _configure(self, j: int, d: DriveConfig, node: canopen.RemoteNode) -> None:
+    def _configure(self, d: DriveConfig, node: canopen.RemoteNode) -> None:
         where = f"drive of joint {d.joint!r} (node {d.node_id})"
         node.nmt.state = "PRE-OPERATIONAL"
         try:
             device_type = node.sdo[0x1000].raw
         except SdoCommunicationError as exc:
-            raise DriverError(f"{where} does not answer SDO: {exc}") from exc
+            raise DriverError(f"{where} does not answer SDO: {exc}", node=d.node_id) from exc
         if device_type & 0xFFFF != 402:
-            raise DriverError(f"{where} is not a CiA 402 drive (0x1000 = 0x{device_type:08X})")
+            raise DriverError(f"{where} is not a CiA 402 drive (0x1000 = 0x{device_type:08X})", node=d.node_id)
         if not node.sdo[0x6502].raw & (1 << 9):
-            raise DriverError(f"{where} does not support cyclic synchronous torque mode (0x6502)")
+            raise DriverError(f"{where} does not support cyclic synchronous torque mode (0x6502)", node=d.node_id)
         period_us = int(round(self.config.period_s * 1e6))
         node.sdo[0x6060].raw = MODE_CST
         node.sdo[0x1006].raw = period_us
         node.sdo[0x60C2][1].raw = max(1, min(255, int(round(self.config.period_s * 1e3))))
         node.sdo[0x60C2][2].raw = -3
         node.sdo[0x605A].raw = 6
-        node.sdo[0x605E].raw = 2  # fault reaction: quick stop ramp (then the drive's brake), not "disable drive"
+        node.sdo[0x605E].raw = 2  # fault reaction: quick stop ramp, not "disable drive" (free-wheeling motor)
         node.sdo[0x6007].raw = 3
         rated = node.sdo[0x6076].raw * 1e-3
         if abs(rated - d.calibration.motor_rated_torque_Nm) > 5e-3 * d.calibration.motor_rated_torque_Nm:
             raise DriverError(
                 f"{where}: motor rated torque 0x6076 = {rated:.6g} N·m but the calibration says "
-                f"motor_rated_torque_Nm = {d.calibration.motor_rated_torque_Nm:.6g}"
+                f"motor_rated_torque_Nm = {d.calibration.motor_rated_torque_Nm:.6g}",
+                node=d.node_id,
             )
         node.sdo[0x6072].raw = int(d.calibration.max_torque_per_mille)
         node.rpdo.read(from_od=True)
@@ -256,43 +295,52 @@ class CanopenDriver:
         rp.clear()
         rp.add_variable(0x6040)
         rp.add_variable(0x6071)
-        rp.cob_id, rp.trans_type, rp.enabled = 0x200 + node.id, 1, True
-        node.rpdo[2].cob_id, node.rpdo[2].enabled = 0x300 + node.id, False
+        rp.cob_id, rp.trans_type, rp.enabled = 0x200 + d.node_id, 1, True
+        node.rpdo[2].cob_id, node.rpdo[2].enabled = 0x300 + d.node_id, False
         for k, objs in ((1, (0x6041, 0x6064, 0x2003)), (2, (0x606C, 0x2001, 0x2002))):
             tp = node.tpdo[k]
             tp.clear()
             for o in objs:
                 tp.add_variable(o)
-            tp.cob_id, tp.trans_type, tp.enabled = 0x80 + 0x100 * k + node.id, 1, True
+            tp.cob_id, tp.trans_type, tp.enabled = 0x80 + 0x100 * k + d.node_id, 1, True
         node.rpdo.save()
         node.tpdo.save()
 
     def _enable(self, j: int, node: canopen.RemoteNode) -> None:
-        import time
-
-        joint = self.config.drives[j].joint
+        joint, nid = self.config.drives[j].joint, self._node_ids[j]
         deadline = time.monotonic() + self.config.enable_timeout_s
         cw = 0
         while True:
-            state = decode_state(node.sdo[0x6041].raw)
+            statusword = node.sdo[0x6041].raw
+            state = decode_state(statusword)
             if state is State.OPERATION_ENABLED:
                 break
+            if state is State.UNKNOWN:
+                raise DriveFaultError(
+                    f"drive of joint {joint!r} (node {nid}) reports statusword "
+                    f"0x{statusword:04X}, which is no CiA 402 state",
+                    node=nid,
+                    code=self._emcy.get(j, FAULT_UNKNOWN_STATE),
+                    state=state.value,
+                )
             if time.monotonic() > deadline:
-                raise DriverError(
-                    f"drive of joint {joint!r} (node {node.id}) did not reach "
-                    f"OPERATION_ENABLED (stuck in {state.value})"
+                raise DriveFaultError(
+                    f"drive of joint {joint!r} (node {nid}) did not reach OPERATION_ENABLED (stuck in {state.value})",
+                    node=nid,
+                    code=self._emcy.get(j, 0),
+                    state=state.value,
                 )
             cw = enable_step(state, cw)
             node.sdo[0x6040].raw = cw
         mode = node.sdo[0x6061].raw
         if mode != MODE_CST:
-            raise DriverError(f"drive of joint {joint!r} (node {node.id}) runs mode {mode}, not CST ({MODE_CST})")
+            raise DriverError(f"drive of joint {joint!r} (node {nid}) runs mode {mode}, not CST ({MODE_CST})", node=nid)
 
     # --- cyclic ---------------------------------------------------------------------------------
-    def _make_tpdo_cb(self, j: int, which: int):
+    def _make_tpdo_cb(self, j: int, which: int) -> _FrameCallback:
         st = _TPDO1 if which == 0 else _TPDO2
 
-        def cb(can_id, data, timestamp):
+        def cb(can_id: int, data: bytearray, timestamp: float) -> None:
             if len(data) < st.size:
                 return
             a, b, c = st.unpack_from(data)
@@ -301,12 +349,12 @@ class CanopenDriver:
                 if which == 0:
                     self._node_ok[j] = c == self._counter
                     if not self._node_ok[j]:
-                        self.stats["late_frames"] += 1
+                        self._n_late_frames += 1
                         return
                     self._status[j], self._counts[j] = a, b
                 else:
                     if not self._node_ok[j]:
-                        self.stats["late_frames"] += 1
+                        self._n_late_frames += 1
                         return
                     self._vel[j], self._spring[j], self._joint[j] = a, b, c
                 if not self._got[j, which]:
@@ -317,8 +365,8 @@ class CanopenDriver:
 
         return cb
 
-    def _make_emcy_cb(self, j: int):
-        def cb(can_id, data, timestamp):
+    def _make_emcy_cb(self, j: int) -> _FrameCallback:
+        def cb(can_id: int, data: bytearray, timestamp: float) -> None:
             if len(data) >= 2:
                 code = int.from_bytes(bytes(data[:2]), "little")
                 if code:
@@ -327,11 +375,13 @@ class CanopenDriver:
         return cb
 
     def _send(self, cob: int, data: bytes) -> bool:
+        if self.network is None:
+            return False
         try:
             self.network.send_message(cob, data)
             return True
         except (can.CanError, OSError, RuntimeError) as exc:
-            self.stats["send_errors"] += 1
+            self._n_send_errors += 1
             self.health.bus_ok = False
             self.health.detail = f"CAN send failed: {exc}"
             return False
@@ -351,7 +401,7 @@ class CanopenDriver:
             h.fresh, h.bus_ok = False, False
             return None
         complete = self._all_in.wait(timeout)
-        self.stats["cycles"] += 1
+        self._n_cycles += 1
         with self._lock:
             frames = self._frames_this_cycle
             status, counts = self._status.copy(), self._counts.copy()
@@ -364,16 +414,18 @@ class CanopenDriver:
             h.bus_ok = False
             h.detail = f"no frame from any drive for {self._silent_cycles} cycles"
         if not complete:
-            self.stats["incomplete"] += 1
+            self._n_incomplete += 1
             h.fresh = False
             if h.bus_ok:
                 h.detail = f"cycle {k}: TPDOs missing after {timeout * 1e3:.2f} ms"
             return None
-        faults = {}
+        faults: dict[str, int] = {}
         for j, d in enumerate(self.config.drives):
             state = decode_state(int(status[j]))
             if state in (State.FAULT, State.FAULT_REACTION_ACTIVE):
                 faults[d.joint] = self._emcy.get(j, 0xFFFF)
+            elif state is State.UNKNOWN:
+                faults[d.joint] = FAULT_UNKNOWN_STATE
             elif state is not State.OPERATION_ENABLED and not self._stopping:
                 faults[d.joint] = FAULT_NOT_ENABLED
         h.faults = faults
@@ -392,8 +444,8 @@ class CanopenDriver:
             return
         raw = self.cal.torque_raw(tau)
         cw = CW_QUICK_STOP if self._stopping else CW_ENABLE_OPERATION
-        for j, node in enumerate(self.nodes):
-            self._send(0x200 + node.id, _RPDO.pack(cw, 0 if self._stopping else int(raw[j])))
+        for j in range(len(self.nodes)):
+            self._send(0x200 + self._node_ids[j], _RPDO.pack(cw, 0 if self._stopping else int(raw[j])))
 
     def safe_stop(self) -> None:
         self._stopping = True

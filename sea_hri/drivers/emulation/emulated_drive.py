@@ -29,33 +29,53 @@ slower than real time. Fault injection: :meth:`inject_fault`, :meth:`cut_bus`, :
 
 from __future__ import annotations
 
+import argparse
+import signal
 import struct
 import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import canopen
 import numpy as np
+from canopen.pdo.base import PdoMap, PdoMaps
 
 from ...core.errors import ConfigError, DriverError
+from ...model.loading import load_robot
+from ...model.robot import SEARobot
 from ...sim.plant import ElasticJointPlant, PlantConfig
-from ..calibration import ArmCalibration
+from ..calibration import ArmCalibration, JointCalibration
 from ..canopen.cia402 import MODE_CST, DriveStateMachine, State
 from ..canopen.od import EDS_PATH
-from ..safety.safe_state import MotorHold
+from ..safety.safe_state import DEFAULT_HOLD, HeldMotors, MotorHold
 
 _FMT = {(8, False): "B", (8, True): "b", (16, False): "H", (16, True): "h", (32, False): "I", (32, True): "i"}
 _SIGNED = {canopen.objectdictionary.INTEGER8, canopen.objectdictionary.INTEGER16, canopen.objectdictionary.INTEGER32}
 
 
-def _layout(node: canopen.LocalNode, pdo_map) -> tuple[int, struct.Struct, list[int]]:
+_FrameCallback = Callable[[int, bytearray, float], None]
+
+
+def _maps(maps: PdoMaps | None) -> list[PdoMap]:
+    """The PDO maps of a node's TPDO or RPDO set (none before the node has one)."""
+    return [] if maps is None else list(maps.values())
+
+
+def _layout(node: canopen.LocalNode, pdo_map: PdoMap) -> tuple[int, struct.Struct, list[int]]:
     """(COB-ID, struct, [index, ...]) of a byte-aligned PDO map."""
-    fmt, indices = "<", []
+    fmt = "<"
+    indices: list[int] = []
     for var in pdo_map.map:
-        if var.length not in (8, 16, 32) or var.offset % 8:
-            raise DriverError(f"node {node.id}: unsupported PDO mapping of 0x{var.index:04X} ({var.length} bits)")
+        if var.length not in (8, 16, 32) or var.offset is None or var.offset % 8:
+            raise DriverError(
+                f"node {node.id}: unsupported PDO mapping of 0x{var.index:04X} ({var.length} bits)", node=node.id
+            )
         fmt += _FMT[(var.length, var.od.data_type in _SIGNED)]
         indices.append(var.index)
+    if pdo_map.cob_id is None:
+        raise DriverError(f"node {node.id}: PDO map without a COB-ID", node=node.id)
     return pdo_map.cob_id, struct.Struct(fmt), indices
 
 
@@ -98,7 +118,7 @@ class EmulatedArm:
 
     def __init__(
         self,
-        robot,
+        robot: SEARobot,
         node_ids: Sequence[int],
         calibration: ArmCalibration,
         *,
@@ -107,9 +127,9 @@ class EmulatedArm:
         period_s: float = 1e-3,
         plant_config: PlantConfig | None = None,
         q0: np.ndarray | None = None,
-        hold: MotorHold = MotorHold(),
+        hold: MotorHold = DEFAULT_HOLD,
         rx_timeout_cycles: int = 2,
-        external_force: Callable[[float, object], np.ndarray | None] | None = None,
+        external_force: Callable[[float, ElasticJointPlant], np.ndarray | None] | None = None,
         eds: str | Path = EDS_PATH,
         sync_timeout_s: float | None = 0.5,
     ) -> None:
@@ -124,7 +144,6 @@ class EmulatedArm:
         self.period_s = period_s
         self._plant_config = plant_config or PlantConfig()
         self._q0 = robot.q0 if q0 is None else np.asarray(q0, dtype=float)
-        self.hold = hold
         self.rx_timeout_cycles = rx_timeout_cycles
         self.external_force = external_force
         self.eds = str(eds)
@@ -135,11 +154,9 @@ class EmulatedArm:
         self.sync_count = 0
         self.cycles = 0
         self.k = -1  # period index of the current SYNC (0 at the first)
-        self.hold_since: list[int | None] = [None] * robot.n  # period index from which each motor is held
         self._last_counter: int | None = None
         self._tau = np.zeros(robot.n)
-        self._theta_hold = np.zeros(robot.n)
-        self._holding = np.ones(robot.n, dtype=bool)
+        self._held = HeldMotors(hold, robot.n, held=True)  # every motor held until OPERATION ENABLED
         self._cut = False
         self._drop_tpdos = 0
         self._drop_only: int | None = None
@@ -161,10 +178,10 @@ class EmulatedArm:
             ),
         )
         self.plant.reset(self._q0)
-        self._theta_hold[:] = self.plant.theta
+        self._held.theta_hold[:] = self.plant.theta
         self.network = canopen.Network()
         self.network.connect(interface=self.interface, channel=self.channel, receive_own_messages=False)
-        for j, (nid, name) in enumerate(zip(self.node_ids, self.robot.joint_names)):
+        for nid, name in zip(self.node_ids, self.robot.joint_names):
             node = canopen.LocalNode(nid, self.eds)
             self.network.add_node(node)
             d = _Drive(node, name)
@@ -183,12 +200,12 @@ class EmulatedArm:
 
     def _sync_watchdog(self) -> None:
         """Quick-stop every operating drive when SYNCs stop for ``sync_timeout_s`` (wall time)."""
-        import time
-
-        tick = min(0.01, self.sync_timeout_s / 4)
+        timeout = self.sync_timeout_s
+        assert timeout is not None  # the thread is started only with a timeout
+        tick = min(0.01, timeout / 4)
         while not self._stop_watchdog.wait(tick):
             last = self._last_sync_wall
-            if last is None or time.monotonic() - last <= self.sync_timeout_s:
+            if last is None or time.monotonic() - last <= timeout:
                 continue
             with self.lock:
                 if any(d.sm.state is State.OPERATION_ENABLED for d in self.drives):
@@ -212,8 +229,20 @@ class EmulatedArm:
     def __enter__(self) -> EmulatedArm:
         return self.start()
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.stop()
+
+    def _plant(self) -> ElasticJointPlant:
+        """The plant (it exists from :meth:`start` on)."""
+        if self.plant is None:
+            raise DriverError("EmulatedArm: not started")
+        return self.plant
+
+    def _net(self) -> canopen.Network:
+        """The bus (connected from :meth:`start` to :meth:`stop`)."""
+        if self.network is None:
+            raise DriverError("EmulatedArm: not connected")
+        return self.network
 
     def _dt_for(self, period: float) -> float:
         dt = min(self._plant_config.dt_s, period)
@@ -252,13 +281,23 @@ class EmulatedArm:
         return tuple(d.sm.state for d in self.drives)
 
     @property
+    def hold(self) -> MotorHold:
+        """The motor hold gains (safe state)."""
+        return self._held.gains
+
+    @property
     def holding(self) -> np.ndarray:
         """Per joint: True when the motor is held (any state but OPERATION ENABLED)."""
-        return self._holding.copy()
+        return self._held.held.copy()
+
+    @property
+    def hold_since(self) -> list[int | None]:
+        """Per joint: the period index from which the motor is held (None: running, or held since start-up)."""
+        return list(self._held.since)
 
     # --- callbacks (notifier thread) ------------------------------------------------------------
-    def _make_read_cb(self, d: _Drive):
-        def cb(index, subindex, od):
+    def _make_read_cb(self, d: _Drive) -> Callable[[int, int, Any], int | None]:
+        def cb(index: int, subindex: int, od: Any) -> int | None:
             if index == 0x6041:
                 return d.sm.statusword()
             if index == 0x6061:
@@ -271,8 +310,8 @@ class EmulatedArm:
 
         return cb
 
-    def _make_write_cb(self, d: _Drive):
-        def cb(index, subindex, od, data):
+    def _make_write_cb(self, d: _Drive) -> Callable[[int, int, Any, bytes], None]:
+        def cb(index: int, subindex: int, od: Any, data: bytes) -> None:
             value = od.decode_raw(data)
             with self.lock:
                 if index == 0x6040:
@@ -292,7 +331,8 @@ class EmulatedArm:
 
     def _set_period(self, period: float) -> None:
         if abs(period - self.period_s) > 1e-12:
-            st = (self.plant.q, self.plant.dq, self.plant.theta, self.plant.dtheta)
+            old = self._plant()
+            st = (old.q, old.dq, old.theta, old.dtheta)
             self.period_s = period
             self.plant = ElasticJointPlant(
                 self.robot,
@@ -300,7 +340,7 @@ class EmulatedArm:
             )
             self.plant.reset(*st)
 
-    def _on_nmt(self, can_id, data, timestamp) -> None:
+    def _on_nmt(self, can_id: int, data: bytearray, timestamp: float) -> None:
         try:
             for d in self.drives:
                 if d.node.nmt.state == "INITIALISING":
@@ -309,7 +349,7 @@ class EmulatedArm:
                     self._configure_pdos(d)
                 elif d.node.nmt.state != "OPERATIONAL" and d.tpdos:
                     for cob in d.rpdos:
-                        self.network.unsubscribe(cob)
+                        self._net().unsubscribe(cob)
                     d.tpdos, d.rpdos = [], {}
         except BaseException as exc:
             self.exception = exc
@@ -318,15 +358,15 @@ class EmulatedArm:
         """Read the PDO configuration the master wrote (SDO -> this node's store) and subscribe."""
         d.node.tpdo.read()
         d.node.rpdo.read()
-        d.tpdos = [_layout(d.node, m) for m in d.node.tpdo.map.values() if m.enabled and m.map]
-        for m in d.node.rpdo.map.values():
+        d.tpdos = [_layout(d.node, m) for m in _maps(d.node.tpdo.map) if m.enabled and m.map]
+        for m in _maps(d.node.rpdo.map):
             if m.enabled and m.map:
                 cob, st, idx = _layout(d.node, m)
                 d.rpdos[cob] = (st, idx)
-                self.network.subscribe(cob, self._make_rpdo_cb(d))
+                self._net().subscribe(cob, self._make_rpdo_cb(d))
 
-    def _make_rpdo_cb(self, d: _Drive):
-        def cb(can_id, data, timestamp):
+    def _make_rpdo_cb(self, d: _Drive) -> _FrameCallback:
+        def cb(can_id: int, data: bytearray, timestamp: float) -> None:
             if self._cut:
                 return
             st, idx = d.rpdos[can_id]
@@ -339,7 +379,7 @@ class EmulatedArm:
 
         return cb
 
-    def _on_sync(self, can_id, data, timestamp) -> None:
+    def _on_sync(self, can_id: int, data: bytearray, timestamp: float) -> None:
         try:
             with self.lock:
                 self._sync(bytes(data))
@@ -348,8 +388,6 @@ class EmulatedArm:
 
     # --- the drive cycle ------------------------------------------------------------------------
     def _sync(self, data: bytes) -> None:
-        import time
-
         self._last_sync_wall = time.monotonic()
         self.sync_count += 1
         elapsed = 1
@@ -395,31 +433,26 @@ class EmulatedArm:
         self._step()
 
     def _update_hold(self) -> None:
+        theta = self._plant().theta
         for j, d in enumerate(self.drives):
-            run = d.sm.torque_enabled and d.mode == MODE_CST
-            if not run and not self._holding[j]:
-                self._theta_hold[j] = self.plant.theta[j]
-                self.hold_since[j] = self.k
-            if run:
-                self.hold_since[j] = None
-            self._holding[j] = not run
+            self._held.set(j, not (d.sm.torque_enabled and d.mode == MODE_CST), theta[j], self.k)
 
     def _step(self) -> None:
-        p = self.plant
+        p = self._plant()
         raw = np.array([max(-d.max_torque, min(d.max_torque, d.target_raw)) for d in self.drives], dtype=float)
-        tau = self.cal.torque_from_raw(raw)
-        if self._holding.any():
-            theta, dtheta = p.theta, p.dtheta
-            tau_o_meas = self.cal.tau_o(self.cal.spring_raw(self.robot.sea.K * (theta - p.q)))
-            hold = self.hold.torque(theta, dtheta, tau_o_meas, self._theta_hold)
-            tau = np.where(self._holding, hold, tau)
+        tau = self._held.torque(
+            self.cal.torque_from_raw(raw),
+            p.theta,
+            p.dtheta,
+            lambda: self.cal.tau_o(self.cal.spring_raw(self.robot.sea.K * (p.theta - p.q))),
+        )
         self._tau[:] = tau
         f_e = self.external_force(p.t, p) if self.external_force is not None else None
         p.step(tau, f_e)
         self.cycles += 1
 
     def _sample(self) -> None:
-        p = self.plant
+        p = self._plant()
         q, theta, dtheta = p.q, p.theta, p.dtheta
         self.sampled = (p.t, q, p.dq, theta, dtheta)  # true state behind the last TPDOs
         counts = self.cal.counts(theta)
@@ -451,12 +484,6 @@ def main(argv: list[str] | None = None) -> int:
     --channel 239.74.163.2`` puts the drives on a bus other processes can reach (python-can's
     ``udp_multicast`` needs ``msgpack``); prints ``ready`` once the nodes answer.
     """
-    import argparse
-    import signal
-
-    from ...model.loading import load_robot
-    from ..calibration import JointCalibration
-
     ap = argparse.ArgumentParser(prog="python -m sea_hri.drivers.emulation.emulated_drive")
     ap.add_argument("--robot", default="one_joint")
     ap.add_argument("--nodes", type=int, nargs="+", default=None, help="node id per joint (default 3, 4, ...)")

@@ -23,17 +23,19 @@ the joints go to motor hold.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...core.errors import ConfigError
 from ...core.measurement import Measurement
 from ...core.protocols import DriverHealth, DriverInfo
+from ...sim.plant import ElasticJointPlant
 from ..calibration import ArmCalibration
 from ..filters import DifferenceFilter
-from ..safety.safe_state import MotorHold
+from ..safety.safe_state import DEFAULT_HOLD, HeldMotors, MotorHold
 
 
 @dataclass(frozen=True)
@@ -71,18 +73,26 @@ class SimulatedDriverConfig:
             raise ConfigError("simulated driver key 'rx_timeout_cycles' must be an int >= 1")
 
 
+@dataclass(frozen=True)
+class SimulatedDriverStats:
+    """Counters of a :class:`SimulatedDriver` (a snapshot): frames ``dropped``, plant ``steps`` run."""
+
+    dropped: int = 0
+    steps: int = 0
+
+
 class SimulatedDriver:
     """:class:`~sea_hri.core.protocols.Driver` over a plant; see the module docstring."""
 
     def __init__(
         self,
-        plant,
-        joint_names,
-        stiffness,
+        plant: ElasticJointPlant,
+        joint_names: Sequence[str],
+        stiffness: ArrayLike,
         config: SimulatedDriverConfig = SimulatedDriverConfig(),
         calibration: ArmCalibration | None = None,
-        hold: MotorHold = MotorHold(),
-        external_force: Callable[[object], np.ndarray | None] | None = None,
+        hold: MotorHold = DEFAULT_HOLD,
+        external_force: Callable[[ElasticJointPlant], np.ndarray | None] | None = None,
     ) -> None:
         """Args:
         plant: The plant, already reset to the initial state; its ``control_dt_s`` must be ``period_s``.
@@ -100,7 +110,6 @@ class SimulatedDriver:
         self.cal = calibration
         if calibration is not None and calibration.n != self.n:
             raise ConfigError(f"calibration has {calibration.n} joints, driver has {self.n}")
-        self.hold = hold
         self.external_force = external_force
         fields_ = ("q", "dq", "theta", "dtheta", "tau_o")
         derived = {"tau_o": "spring potentiometer (K (θ − q) in simulation)"}
@@ -120,17 +129,16 @@ class SimulatedDriver:
         self._applied = np.zeros(self.n)
         self._cycle = 0
         self._last_rx_cycle = 0
-        self._holding = False
+        self._held = HeldMotors(hold, self.n, held=False)  # every joint together: one quick stop for all
         self._hold_from: int | None = None
-        self.hold_since_cycle: int | None = None  #: first period [t_k, t_k+1) run in motor hold
-        self._theta_hold = np.zeros(self.n)
         self._drops_left = 0
         self._last_sample_k = 0
         self._nan_next = False
         self._bus_lost = False
         self._faults: dict[str, int] = {}
         self._pending_faults: dict[str, int] = {}
-        self.stats = {"dropped": 0, "steps": 0}
+        self._n_dropped = 0
+        self._n_steps = 0
 
     # --- fault injection ------------------------------------------------------------------------
     def inject_drop(self, cycles: int) -> None:
@@ -153,9 +161,24 @@ class SimulatedDriver:
 
     # --- protocol -------------------------------------------------------------------------------
     @property
+    def stats(self) -> SimulatedDriverStats:
+        """The counters so far."""
+        return SimulatedDriverStats(self._n_dropped, self._n_steps)
+
+    @property
+    def hold(self) -> MotorHold:
+        """The motor hold gains (safe state)."""
+        return self._held.gains
+
+    @property
     def holding(self) -> bool:
         """True when the drives are in the safe state (motor hold) or a quick stop is on its way."""
-        return self._holding or self._hold_from is not None
+        return bool(self._held.held[0]) or self._hold_from is not None
+
+    @property
+    def hold_since_cycle(self) -> int | None:
+        """First period ``[t_k, t_k+1)`` run in motor hold (None: not held)."""
+        return self._held.since[0]
 
     def open(self) -> Measurement:
         self._cycle = 0
@@ -167,10 +190,14 @@ class SimulatedDriver:
         return Measurement(m.t, m.q, dq, m.theta, m.dtheta, None, m.tau_o)
 
     def _enter_hold(self) -> None:
-        if not self._holding:
-            self._holding = True
-            self.hold_since_cycle = self._cycle
-            self._theta_hold[:] = self.plant.theta
+        theta = self.plant.theta
+        for j in range(self.n):
+            self._held.set(j, True, theta[j], self._cycle)
+
+    def _spring_torque(self) -> np.ndarray:
+        """The true spring torque ``K (θ − q)`` [N·m] (what the drives' hold law feeds forward)."""
+        p = self.plant
+        return self.K * (p.theta - p.q)
 
     def _advance_to(self, k: int) -> None:
         while self._cycle < k:
@@ -181,16 +208,13 @@ class SimulatedDriver:
                 self._enter_hold()  # the quick stop command arrives with the command latency
             while self._pipeline and self._pipeline[0][0] <= j:
                 self._applied[:] = self._pipeline.pop(0)[1]
-            if self._holding:
-                p = self.plant
-                tau = self.hold.torque(p.theta, p.dtheta, self.K * (p.theta - p.q), self._theta_hold)
-            else:
-                tau = self._applied
+            p = self.plant
+            tau = self._held.torque(self._applied, p.theta, p.dtheta, self._spring_torque)
             if self.cal is not None:
                 tau = self.cal.torque_from_raw(self.cal.torque_raw(tau))
             f_e = self.external_force(self.plant) if self.external_force is not None else None
             self.plant.step(tau, f_e)
-            self.stats["steps"] += 1
+            self._n_steps += 1
             self._cycle += 1
 
     def _sample(self, k: int) -> Measurement:
@@ -230,7 +254,7 @@ class SimulatedDriver:
         )
         if dropped:
             self._drops_left = max(0, self._drops_left - 1)
-            self.stats["dropped"] += 1
+            self._n_dropped += 1
             h.fresh, h.detail = False, "frame dropped"
             return None
         m = self._sample(k)
@@ -246,7 +270,7 @@ class SimulatedDriver:
         if self._bus_lost:
             return
         self._last_rx_cycle = self._cycle
-        if self._holding:
+        if self._held.held[0]:
             return
         self._pipeline.append((self._cycle + self.config.latency_cycles, np.array(tau, dtype=float)))
 

@@ -22,6 +22,7 @@ import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +42,11 @@ class BlackBox:
     """
 
     def __init__(
-        self, path: str | Path, fields: Sequence[tuple[str, int]], meta: dict | None = None, fsync_period_s: float = 0.2
+        self,
+        path: str | Path,
+        fields: Sequence[tuple[str, int]],
+        meta: dict[str, Any] | None = None,
+        fsync_period_s: float = 0.2,
     ) -> None:
         self.path = Path(path)
         self.fields = [(str(n), int(w)) for n, w in fields]
@@ -56,13 +61,14 @@ class BlackBox:
             self.slices[n] = slice(o, o + w)
             o += w
         self.views = {n: self.buffer[s] for n, s in self.slices.items()}
+        self._record = self.buffer.data  # the record's bytes (a memoryview of the buffer), what os.write takes
         header = json.dumps({"fields": self.fields, "meta": meta or {}}).encode()
         self.fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
         os.write(self.fd, MAGIC + struct.pack("<I", len(header)) + header)
         os.fsync(self.fd)
         self.records = 0
         self._stop = threading.Event()
-        self._thread = None
+        self._thread: threading.Thread | None = None
         if fsync_period_s > 0:
             self._thread = threading.Thread(
                 target=self._fsync_loop, args=(fsync_period_s,), daemon=True, name="blackbox-fsync"
@@ -76,13 +82,13 @@ class BlackBox:
             except OSError:
                 return
 
-    def set(self, name: str, value) -> None:
+    def set(self, name: str, value: float | bool | np.ndarray) -> None:
         """Put ``value`` (scalar or array of the field's width) into the current record."""
         self.views[name][...] = value
 
     def write(self) -> None:
         """Append the current record (one ``os.write``)."""
-        n = os.write(self.fd, self.buffer)
+        n = os.write(self.fd, self._record)
         if n != self.buffer.nbytes:  # pragma: no cover - disk full
             raise OSError(f"black box {self.path}: short write ({n} of {self.buffer.nbytes} bytes)")
         self.records += 1
@@ -109,7 +115,7 @@ class BlackBoxLog:
     """What :func:`read_blackbox` returns: ``data[name]`` of shape (records, width), ``meta``, ``partial_bytes``."""
 
     data: dict[str, np.ndarray]
-    meta: dict
+    meta: dict[str, Any]
     records: int
     partial_bytes: int
 

@@ -41,10 +41,13 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from ...core.errors import ConfigError
+from ...core.errors import ConfigError, SafetyStop
+from ...core.measurement import Measurement
+from ...core.protocols import Controller, Driver
 from ..safety.supervisor import SafetySupervisor, StopReason
 from .blackbox import BlackBox
 
@@ -93,10 +96,10 @@ class LoopStats:
     late_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     compute_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         """Percentiles of lateness (jitter) and compute time, in µs, plus counts."""
 
-        def pct(a):
+        def pct(a: np.ndarray) -> dict[str, float]:
             if a.size == 0:
                 return {"p50_us": math.nan, "p99_us": math.nan, "max_us": math.nan}
             return {
@@ -125,7 +128,15 @@ class LoopStats:
 
 @dataclass
 class LoopResult:
-    """What a run returns: timing ``stats``, the supervisor's final ``state`` and the last command."""
+    """What a run returns: timing ``stats``, the supervisor's final state and the last command.
+
+    Attributes:
+        stats: Timing figures.
+        stopped: The supervisor stopped the run. reason, detail, stop_cycle: why, and in which cycle (-1: no stop).
+        last_tau: The last command sent (n,) [N·m].
+        cause: The error behind the stop, where there is one (a driver or controller exception,
+            :class:`~sea_hri.core.errors.StaleMeasurementError` for the watchdog).
+    """
 
     stats: LoopStats
     stopped: bool
@@ -133,9 +144,29 @@ class LoopResult:
     detail: str
     stop_cycle: int
     last_tau: np.ndarray
+    cause: BaseException | None = None
+
+    @property
+    def safety_stop(self) -> SafetyStop | None:
+        """The stop as a :class:`~sea_hri.core.errors.SafetyStop` (reason name, cycle; ``__cause__``:
+        :attr:`cause`), or ``None`` when the run was not stopped."""
+        if not self.stopped:
+            return None
+        stop = SafetyStop(self.reason.name, cycle=self.stop_cycle)
+        stop.__cause__ = self.cause
+        return stop
+
+    def raise_for_stop(self) -> None:
+        """Raise :attr:`safety_stop` when the supervisor stopped the run."""
+        stop = self.safety_stop
+        if stop is not None:
+            raise stop
 
 
-def _set_fifo(priority: int, stats: LoopStats):
+_Scheduling = tuple[int, os.sched_param]
+
+
+def _set_fifo(priority: int, stats: LoopStats) -> _Scheduling | None:
     """Switch the calling thread to SCHED_FIFO; return the previous (policy, param) or None if refused."""
     try:
         old = (os.sched_getscheduler(0), os.sched_getparam(0))
@@ -172,12 +203,33 @@ def blackbox_fields(n: int) -> list[tuple[str, int]]:
     ]
 
 
+OnCycle = Callable[[int, Measurement | None, np.ndarray | None], None]
+
+
+@dataclass
+class _Run:
+    """The bookkeeping of one run: the cycle ``k`` being run, the periods ``skipped`` before it,
+    the number ``i`` of cycles run, the last cycle of the linger after a stop, timing arrays [s]."""
+
+    n_cycles: int
+    real: bool
+    t0: float
+    stats: LoopStats
+    late: np.ndarray
+    compute: np.ndarray
+    last_tau: np.ndarray
+    k: int = 0
+    skipped: int = 0
+    i: int = 0
+    linger_end: int | None = None
+
+
 class RealTimeLoop:
     """Runs ``controller`` on ``driver`` through ``supervisor``; see the module docstring.
 
     Args:
         driver: A :class:`~sea_hri.core.protocols.Driver` (not yet opened).
-        controller: ``reset(measurement)``, ``step(measurement) -> tau (n,)``.
+        controller: A :class:`~sea_hri.core.protocols.Controller`.
         supervisor: The safety supervisor.
         config: Timing.
         blackbox: Optional log, fields :func:`blackbox_fields`.
@@ -186,18 +238,19 @@ class RealTimeLoop:
 
     def __init__(
         self,
-        driver,
-        controller,
+        driver: Driver,
+        controller: Controller,
         supervisor: SafetySupervisor,
         config: LoopConfig = LoopConfig(),
         blackbox: BlackBox | None = None,
-        on_cycle: Callable | None = None,
+        on_cycle: OnCycle | None = None,
     ) -> None:
         self.driver, self.controller, self.supervisor = driver, controller, supervisor
         self.config = config
         self.blackbox = blackbox
         self.on_cycle = on_cycle
         self.n = supervisor.n
+        self._nan = np.full(self.n, np.nan)
 
     def run(self, duration_s: float) -> LoopResult:
         """Open the driver, run for ``duration_s`` [s] of loop time (or until a stop + linger), close."""
@@ -207,9 +260,7 @@ class RealTimeLoop:
         stats = LoopStats(T, cfg.clock)
         late = np.zeros(n_cycles + 1)
         compute = np.zeros(n_cycles + 1)
-        nan = np.full(self.n, np.nan)
         last_tau = np.zeros(self.n)
-        bb = self.blackbox
         old_switch = sys.getswitchinterval()
         old_sched = None
         if cfg.clock == "real":
@@ -219,122 +270,183 @@ class RealTimeLoop:
         try:
             m0 = drv.open()
         except BaseException:
-            sys.setswitchinterval(old_switch)
-            if old_sched is not None:
-                os.sched_setscheduler(0, *old_sched)
+            _restore_scheduling(old_switch, old_sched)
             raise
         try:
-            try:
-                self.controller.reset(m0)
-            except Exception as exc:
-                sup.reset(m0)
-                sup.stop(StopReason.CONTROLLER_ERROR, f"controller reset failed: {exc!r}", 0, 0.0)
-            else:
-                sup.reset(m0)
-            real = cfg.clock == "real"
-            clock = time.perf_counter
-            t0 = clock()
+            self._reset(m0)
+            t0 = time.perf_counter()
             stats.t0 = t0
-            k, skipped, linger_end, i = 0, 0, None, 0
-            while k <= n_cycles:
-                deadline = t0 + k * T
-                if real:
-                    remaining = deadline - clock()
-                    if remaining > cfg.spin_s:
-                        time.sleep(remaining - cfg.spin_s)
-                    while clock() < deadline:
-                        pass
-                    wake = clock()
-                    if wake - deadline >= T:  # woken after the next period began (preempted): skip to it
-                        k_now = int(math.floor((wake - t0) / T))
-                        stats.overruns += 1
-                        n_skip = min(k_now, n_cycles + 1) - k  # periods of the run only
-                        stats.skipped_periods += n_skip
-                        skipped += n_skip
-                        stats.max_consecutive_skipped = max(stats.max_consecutive_skipped, skipped)
-                        k = k_now
-                        deadline = t0 + k * T
-                        if k > n_cycles:
-                            break
-                    late[i] = wake - deadline
-                else:
-                    wake = deadline
-                t = k * T
-                try:
-                    m = m0 if k == 0 else drv.read(k)
-                except Exception as exc:
-                    m = None
-                    sup.stop(StopReason.DRIVER_ERROR, f"driver read failed: {exc!r}", k, t)
-                ok = sup.check(k, t, m, drv.health, skipped)
-                tau = None
-                if ok:
-                    try:
-                        tau = self.controller.step(m)
-                    except Exception as exc:
-                        sup.stop(StopReason.CONTROLLER_ERROR, f"controller step failed: {exc!r}", k, t)
-                out = sup.filter(k, t, tau if ok else None)
-                try:
-                    if out is None:
-                        drv.safe_stop()
-                    else:
-                        drv.write(out)
-                        last_tau[:] = out
-                except Exception as exc:
-                    sup.stop(StopReason.DRIVER_ERROR, f"driver write failed: {exc!r}", k, t)
-                if bb is not None:
-                    s = sup.state
-                    bb.set("k", k)
-                    bb.set("t", t)
-                    bb.set("wall", wake - t0)
-                    bb.set("late", late[i])
-                    bb.set("fresh", m is not None)
-                    bb.set("stopped", s.stopped)
-                    bb.set("reason", int(s.reason))
-                    bb.set("flags", s.flags)
-                    bb.set("skipped", skipped)
-                    for name in ("q", "dq", "theta", "dtheta"):
-                        bb.set(name, getattr(m, name) if m is not None else nan)
-                    bb.set("tau_o", m.tau_o if m is not None and m.tau_o is not None else nan)
-                    bb.set("tau_cmd", tau if tau is not None else nan)
-                    bb.set("tau_out", out if out is not None else nan)
-                    w = nan[0]
-                    if tau is not None:
-                        sig = getattr(self.controller, "signals", None)
-                        if sig is not None:
-                            w = sig.get("w", nan[0])
-                    bb.set("w", w)
-                    bb.set("compute", (clock() - wake) if real else 0.0)
-                    bb.write()
-                if self.on_cycle is not None:
-                    self.on_cycle(k, m, out)
-                done = clock()
-                compute[i] = done - wake if real else 0.0
-                i += 1
-                if sup.state.stopped and linger_end is None:
-                    linger_end = k + max(1, int(math.ceil(cfg.linger_after_stop_s / T)))
-                if linger_end is not None and k >= linger_end:
-                    break
-                if real and done > t0 + (k + 1) * T:
-                    stats.overruns += 1
-                    nxt = int(math.floor((done - t0) / T)) + 1
-                    skipped = min(nxt, n_cycles + 1) - (k + 1)  # periods of the run only
-                    stats.skipped_periods += skipped
-                    stats.max_consecutive_skipped = max(stats.max_consecutive_skipped, skipped)
-                    k = nxt
-                else:
-                    skipped = 0
-                    k += 1
-            stats.wall_s = clock() - t0
-            stats.duration_s = stats.wall_s if real else min(k, n_cycles) * T
+            run = _Run(n_cycles, cfg.clock == "real", t0, stats, late, compute, last_tau)
+            self._cycles(run, m0)
         finally:
             try:
                 drv.close()
             finally:
-                sys.setswitchinterval(old_switch)
-                if old_sched is not None:
-                    os.sched_setscheduler(0, *old_sched)
+                _restore_scheduling(old_switch, old_sched)
+        i = run.i
         stats.cycles = i
         stats.late_s = late[:i] if cfg.clock == "real" else np.zeros(0)
         stats.compute_s = compute[:i] if cfg.clock == "real" else np.zeros(0)
         s = sup.state
-        return LoopResult(stats, s.stopped, s.reason, s.detail, s.stop_cycle, last_tau)
+        return LoopResult(stats, s.stopped, s.reason, s.detail, s.stop_cycle, last_tau, s.cause)
+
+    def _reset(self, m0: Measurement) -> None:
+        """Reset the controller and the supervisor on the first measurement (a failed reset is a stop)."""
+        sup = self.supervisor
+        try:
+            self.controller.reset(m0)
+        except Exception as exc:
+            sup.reset(m0)
+            sup.stop(StopReason.CONTROLLER_ERROR, f"controller reset failed: {exc!r}", 0, 0.0, cause=exc)
+        else:
+            sup.reset(m0)
+
+    def _cycles(self, run: _Run, m0: Measurement) -> None:
+        """Run cycles ``k = 0 .. n_cycles`` on the schedule (or until a stop + linger); fill ``run.stats``."""
+        T = self.config.period_s
+        clock = time.perf_counter
+        while run.k <= run.n_cycles:
+            wake = self._wake(run) if run.real else run.t0 + run.k * T
+            if wake is None:
+                break
+            k = run.k
+            t = k * T
+            m, tau, out = self._control(k, t, m0, run)
+            if self.blackbox is not None:
+                self._record(self.blackbox, run, t, wake, m, tau, out)
+            if self.on_cycle is not None:
+                self.on_cycle(k, m, out)
+            done = clock()
+            run.compute[run.i] = done - wake if run.real else 0.0
+            run.i += 1
+            if not self._advance(run, done):
+                break
+        run.stats.wall_s = clock() - run.t0
+        run.stats.duration_s = run.stats.wall_s if run.real else min(run.k, run.n_cycles) * T
+
+    def _wake(self, run: _Run) -> float | None:
+        """Real clock: sleep, then spin, until the deadline of cycle ``run.k``; return the wake-up time.
+
+        A wake-up after the next period began (preempted) skips to the period it woke in;
+        ``None`` when that is past the end of the run. Records the lateness of the cycle.
+        """
+        cfg, stats = self.config, run.stats
+        T = cfg.period_s
+        clock = time.perf_counter
+        deadline = run.t0 + run.k * T
+        remaining = deadline - clock()
+        if remaining > cfg.spin_s:
+            time.sleep(remaining - cfg.spin_s)
+        while clock() < deadline:
+            pass
+        wake = clock()
+        if wake - deadline >= T:  # woken after the next period began (preempted): skip to it
+            k_now = int(math.floor((wake - run.t0) / T))
+            stats.overruns += 1
+            n_skip = min(k_now, run.n_cycles + 1) - run.k  # periods of the run only
+            stats.skipped_periods += n_skip
+            run.skipped += n_skip
+            stats.max_consecutive_skipped = max(stats.max_consecutive_skipped, run.skipped)
+            run.k = k_now
+            deadline = run.t0 + run.k * T
+            if run.k > run.n_cycles:
+                return None
+        run.late[run.i] = wake - deadline
+        return wake
+
+    def _control(
+        self, k: int, t: float, m0: Measurement, run: _Run
+    ) -> tuple[Measurement | None, np.ndarray | None, np.ndarray | None]:
+        """Read, check, control, filter, write: one cycle's (measurement, controller torque, torque sent)."""
+        drv, sup = self.driver, self.supervisor
+        m: Measurement | None
+        try:
+            m = m0 if k == 0 else drv.read(k)
+        except Exception as exc:
+            m = None
+            sup.stop(StopReason.DRIVER_ERROR, f"driver read failed: {exc!r}", k, t, cause=exc)
+        ok = sup.check(k, t, m, drv.health, run.skipped)
+        tau = None
+        if ok and m is not None:  # check() is True only with a measurement
+            try:
+                tau = self.controller.step(m)
+            except Exception as exc:
+                sup.stop(StopReason.CONTROLLER_ERROR, f"controller step failed: {exc!r}", k, t, cause=exc)
+        out = sup.filter(k, t, tau if ok else None)
+        try:
+            if out is None:
+                drv.safe_stop()
+            else:
+                drv.write(out)
+                run.last_tau[:] = out
+        except Exception as exc:
+            sup.stop(StopReason.DRIVER_ERROR, f"driver write failed: {exc!r}", k, t, cause=exc)
+        return m, tau, out
+
+    def _record(
+        self,
+        bb: BlackBox,
+        run: _Run,
+        t: float,
+        wake: float,
+        m: Measurement | None,
+        tau: np.ndarray | None,
+        out: np.ndarray | None,
+    ) -> None:
+        """Write the cycle's black-box record (fields :func:`blackbox_fields`)."""
+        s = self.supervisor.state
+        nan = self._nan
+        bb.set("k", run.k)
+        bb.set("t", t)
+        bb.set("wall", wake - run.t0)
+        bb.set("late", run.late[run.i])
+        bb.set("fresh", m is not None)
+        bb.set("stopped", s.stopped)
+        bb.set("reason", int(s.reason))
+        bb.set("flags", s.flags)
+        bb.set("skipped", run.skipped)
+        for name in ("q", "dq", "theta", "dtheta"):
+            bb.set(name, getattr(m, name) if m is not None else nan)
+        bb.set("tau_o", m.tau_o if m is not None and m.tau_o is not None else nan)
+        bb.set("tau_cmd", tau if tau is not None else nan)
+        bb.set("tau_out", out if out is not None else nan)
+        w = nan[0]
+        if tau is not None:
+            sig = getattr(self.controller, "signals", None)
+            if sig is not None:
+                w = sig.get("w", nan[0])
+        bb.set("w", w)
+        bb.set("compute", (time.perf_counter() - wake) if run.real else 0.0)
+        bb.write()
+
+    def _advance(self, run: _Run, done: float) -> bool:
+        """Pick the next cycle after cycle ``run.k`` ended at ``done``; False when the run is over.
+
+        After a stop the run lingers ``linger_after_stop_s`` (at least one cycle). Real clock: work
+        that ended after the next period began is an overrun, and the periods it covered are skipped.
+        """
+        cfg, stats = self.config, run.stats
+        T = cfg.period_s
+        k = run.k
+        if self.supervisor.state.stopped and run.linger_end is None:
+            run.linger_end = k + max(1, int(math.ceil(cfg.linger_after_stop_s / T)))
+        if run.linger_end is not None and k >= run.linger_end:
+            return False
+        if run.real and done > run.t0 + (k + 1) * T:
+            stats.overruns += 1
+            nxt = int(math.floor((done - run.t0) / T)) + 1
+            run.skipped = min(nxt, run.n_cycles + 1) - (k + 1)  # periods of the run only
+            stats.skipped_periods += run.skipped
+            stats.max_consecutive_skipped = max(stats.max_consecutive_skipped, run.skipped)
+            run.k = nxt
+        else:
+            run.skipped = 0
+            run.k = k + 1
+        return True
+
+
+def _restore_scheduling(switch_interval_s: float, sched: _Scheduling | None) -> None:
+    """Put back the interpreter's switch interval and the thread's scheduling policy."""
+    sys.setswitchinterval(switch_interval_s)
+    if sched is not None:
+        os.sched_setscheduler(0, *sched)

@@ -30,9 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ...core.errors import ConfigError
+from ...core.errors import ConfigError, StaleMeasurementError
 from ...core.measurement import Measurement
 from ...core.protocols import DriverHealth
+from ...model.robot import SEARobot
 
 
 class StopReason(enum.IntEnum):
@@ -103,7 +104,14 @@ class SafetyLimits:
 
     @classmethod
     def for_robot(
-        cls, robot, *, margin_rad: float = 0.0, dq_max: float = 6.0, dtau_max: float = 5000.0, **kw
+        cls,
+        robot: SEARobot,
+        *,
+        margin_rad: float = 0.0,
+        dq_max: float = 6.0,
+        dtau_max: float = 5000.0,
+        max_age_s: float | None = None,
+        max_skipped_periods: int = 2,
     ) -> SafetyLimits:
         """Limits from the robot's joint limits (shrunk by ``margin_rad``) and SEA ``tau_max``."""
         lo, hi = np.asarray(robot.lower_limits, dtype=float), np.asarray(robot.upper_limits, dtype=float)
@@ -114,7 +122,8 @@ class SafetyLimits:
             np.full(n, dq_max),
             np.asarray(robot.sea.tau_max, dtype=float),
             np.full(n, dtau_max),
-            **kw,
+            max_age_s,
+            max_skipped_periods,
         )
 
 
@@ -143,7 +152,7 @@ class EStop:
             self.trigger(f"file {self.path}")
         return self._event.is_set()
 
-    def install_signal_handlers(self, signals=(signal.SIGINT, signal.SIGTERM)) -> None:
+    def install_signal_handlers(self, signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)) -> None:
         """Map SIGINT / SIGTERM to the emergency stop (main thread only)."""
         for s in signals:
             signal.signal(s, lambda signum, frame: self.trigger(signal.Signals(signum).name))
@@ -152,7 +161,9 @@ class EStop:
 @dataclass
 class SupervisorState:
     """Mutable state (one per run): ``stopped``, ``reason``, ``detail``, ``stop_cycle``, ``stop_time_s``,
-    ``saturated`` (cycles with a clipped command), ``bridged`` (dropped frames bridged by holding)."""
+    ``saturated`` (cycles with a clipped command), ``bridged`` (dropped frames bridged by holding),
+    ``cause`` (the error behind the stop, where there is one: e.g. a
+    :class:`~sea_hri.core.errors.StaleMeasurementError` from the watchdog)."""
 
     stopped: bool = False
     reason: StopReason = StopReason.NONE
@@ -162,6 +173,7 @@ class SupervisorState:
     saturated: int = 0
     bridged: int = 0
     flags: int = 0  # this cycle: bit 0 torque clipped, bit 1 rate clipped, bit 2 frame bridged
+    cause: BaseException | None = None
 
 
 class SafetySupervisor:
@@ -189,11 +201,14 @@ class SafetySupervisor:
         self._prev[:] = 0.0 if tau0 is None else tau0
         self._last_fresh_t = measurement.t
 
-    def stop(self, reason: StopReason, detail: str, cycle: int, t: float) -> None:
-        """Latch a stop (the first reason wins)."""
+    def stop(
+        self, reason: StopReason, detail: str, cycle: int, t: float, *, cause: BaseException | None = None
+    ) -> None:
+        """Latch a stop (the first reason wins) at ``cycle``, loop time ``t`` [s]; ``cause``: the error behind it."""
         s = self.state
         if not s.stopped:
             s.stopped, s.reason, s.detail, s.stop_cycle, s.stop_time_s = True, reason, detail, cycle, t
+            s.cause = cause
 
     def check(self, k: int, t: float, m: Measurement | None, health: DriverHealth, skipped_periods: int = 0) -> bool:
         """Check cycle ``k`` at loop time ``t`` [s]; return True when the controller may run on ``m``."""
@@ -233,7 +248,9 @@ class SafetySupervisor:
                     self.stop(StopReason.VELOCITY_LIMIT, f"joint {j} at q' = {m.dq[j]:.3f} rad/s", k, t)
         age = t - self._last_fresh_t
         if m is None and age > self.max_age_s + 1e-12:
-            self.stop(StopReason.STALE_MEASUREMENT, f"last fresh measurement {age * 1e3:.2f} ms old", k, t)
+            detail = f"last fresh measurement {age * 1e3:.2f} ms old"
+            stale = StaleMeasurementError(detail, age_s=age, max_age_s=self.max_age_s)
+            self.stop(StopReason.STALE_MEASUREMENT, detail, k, t, cause=stale)
         if m is None and not s.stopped:
             s.bridged += 1
             s.flags |= 4

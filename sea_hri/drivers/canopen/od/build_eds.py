@@ -35,7 +35,17 @@ from canopen.objectdictionary.eds import export_eds
 from . import EDS_PATH
 
 
-def _var(name, index, sub, dtype, access="rw", default=None, pdo=False, unit="", desc=""):
+def _var(
+    name: str,
+    index: int,
+    sub: int,
+    dtype: int,
+    access: str = "rw",
+    default: int | None = None,
+    pdo: bool = False,
+    unit: str = "",
+    desc: str = "",
+) -> od.ODVariable:
     v = od.ODVariable(name, index, sub)
     v.data_type = dtype
     v.access_type = access
@@ -51,8 +61,9 @@ def build() -> od.ObjectDictionary:
     d = od.ObjectDictionary()
     d.device_information.vendor_name = "sea-hri"
     d.device_information.product_name = "SEA joint drive (CiA 402, CST)"
-    d.device_information.nr_of_RXPDO = 2
-    d.device_information.nr_of_TXPDO = 2
+    # canopen 2.4 annotates these counts as bool | None (a typing slip: the EDS fields are numbers)
+    d.device_information.nr_of_RXPDO = 2  # type: ignore[assignment]
+    d.device_information.nr_of_TXPDO = 2  # type: ignore[assignment]
     d.device_information.allowed_baudrates = {500e3, 1000e3}
     d.add_object(_var("Device type", 0x1000, 0, od.UNSIGNED32, "ro", 0x00020192))
     d.add_object(_var("Error register", 0x1001, 0, od.UNSIGNED8, "ro", 0))
