@@ -55,20 +55,24 @@ def main() -> None:
     try:
         if robot.task.kind != "joint":  # an obstacle near the start of the end effector
             p = viewer.frame_position(robot.q0)
-            viewer.draw_obstacles([{"name": "ball", "kind": "sphere", "size": 0.06,
-                                    "position": p + np.array([0.0, 0.0, 0.15])}])
+            viewer.draw_obstacles(
+                [{"name": "ball", "kind": "sphere", "size": 0.06, "position": p + np.array([0.0, 0.0, 0.15])}]
+            )
         live = LiveView(viewer, rate_hz=30.0)
         start = time.perf_counter()
         for k, t in enumerate(log["t"]):  # paced in wall time, like a real-time run
             while time.perf_counter() - start < t:
                 time.sleep(2e-4)
             q = log["q"][k]
-            meas = Measurement(t=float(t), q=q, dq=np.zeros(robot.n), theta=q, dtheta=np.zeros(robot.n),
-                               f_e=log["f_e"][k])
+            meas = Measurement(
+                t=float(t), q=q, dq=np.zeros(robot.n), theta=q, dtheta=np.zeros(robot.n), f_e=log["f_e"][k]
+            )
             live(k, meas, np.zeros(robot.n), {"w": log["w"][k], "x": log["x"][k], "x_d": log["x_d"][k]})
         live.flush()
-        print(f"showed {live.frames} frames in {time.perf_counter() - start:.1f} s; "
-              f"{1e3 * live.busy_s / max(live.frames, 1):.2f} ms per frame")
+        print(
+            f"showed {live.frames} frames in {time.perf_counter() - start:.1f} s; "
+            f"{1e3 * live.busy_s / max(live.frames, 1):.2f} ms per frame"
+        )
     finally:
         viewer.close()
     if args.html:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from sea_hri import Measurement, load_robot
+from sea_hri.app.run import run_scenario
 from sea_hri.control.baselines import (
     HardSwitchConfig,
     HardSwitchController,
@@ -15,10 +16,10 @@ from sea_hri.control.baselines import (
     ImpedanceSwitchController,
     SwitchCommon,
 )
-from sea_hri.core.errors import ConfigError
-from sea_hri.app.run import run_scenario
-from sea_hri.scenario import parse_scenario
 from sea_hri.control.trajectory import Circle, Sinusoid
+from sea_hri.core.errors import ConfigError
+from sea_hri.model.kinematics import TaskKinematics
+from sea_hri.scenario import parse_scenario
 
 
 @pytest.fixture(scope="module")
@@ -29,8 +30,9 @@ def two_link():
 def meas(robot, t=0.0, q=(0.5, 1.0), dq=(0.0, 0.0), theta=None, f_e=(0.0, 0.0)) -> Measurement:
     q = np.array(q, dtype=float)
     theta = q.copy() if theta is None else np.array(theta, dtype=float)
-    return Measurement(t=t, q=q, dq=np.array(dq, float), theta=theta, dtheta=np.zeros(robot.n),
-                       f_e=np.array(f_e, float))
+    return Measurement(
+        t=t, q=q, dq=np.array(dq, float), theta=theta, dtheta=np.zeros(robot.n), f_e=np.array(f_e, float)
+    )
 
 
 def test_mode_follows_the_region(two_link) -> None:
@@ -59,7 +61,6 @@ def test_impedance_law_and_sea_mapping(two_link) -> None:
     ctrl.reset(m0)
     m1 = meas(two_link, t=0.001, dq=(0.1, -0.2))
     tau = ctrl.step(m1)
-    from sea_hri.model.kinematics import TaskKinematics
 
     kin = TaskKinematics(two_link)
     kin.update(m1.q, m1.dq)
@@ -73,8 +74,13 @@ def test_impedance_law_and_sea_mapping(two_link) -> None:
 
 
 def test_psmc_step_solves_the_implicit_equations(two_link) -> None:
-    cfg = HardSwitchConfig(proxy_stiffness_N_per_m=400.0, proxy_integral_N_per_ms=100.0, proxy_damping_Ns_per_m=20.0,
-                           proxy_time_constant_s=0.1, proxy_force_limit_N=5.0)
+    cfg = HardSwitchConfig(
+        proxy_stiffness_N_per_m=400.0,
+        proxy_integral_N_per_ms=100.0,
+        proxy_damping_Ns_per_m=20.0,
+        proxy_time_constant_s=0.1,
+        proxy_force_limit_N=5.0,
+    )
     T = 1e-3
     ctrl = HardSwitchController(two_link, Circle((0.2, 0.4), 0.2, 0.5), SwitchCommon(control_dt_s=T), cfg)
     ctrl.proxy[:] = [0.3, 0.5]
@@ -129,8 +135,7 @@ def _largest_step_near_switch(kind: str, rate_hz: float) -> tuple[float, np.ndar
     return float(np.abs(np.diff(log.tau, axis=0))[window].max()), log.w
 
 
-@pytest.mark.parametrize("kind, continuous", [("proposed", True), ("hard_switch", False),
-                                              ("impedance_switch", False)])
+@pytest.mark.parametrize("kind, continuous", [("proposed", True), ("hard_switch", False), ("impedance_switch", False)])
 def test_torque_jumps_at_a_hard_switch_not_with_the_proposed_law(kind: str, continuous: bool) -> None:
     step_1k, w = _largest_step_near_switch(kind, 1000.0)
     step_2k, _ = _largest_step_near_switch(kind, 2000.0)
@@ -145,8 +150,14 @@ def test_torque_jumps_at_a_hard_switch_not_with_the_proposed_law(kind: str, cont
 
 def test_motor_level_with_filtered_theta_d_derivative(two_link) -> None:
     """τ = K(θ − q) − K_θ[(θ' − θ_d'ᶠ) + α_θ(θ − θ_d)], θ_d'ᶠ → the slope of a ramping θ_d."""
-    common = SwitchCommon(R=2.0, alpha_theta_per_s=4.0, K_theta_Nms_per_rad=20.0, gravity_scale=0.0,
-                          derivative_filter_rad_s=50.0, control_dt_s=1e-3)
+    common = SwitchCommon(
+        R=2.0,
+        alpha_theta_per_s=4.0,
+        K_theta_Nms_per_rad=20.0,
+        gravity_scale=0.0,
+        derivative_filter_rad_s=50.0,
+        control_dt_s=1e-3,
+    )
     zero = ImpedanceSwitchConfig(stiffness_high_N_per_m=0.0, damping_high_Ns_per_m=0.0)
     ctrl = ImpedanceSwitchController(two_link, Circle((0.2, 0.4), 0.2, 0.5), common, zero)  # τ_l = 0: θ_d = q
     slope = np.array([0.5, -0.2])

@@ -13,6 +13,7 @@ import os
 import numpy as np
 import pinocchio as pin
 import pytest
+from PIL import Image
 
 from sea_hri import TaskKinematics, load_robot
 from sea_hri.viz import Viewer, export_html
@@ -20,9 +21,16 @@ from sea_hri.viz.replay import _frame_rows
 
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--enable-unsafe-swiftshader",
+    "--use-angle=swiftshader",
 ]
 
 pytestmark = [
@@ -47,7 +55,10 @@ def browser(tmp_path_factory):
     with sync_api.sync_playwright() as p:
         context = p.chromium.launch_persistent_context(
             str(tmp_path_factory.mktemp("chromium-profile")),  # a new, empty user data dir
-            executable_path=CHROMIUM, headless=True, args=FLAGS, viewport={"width": 640, "height": 480},
+            executable_path=CHROMIUM,
+            headless=True,
+            args=FLAGS,
+            viewport={"width": 640, "height": 480},
         )
         yield context
         context.close()
@@ -59,8 +70,6 @@ def two_link():
 
 
 def screenshot(page) -> np.ndarray:
-    from PIL import Image
-
     page.evaluate(TWO_FRAMES)
     return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB")).astype(int)
 
@@ -71,14 +80,15 @@ def changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def wait_scene(page, n_meshes: int, timeout_s: float = 60.0) -> None:
-    page.wait_for_function(f"({MESH_COUNT})(['meshcat', 'robot', 'visuals']) >= {n_meshes}",
-                           timeout=1000 * timeout_s)
+    page.wait_for_function(f"({MESH_COUNT})(['meshcat', 'robot', 'visuals']) >= {n_meshes}", timeout=1000 * timeout_s)
 
 
 def wait_position(page, path: list[str], expected: np.ndarray, timeout_s: float = 10.0) -> None:
     page.wait_for_function(
         f"(() => {{ const p = ({NODE_POSITION})({path!r}); const e = {list(map(float, expected))!r};"
-        " return p.every((v, i) => Math.abs(v - e[i]) < 1e-6); })()", timeout=1000 * timeout_s)
+        " return p.every((v, i) => Math.abs(v - e[i]) < 1e-6); })()",
+        timeout=1000 * timeout_s,
+    )
 
 
 def geometry_translation(robot, q, index: int) -> np.ndarray:
@@ -150,14 +160,21 @@ def test_exported_page_plays_offline(browser, two_link, tmp_path):
         page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({frame / 30.0}); }}")
         wait_position(page, link2, geometry_translation(two_link, q[rows[frame]], 1))
         images.append(screenshot(page))
-        arms.append(hide_robot_and_compare(page, lambda on: page.evaluate(
-            f"() => {{ viewer.scene_tree.find(['meshcat', 'robot']).object.visible = {str(on).lower()};"
-            " viewer.set_dirty(); }")))
+        arms.append(
+            hide_robot_and_compare(
+                page,
+                lambda on: page.evaluate(
+                    f"() => {{ viewer.scene_tree.find(['meshcat', 'robot']).object.visible = {str(on).lower()};"
+                    " viewer.set_dirty(); }"
+                ),
+            )
+        )
         blue = page.evaluate(f"() => ({NODE_VISIBLE})(['meshcat', 'sea_hri', 'mode', 'level10'])")
         orange = page.evaluate(f"() => ({NODE_VISIBLE})(['meshcat', 'sea_hri', 'mode', 'level00'])")
         assert (blue, orange) == ((True, False) if frame == 3 else (False, True))
         shaft_scale = page.evaluate(
-            "() => viewer.scene_tree.find(['meshcat', 'sea_hri', 'force', 'shaft']).object.scale.toArray()")
+            "() => viewer.scene_tree.find(['meshcat', 'sea_hri', 'force', 'shaft']).object.scale.toArray()"
+        )
         expected = [1e-6] * 3 if frame == 3 else [1.0, 15.0 * 0.01, 1.0]  # 15 N at 0.01 m/N
         np.testing.assert_allclose(shaft_scale, expected, rtol=1e-6)
     assert min(a.sum() for a in arms) > 200, "the arm is not drawn in the exported page"

@@ -17,8 +17,15 @@ SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 def test_help_teaches(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["--help"]) == EXIT_OK
     out = capsys.readouterr().out
-    for text in ("examples:", "exit codes:", "sea-hri run scenarios/paper_fig6.toml", "check-gains", "robots",
-                 "show", "2    usage or configuration error"):
+    for text in (
+        "examples:",
+        "exit codes:",
+        "sea-hri run scenarios/paper_fig6.toml",
+        "check-gains",
+        "robots",
+        "show",
+        "2    usage or configuration error",
+    ):
         assert text in out
     assert main(["run", "--help"]) == EXIT_OK
     assert "--out DIR" in capsys.readouterr().out
@@ -80,8 +87,11 @@ def test_check_gains_exit_codes(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_violated_gains_refused_at_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    text = (SCENARIOS / "paper_fig7_very_small.toml").read_text().replace("allow_unstable_gains = true",
-                                                                          "allow_unstable_gains = false")
+    text = (
+        (SCENARIOS / "paper_fig7_very_small.toml")
+        .read_text()
+        .replace("allow_unstable_gains = true", "allow_unstable_gains = false")
+    )
     path = tmp_path / "refused.toml"
     path.write_text(text)
     assert main(["run", str(path), "--out", str(tmp_path / "r"), "--duration", "0.1"]) == EXIT_FAILED
@@ -113,6 +123,7 @@ def test_drive_subcommand_is_registered() -> None:
 def test_python_dash_m() -> None:
     proc = subprocess.run([sys.executable, "-m", "sea_hri", "--help"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and "exit codes:" in proc.stdout
-    proc = subprocess.run([sys.executable, "-m", "sea_hri", "run", "nope.toml"], capture_output=True, text=True,
-                          timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "sea_hri", "run", "nope.toml"], capture_output=True, text=True, timeout=60
+    )
     assert proc.returncode == 2 and "sea-hri: error:" in proc.stderr

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sea_hri.core.errors import ConfigError
 from sea_hri.app.plots import plot_clearance, plot_joint_space, plot_run, plot_task_space, plot_torque
+from sea_hri.core.errors import ConfigError
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -16,9 +16,20 @@ PNG = b"\x89PNG\r\n\x1a\n"
 def synthetic_log(N: int = 500, n: int = 2, m: int = 2) -> dict[str, np.ndarray]:
     t = np.arange(N) * 1e-3
     s = np.sin(np.outer(t, np.arange(1, max(n, m) + 1)))
-    return {"t": t, "q": s[:, :n], "dq": s[:, :n], "theta": 1.01 * s[:, :n], "dtheta": s[:, :n],
-            "theta_d": s[:, :n], "tau": np.cumsum(s[:, :n], axis=0), "e_o": 0.01 * s[:, :n],
-            "x": s[:, :m], "x_d": 0.9 * s[:, :m], "f_e": s[:, :m], "w": np.clip(1.5 - 2 * t, 0, 1)}
+    return {
+        "t": t,
+        "q": s[:, :n],
+        "dq": s[:, :n],
+        "theta": 1.01 * s[:, :n],
+        "dtheta": s[:, :n],
+        "theta_d": s[:, :n],
+        "tau": np.cumsum(s[:, :n], axis=0),
+        "e_o": 0.01 * s[:, :n],
+        "x": s[:, :m],
+        "x_d": 0.9 * s[:, :m],
+        "f_e": s[:, :m],
+        "w": np.clip(1.5 - 2 * t, 0, 1),
+    }
 
 
 def is_png(path: Path) -> bool:
@@ -42,8 +53,9 @@ def test_plot_run_from_a_saved_log(tmp_path: Path) -> None:
         files = plot_run(data, tmp_path / "figs", task_kind="joint", K=[50.0], summary={"scenario": "s"})
     assert [f.name for f in files] == ["joint_space.png", "torque.png"]
     assert all(is_png(f) for f in files)
-    files = plot_run(synthetic_log(), tmp_path / "figs2", task_kind="xz",
-                     clearance=np.full(500, 0.1), obstacles_present=True)
+    files = plot_run(
+        synthetic_log(), tmp_path / "figs2", task_kind="xz", clearance=np.full(500, 0.1), obstacles_present=True
+    )
     assert [f.name for f in files] == ["task_space.png", "torque.png", "clearance.png"]
     assert all(is_png(f) for f in files)
 

@@ -33,10 +33,12 @@ ONE_LINK = """<?xml version="1.0"?>
 
 def sea_transmission(joint: str, **attrs: float) -> str:
     body = " ".join(f'{k}="{v}"' for k, v in attrs.items())
-    return (f'<transmission name="{joint}_t"><type>transmission_interface/SimpleTransmission</type>'
-            f'<joint name="{joint}"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>'
-            f'<actuator name="{joint}_m"><mechanicalReduction>1</mechanicalReduction></actuator>'
-            f"<sea {body}/></transmission>")
+    return (
+        f'<transmission name="{joint}_t"><type>transmission_interface/SimpleTransmission</type>'
+        f'<joint name="{joint}"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>'
+        f'<actuator name="{joint}_m"><mechanicalReduction>1</mechanicalReduction></actuator>'
+        f"<sea {body}/></transmission>"
+    )
 
 
 def write_urdf(tmp_path: Path, transmissions: str = "", j2type: str = "revolute", name="arm.urdf") -> Path:
@@ -86,13 +88,15 @@ def test_urdf_sea_extension_and_sidecar_precedence(tmp_path):
     np.testing.assert_allclose(robot.sea.D_q, [0.2, 0.0])
     assert np.all(np.isinf(robot.sea.tau_max))
     # a sidecar beside the URDF wins over the URDF, joint table over defaults
-    (tmp_path / "arm.sea.toml").write_text(textwrap.dedent("""
+    (tmp_path / "arm.sea.toml").write_text(
+        textwrap.dedent("""
         [defaults]
         stiffness_Nm_per_rad = 300.0
         [joints.j2]
         stiffness_Nm_per_rad = 400.0
         torque_limit_Nm = 5.0
-        """))
+        """)
+    )
     robot = load_robot(urdf, task_frame="tip")
     np.testing.assert_allclose(robot.sea.K, [300, 400])
     np.testing.assert_allclose(robot.sea.tau_max, [np.inf, 5.0])
@@ -121,12 +125,22 @@ def test_locked_joints(tmp_path):
     "transmissions, kwargs, match",
     [
         (sea_transmission("j1", **FULL), {}, r"joint 'j2' has no SEA stiffness"),
-        (sea_transmission("j1", **FULL) + sea_transmission("j2", **{**FULL, "stiffness": 0}), {},
-         r"joint 'j2': stiffness 0.0 must be > 0"),
-        (sea_transmission("j1", **FULL) + sea_transmission("j2", **{**FULL, "rotor_inertia": -1}), {},
-         r"joint 'j2': rotor inertia -1.0 must be > 0"),
+        (
+            sea_transmission("j1", **FULL) + sea_transmission("j2", **{**FULL, "stiffness": 0}),
+            {},
+            r"joint 'j2': stiffness 0.0 must be > 0",
+        ),
+        (
+            sea_transmission("j1", **FULL) + sea_transmission("j2", **{**FULL, "rotor_inertia": -1}),
+            {},
+            r"joint 'j2': rotor inertia -1.0 must be > 0",
+        ),
         (sea_transmission("j1", **FULL) + sea_transmission("nope", **FULL), {}, r"joint 'nope', which does not exist"),
-        (sea_transmission("j1", **FULL) + sea_transmission("j2", **FULL, spring=3), {}, r"unknown <sea> attribute 'spring'"),
+        (
+            sea_transmission("j1", **FULL) + sea_transmission("j2", **FULL, spring=3),
+            {},
+            r"unknown <sea> attribute 'spring'",
+        ),
     ],
 )
 def test_bad_sea_parameters(tmp_path, transmissions, kwargs, match):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -13,7 +14,6 @@ from sea_hri.app.run import run_scenario
 from sea_hri.app.summary import json_safe
 from sea_hri.scenario import load_scenario, parse_scenario
 
-
 LOG_KEYS = ("t", "q", "dq", "theta", "dtheta", "theta_d", "tau", "e_o", "x", "x_d", "f_e", "w")
 
 # the two-link arm with a fast circle, a ball on it and the virtual hand: the hand acts within 1.5 s
@@ -23,10 +23,17 @@ HAND_DOC = {
     "initial": {"x0_m": [0.2, 0.6], "ik_seed_q_rad": [0.8, 1.2]},
     "trajectory": {"kind": "circle", "center_m": [0.2, 0.4], "radius_m": 0.2, "omega_rad_s": 1.5},
     "controller": {"kind": "proposed", "intent": {"measure": "force", "R_N": 2.0, "kappa": 0.7}},
-    "human": {"kind": "virtual_hand", "max_force_N": 30.0, "reaction_time_s": 0.1, "margin_m": 0.03,
-              "zone_factor": 1.5, "detour_direction": [1.0, 0.0]},
-    "obstacles": [{"name": "ball", "shape": "sphere", "radius_m": 0.03, "position_m": [0.4, 0.0, 0.4],
-                   "appears_at_s": 0.1}],
+    "human": {
+        "kind": "virtual_hand",
+        "max_force_N": 30.0,
+        "reaction_time_s": 0.1,
+        "margin_m": 0.03,
+        "zone_factor": 1.5,
+        "detour_direction": [1.0, 0.0],
+    },
+    "obstacles": [
+        {"name": "ball", "shape": "sphere", "radius_m": 0.03, "position_m": [0.4, 0.0, 0.4], "appears_at_s": 0.1}
+    ],
     "simulation": {"duration_s": 2.0, "control_rate_hz": 1000.0, "plant_dt_s": 1e-3},
 }
 
@@ -46,8 +53,20 @@ def check_log(path: Path, n: int, m: int, steps: int) -> dict[str, np.ndarray]:
 
 def check_summary(path: Path) -> dict:
     summary = json.loads(path.read_text())
-    for key in ("scenario", "robot", "controller", "diverged", "diverged_at_s", "wall_time_s", "steps",
-                "tracking_error", "torque", "observer_error", "human", "clearance"):
+    for key in (
+        "scenario",
+        "robot",
+        "controller",
+        "diverged",
+        "diverged_at_s",
+        "wall_time_s",
+        "steps",
+        "tracking_error",
+        "torque",
+        "observer_error",
+        "human",
+        "clearance",
+    ):
         assert key in summary, key
     phases = summary["tracking_error"]["phases"]
     assert set(phases) == {"before_push", "human", "after_release"}
@@ -56,12 +75,15 @@ def check_summary(path: Path) -> dict:
     return summary
 
 
-@pytest.mark.parametrize("name, duration, n, m", [
-    ("paper_fig6", 0.3, 2, 2),
-    ("paper_fig9", 0.3, 2, 2),
-    ("paper_fig14", 0.3, 1, 1),
-    ("paper_exp3", 0.3, 1, 1),
-])
+@pytest.mark.parametrize(
+    "name, duration, n, m",
+    [
+        ("paper_fig6", 0.3, 2, 2),
+        ("paper_fig9", 0.3, 2, 2),
+        ("paper_fig14", 0.3, 1, 1),
+        ("paper_exp3", 0.3, 1, 1),
+    ],
+)
 def test_short_run_of_each_kind(tmp_path: Path, name: str, duration: float, n: int, m: int) -> None:
     scenario = load_scenario(name).with_duration(duration)
     result = run_scenario(scenario, tmp_path / name)
@@ -82,14 +104,17 @@ def test_short_run_of_each_kind(tmp_path: Path, name: str, duration: float, n: i
 
 def test_phases_of_the_paper_push(tmp_path: Path) -> None:
     """Fig. 6 truncated after the push: the three phases and the return to the path."""
-    scenario = parse_scenario({
-        "robot": {"source": "two_link"},
-        "initial": {"x0_m": [0.2, 0.6], "ik_seed_q_rad": [0.8, 1.2]},
-        "trajectory": {"kind": "circle", "center_m": [0.2, 0.4], "radius_m": 0.2, "omega_rad_s": 0.5},
-        "human": {"kind": "ramp_hold", "t1_s": 0.5, "t2_s": 1.0, "ramp_s": 0.004, "magnitude_N": [5.0, 5.0]},
-        "simulation": {"duration_s": 4.0, "control_rate_hz": 1000.0, "plant_dt_s": 1e-3},
-        "report": {"path_tolerance_m": 0.01},
-    }, name="push")
+    scenario = parse_scenario(
+        {
+            "robot": {"source": "two_link"},
+            "initial": {"x0_m": [0.2, 0.6], "ik_seed_q_rad": [0.8, 1.2]},
+            "trajectory": {"kind": "circle", "center_m": [0.2, 0.4], "radius_m": 0.2, "omega_rad_s": 0.5},
+            "human": {"kind": "ramp_hold", "t1_s": 0.5, "t2_s": 1.0, "ramp_s": 0.004, "magnitude_N": [5.0, 5.0]},
+            "simulation": {"duration_s": 4.0, "control_rate_hz": 1000.0, "plant_dt_s": 1e-3},
+            "report": {"path_tolerance_m": 0.01},
+        },
+        name="push",
+    )
     result = run_scenario(scenario, write=False)
     te = result.summary["tracking_error"]
     log = result.log
@@ -126,13 +151,13 @@ def test_virtual_hand_run_reports_clearance_and_force(tmp_path: Path) -> None:
 
 
 def test_divergence_is_reported(tmp_path: Path) -> None:
-    import dataclasses
-
     scenario = load_scenario("paper_fig14").with_duration(0.5)
     # B = 0.05 kg m^2: K_theta T / B = 2.4 > 2, the sampled rotor loop of the baseline is unstable
     scenario = dataclasses.replace(
-        scenario, robot=dataclasses.replace(scenario.robot, sea_defaults=(("rotor_inertia_kgm2", 0.05),)),
-        controller=dataclasses.replace(scenario.controller, saturate=False))  # no motor limit either
+        scenario,
+        robot=dataclasses.replace(scenario.robot, sea_defaults=(("rotor_inertia_kgm2", 0.05),)),
+        controller=dataclasses.replace(scenario.controller, saturate=False),
+    )  # no motor limit either
     result = run_scenario(scenario, tmp_path / "div")
     summary = json.loads((tmp_path / "div" / "summary.json").read_text())
     assert summary["diverged"] is True and 0.0 < summary["diverged_at_s"] < 0.5

@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sea_hri.core.errors import ConfigError
+from sea_hri.model.ik import solve_ik
 from sea_hri.model.kinematics import TaskKinematics
+from sea_hri.model.loading import shipped_robots_dir
+from sea_hri.model.regressor import true_parameters
 from sea_hri.scenario import (
     Scenario,
     build,
@@ -21,12 +25,21 @@ from sea_hri.scenario import (
     parse_scenario,
     shipped_scenarios_dir,
 )
-from sea_hri.model.ik import solve_ik
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 REQUIRED = {
-    "paper_fig6", "paper_fig7_very_small", "paper_fig7_small", "paper_fig7_well_tuned", "paper_fig7_too_large",
-    "paper_fig8", "paper_fig9", "paper_exp1", "paper_exp2", "paper_exp3", "paper_fig14", "panda_obstacle",
+    "paper_fig6",
+    "paper_fig7_very_small",
+    "paper_fig7_small",
+    "paper_fig7_well_tuned",
+    "paper_fig7_too_large",
+    "paper_fig8",
+    "paper_fig9",
+    "paper_exp1",
+    "paper_exp2",
+    "paper_exp3",
+    "paper_fig14",
+    "panda_obstacle",
     "ur5_obstacle",
 }
 
@@ -104,46 +117,83 @@ def test_ik_out_of_reach_names_the_key() -> None:
 
 
 # -- schema errors name keys ----------------------------------------------------------------------
-@pytest.mark.parametrize("changes, key", [
-    ({"bogus": 1}, "bogus"),
-    ({"simulation.bogus_s": 1.0}, "simulation.bogus_s"),
-    ({"simulation.duration_s": -1.0}, "simulation.duration_s"),
-    ({"simulation.duration_s": "long"}, "simulation.duration_s"),
-    ({"simulation.plant_dt_s": 3e-4}, "simulation.plant_dt_s"),
-    ({"simulation.integrator": "euler"}, "simulation.integrator"),
-    ({"noise.q_rad": -0.1}, "noise.q_rad"),
-    ({"noise.seed": 1.5}, "noise.seed"),
-    ({"robot.task": "xyz"}, "robot.task"),
-    ({"robot.sea.defaults.stiffness": 3.0}, "robot.sea.defaults.stiffness"),
-    ({"trajectory.radius_m": 0.0}, "trajectory.radius_m"),
-    ({"trajectory.kind": "spiral"}, "trajectory.kind"),
-    ({"trajectory.center_m": [0.2, 0.4, 0.1]}, "trajectory.center_m"),
-    ({"controller.kind": "pid"}, "controller.kind"),
-    ({"controller.gains.K_q": 20.0}, "controller.gains.K_q"),
-    ({"controller.gains.alpha_q_per_s": -4.0}, "controller.gains.alpha_q_per_s"),
-    ({"controller.intent.R_Nm": 1.0}, "controller.intent.R_Nm"),
-    ({"controller.intent.kappa": 1.5}, "controller.intent.kappa"),
-    ({"controller.hard_switch": {"proxy_force_limit_N": 1.0}}, "controller.hard_switch"),
-    ({"controller.saturate": 1}, "controller.saturate"),
-    ({"controller.config": {"saturate": False}}, "controller.config.saturate"),
-    ({"human.kind": "ramp_hold", "human.t2_s": 3.0, "human.magnitude_N": [1.0, 0.0]}, "human.t1_s"),
-    ({"human.kind": "ramp_hold", "human.t1_s": 3.0, "human.t2_s": 1.0, "human.magnitude_N": [1.0, 0.0]},
-     "human.t2_s"),
-    ({"human.kind": "sinusoid", "human.amplitude_N": [1.0, 0.0, 2.0], "human.omega_rad_s": 1.0},
-     "human.amplitude_N"),
-    ({"human.kind": "sinusoid", "human.amplitude_Nm": [1.0], "human.omega_rad_s": 1.0}, "human.amplitude_Nm"),
-    ({"initial.q0_rad": [0.0, 1.0], "initial.x0_m": [0.2, 0.6]}, "initial.x0_m"),
-    ({"report.path_tolerance_m": 0.0}, "report.path_tolerance_m"),
-])
+@pytest.mark.parametrize(
+    "changes, key",
+    [
+        ({"bogus": 1}, "bogus"),
+        ({"simulation.bogus_s": 1.0}, "simulation.bogus_s"),
+        ({"simulation.duration_s": -1.0}, "simulation.duration_s"),
+        ({"simulation.duration_s": "long"}, "simulation.duration_s"),
+        ({"simulation.plant_dt_s": 3e-4}, "simulation.plant_dt_s"),
+        ({"simulation.integrator": "euler"}, "simulation.integrator"),
+        ({"noise.q_rad": -0.1}, "noise.q_rad"),
+        ({"noise.seed": 1.5}, "noise.seed"),
+        ({"robot.task": "xyz"}, "robot.task"),
+        ({"robot.sea.defaults.stiffness": 3.0}, "robot.sea.defaults.stiffness"),
+        ({"trajectory.radius_m": 0.0}, "trajectory.radius_m"),
+        ({"trajectory.kind": "spiral"}, "trajectory.kind"),
+        ({"trajectory.center_m": [0.2, 0.4, 0.1]}, "trajectory.center_m"),
+        ({"controller.kind": "pid"}, "controller.kind"),
+        ({"controller.gains.K_q": 20.0}, "controller.gains.K_q"),
+        ({"controller.gains.alpha_q_per_s": -4.0}, "controller.gains.alpha_q_per_s"),
+        ({"controller.intent.R_Nm": 1.0}, "controller.intent.R_Nm"),
+        ({"controller.intent.kappa": 1.5}, "controller.intent.kappa"),
+        ({"controller.hard_switch": {"proxy_force_limit_N": 1.0}}, "controller.hard_switch"),
+        ({"controller.saturate": 1}, "controller.saturate"),
+        ({"controller.config": {"saturate": False}}, "controller.config.saturate"),
+        ({"human.kind": "ramp_hold", "human.t2_s": 3.0, "human.magnitude_N": [1.0, 0.0]}, "human.t1_s"),
+        (
+            {"human.kind": "ramp_hold", "human.t1_s": 3.0, "human.t2_s": 1.0, "human.magnitude_N": [1.0, 0.0]},
+            "human.t2_s",
+        ),
+        (
+            {"human.kind": "sinusoid", "human.amplitude_N": [1.0, 0.0, 2.0], "human.omega_rad_s": 1.0},
+            "human.amplitude_N",
+        ),
+        ({"human.kind": "sinusoid", "human.amplitude_Nm": [1.0], "human.omega_rad_s": 1.0}, "human.amplitude_Nm"),
+        ({"initial.q0_rad": [0.0, 1.0], "initial.x0_m": [0.2, 0.6]}, "initial.x0_m"),
+        ({"report.path_tolerance_m": 0.0}, "report.path_tolerance_m"),
+    ],
+)
 def test_errors_name_the_dotted_key(changes: dict, key: str) -> None:
     assert key in error_of(doc(**changes))
+
+
+def test_errors_carry_the_dotted_key() -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_scenario(doc(**{"simulation.duration_s": -1.0}))
+    assert info.value.key == "simulation.duration_s"
+    with pytest.raises(ConfigError) as info:
+        parse_scenario(doc(**{"noise.q_rda": 0.1}))
+    assert info.value.key == "noise.q_rda"
+    assert "did you mean q_rad?" in str(info.value)
+
+
+def test_a_misspelled_required_key_is_named_with_the_close_match() -> None:
+    misspelled = doc()
+    misspelled["simulation"] = {"duraton_s": 1.0}
+    message = error_of(misspelled)
+    assert "simulation.duration_s is required" in message
+    assert "simulation.duraton_s" in message and "did you mean 'duration_s'?" in message
+    # a known key that merely looks alike (t2_s for t1_s) is not called a misspelling
+    message = error_of(doc(**{"human.kind": "ramp_hold", "human.t2_s": 3.0, "human.magnitude_N": [1.0, 0.0]}))
+    assert "human.t1_s is required" in message and "did you mean" not in message
+
+
+@pytest.mark.parametrize("key", ["alpha_q_per_s", "K_q_Nms_per_rad"])
+def test_nan_gain_is_not_called_a_list(key: str) -> None:
+    message = error_of(doc(**{f"controller.gains.{key}": float("nan")}))
+    assert f"controller.gains.{key}" in message
+    assert "must be a list" not in message
 
 
 def test_obstacle_errors_name_the_indexed_key() -> None:
     base = doc(**{"robot.source": "panda"})
     base["trajectory"] = {"kind": "constant", "x_m": [0.4, 0.0, 0.4]}
-    base["obstacles"] = [{"name": "a", "shape": "sphere", "radius_m": 0.05, "position_m": [0, 0, 0]},
-                         {"name": "b", "shape": "sphere", "radius_m": -0.05, "position_m": [0, 0, 0]}]
+    base["obstacles"] = [
+        {"name": "a", "shape": "sphere", "radius_m": 0.05, "position_m": [0, 0, 0]},
+        {"name": "b", "shape": "sphere", "radius_m": -0.05, "position_m": [0, 0, 0]},
+    ]
     assert "obstacles[1].radius_m" in error_of(base)
     base["obstacles"][1] = {"name": "b", "shape": "box", "radius_m": 0.05, "position_m": [0, 0, 0]}
     assert "obstacles[1].radius_m" in error_of(base)
@@ -154,8 +204,11 @@ def test_obstacle_errors_name_the_indexed_key() -> None:
 
 
 def test_joint_task_uses_joint_units() -> None:
-    one = {"robot": {"source": "one_joint"}, "simulation": {"duration_s": 1.0},
-           "trajectory": {"kind": "sinusoid", "offset_m": [0.0], "amplitude_rad": [0.28], "omega_rad_s": 3.14}}
+    one = {
+        "robot": {"source": "one_joint"},
+        "simulation": {"duration_s": 1.0},
+        "trajectory": {"kind": "sinusoid", "offset_m": [0.0], "amplitude_rad": [0.28], "omega_rad_s": 3.14},
+    }
     message = error_of(one)
     assert "trajectory.offset_m" in message and "trajectory.offset_rad" in message
     one["trajectory"]["offset_rad"] = one["trajectory"].pop("offset_m")
@@ -174,8 +227,9 @@ def test_controller_config_passthrough_is_validated() -> None:
     scenario = parse_scenario(doc(**{"controller.config": {"engagement": {"bogus_s": 1.0}}}))
     with pytest.raises(ConfigError, match=r"controller\.config\.engagement\.bogus_s"):
         build(scenario)
-    scenario = parse_scenario(doc(**{"controller.config": {"engagement": {"omega_up_rad_s": 7.0}},
-                                     "initial.q0_rad": [0.5, 1.0]}))
+    scenario = parse_scenario(
+        doc(**{"controller.config": {"engagement": {"omega_up_rad_s": 7.0}}, "initial.q0_rad": [0.5, 1.0]})
+    )
     assert build(scenario).controller.config.engagement.omega_up_rad_s == 7.0
 
 
@@ -212,42 +266,57 @@ def test_frozen_and_with_duration() -> None:
 
 
 def test_initial_estimates_are_fractions_of_the_truth() -> None:
-    from sea_hri.model.regressor import true_parameters
-
-    scenario = parse_scenario(doc(**{"estimates.psi_q_fraction": 0.5, "estimates.psi_theta_fraction": 0.25,
-                                     "initial.q0_rad": [0.5, 1.0]}))
+    scenario = parse_scenario(
+        doc(**{"estimates.psi_q_fraction": 0.5, "estimates.psi_theta_fraction": 0.25, "initial.q0_rad": [0.5, 1.0]})
+    )
     setup = build(scenario)
     np.testing.assert_allclose(setup.controller.psi_q0, 0.5 * true_parameters(setup.robot))
     np.testing.assert_allclose(setup.controller.psi_theta0, 0.25 * np.asarray(setup.robot.sea.D_theta))
 
 
 def test_gain_errors_name_the_scenario_key() -> None:
-    scenario = parse_scenario(doc(**{"controller.gains.K_q_Nms_per_rad": [20.0, 20.0, 20.0],
-                                     "initial.q0_rad": [0.5, 1.0]}))
+    scenario = parse_scenario(
+        doc(**{"controller.gains.K_q_Nms_per_rad": [20.0, 20.0, 20.0], "initial.q0_rad": [0.5, 1.0]})
+    )
     with pytest.raises(ConfigError, match=r"controller\.gains\.K_q_Nms_per_rad"):
         build(scenario)
 
 
 def test_robot_sources(tmp_path: Path) -> None:
-    import shutil
-
-    from sea_hri.model.loading import shipped_robots_dir
 
     shutil.copy(shipped_robots_dir() / "two_link.urdf", tmp_path / "arm.urdf")
     (tmp_path / "s.toml").write_text(
         'robot = { source = "arm.urdf", task = "xz", task_frame = "end_effector" }\n'
         'trajectory = { kind = "constant", x_m = [0.3, 0.3] }\n'
-        'simulation = { duration_s = 1.0 }\n'
-        'initial = { x0_m = [0.3, 0.3], ik_seed_q_rad = [0.3, 1.0] }\n'
+        "simulation = { duration_s = 1.0 }\n"
+        "initial = { x0_m = [0.3, 0.3], ik_seed_q_rad = [0.3, 1.0] }\n"
     )
     setup = build(load_scenario(tmp_path / "s.toml"))  # a URDF path, relative to the scenario file
     assert setup.robot.n == 2 and setup.robot.urdf_path == (tmp_path / "arm.urdf").resolve()
-    ur3 = {"robot": {"source": "ur3", "sea": {"defaults": {"stiffness_Nm_per_rad": 500.0, "rotor_inertia_kgm2": 0.5,
-                                                           "rotor_damping_Nms_per_rad": 2.0,
-                                                           "link_damping_Nms_per_rad": 10.0}}},
-           "trajectory": {"kind": "constant", "x_m": [0.3, 0.1, 0.3]}, "simulation": {"duration_s": 1.0},
-           "controller": {"gains": {"alpha_q_per_s": 2.0, "K_q_Nms_per_rad": 5.0, "alpha_theta_per_s": 12.0,
-                                    "K_theta_Nms_per_rad": 100.0, "K_e_Nm_per_rad": 2000.0}}}
+    ur3 = {
+        "robot": {
+            "source": "ur3",
+            "sea": {
+                "defaults": {
+                    "stiffness_Nm_per_rad": 500.0,
+                    "rotor_inertia_kgm2": 0.5,
+                    "rotor_damping_Nms_per_rad": 2.0,
+                    "link_damping_Nms_per_rad": 10.0,
+                }
+            },
+        },
+        "trajectory": {"kind": "constant", "x_m": [0.3, 0.1, 0.3]},
+        "simulation": {"duration_s": 1.0},
+        "controller": {
+            "gains": {
+                "alpha_q_per_s": 2.0,
+                "K_q_Nms_per_rad": 5.0,
+                "alpha_theta_per_s": 12.0,
+                "K_theta_Nms_per_rad": 100.0,
+                "K_e_Nm_per_rad": 2000.0,
+            }
+        },
+    }
     setup = build(parse_scenario(ur3))  # an example-robot-data name with SEA parameters in the scenario
     assert setup.robot.n == 6 and float(setup.robot.sea.K[0]) == 500.0
     del ur3["robot"]["sea"]
@@ -259,10 +328,17 @@ def test_hand_pushes_in_joint_units() -> None:
     scenario = load_scenario("paper_exp3")
     assert scenario.human.kind == "hand_pushes" and scenario.human.hand_max_force == 3.0
     assert [p.offset for p in scenario.human.hand_pushes] == [(0.5,), (-0.5,), (0.5,)]
-    one = {"robot": {"source": "one_joint"}, "simulation": {"duration_s": 1.0},
-           "trajectory": {"kind": "sinusoid", "offset_rad": [0.0], "amplitude_rad": [0.28], "omega_rad_s": 3.14},
-           "human": {"kind": "hand_pushes", "stiffness_N_per_m": 10.0, "max_force_Nm": 3.0,
-                     "pushes": [{"t1_s": 1.0, "t2_s": 2.0, "offset_rad": [0.5]}]}}
+    one = {
+        "robot": {"source": "one_joint"},
+        "simulation": {"duration_s": 1.0},
+        "trajectory": {"kind": "sinusoid", "offset_rad": [0.0], "amplitude_rad": [0.28], "omega_rad_s": 3.14},
+        "human": {
+            "kind": "hand_pushes",
+            "stiffness_N_per_m": 10.0,
+            "max_force_Nm": 3.0,
+            "pushes": [{"t1_s": 1.0, "t2_s": 2.0, "offset_rad": [0.5]}],
+        },
+    }
     assert "human.stiffness_N_per_m" in error_of(one)
     one["human"]["stiffness_Nm_per_rad"] = one["human"].pop("stiffness_N_per_m")
     one["human"]["pushes"][0]["offset_m"] = [0.5]

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import socket
+import subprocess
+import sys
+import time
 import urllib.error
 import urllib.request
 
@@ -13,10 +18,11 @@ import umsgpack
 from meshcat.commands import SetTransform
 from meshcat.path import Path as MeshcatPath
 
-from sea_hri import ConfigError, Measurement, load_robot
-from sea_hri.viz.live import _Trail
-from sea_hri.viz.replay import _frame_rows
-from sea_hri.viz.viewer import _arrow_poses, _rotation_y_to
+from sea_hri import ConfigError, Measurement, TaskKinematics, load_robot
+from sea_hri.interaction.human import RampHoldForce
+from sea_hri.interaction.obstacles import Obstacle
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+from sea_hri.sim.simulation import simulate
 from sea_hri.viz import (
     BLUE,
     ORANGE,
@@ -30,7 +36,10 @@ from sea_hri.viz import (
     open_viewer,
     replay,
 )
+from sea_hri.viz.live import _Trail
+from sea_hri.viz.replay import _frame_rows
 from sea_hri.viz.server import LoopbackServer, pack_batch, pack_set_transform, unpack_batch
+from sea_hri.viz.viewer import _arrow_poses, _rotation_y_to
 
 
 # ---------------------------------------------------------------------------------------------
@@ -54,7 +63,7 @@ def listening_addresses(port: int) -> list[str]:
                 found.append(socket.inet_ntop(socket.AF_INET, bytes.fromhex(addr_hex)[::-1]))
             else:
                 raw = bytes.fromhex(addr_hex)
-                raw = b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4))
+                raw = b"".join(raw[i : i + 4][::-1] for i in range(0, 16, 4))
                 found.append(socket.inet_ntop(socket.AF_INET6, raw))
     return found
 
@@ -112,7 +121,6 @@ def viewer(two_link_robot):
 def synthetic_log(robot, duration=1.0, dt=1e-3):
     t = np.arange(int(round(duration / dt))) * dt
     q = robot.q0 + np.outer(np.sin(2 * t), np.linspace(0.5, 1.0, robot.n))
-    from sea_hri import TaskKinematics
     kin = TaskKinematics(robot)
     x = np.array([kin.position(qk) for qk in q])
     f_e = np.zeros((len(t), robot.m))
@@ -169,9 +177,9 @@ def test_server_bad_or_busy_port():
 def test_batch_roundtrip_and_truncation():
     commands = [(b"set_transform", b"/meshcat/a", b"\x01\x02"), (b"delete", b"/x" * 40, b"")]
     body = pack_batch(commands)
-    assert unpack_batch(body[len(b"sea_hri_batch\0"):]) == [list(c) for c in commands]
+    assert unpack_batch(body[len(b"sea_hri_batch\0") :]) == [list(c) for c in commands]
     with pytest.raises(ValueError):
-        unpack_batch(body[len(b"sea_hri_batch\0"):-1])
+        unpack_batch(body[len(b"sea_hri_batch\0") : -1])
 
 
 @pytest.mark.parametrize("path", ["/a", "/meshcat/robot/visuals/panda_link0_0", "/" + "x" * 40, "/" + "y" * 300])
@@ -295,12 +303,23 @@ def test_task_force_joint_task_is_min_norm_equivalent(one_joint_robot):
         v.close()
 
 
-@pytest.mark.parametrize("kind,size,check", [
-    ("sphere", 0.1, lambda g: g["type"] == "SphereGeometry" and g["radius"] == 0.1),
-    ("box", [0.1, 0.2, 0.3], lambda g: g["type"] == "BoxGeometry" and (g["width"], g["height"], g["depth"]) == (0.1, 0.2, 0.3)),
-    ("cylinder", [0.05, 0.4], lambda g: g["type"] == "CylinderGeometry" and g["height"] == 0.4 and g["radiusTop"] == 0.05),
-    ("capsule", [0.05, 0.4], lambda g: g["type"] == "BufferGeometry"),
-])
+@pytest.mark.parametrize(
+    "kind,size,check",
+    [
+        ("sphere", 0.1, lambda g: g["type"] == "SphereGeometry" and g["radius"] == 0.1),
+        (
+            "box",
+            [0.1, 0.2, 0.3],
+            lambda g: g["type"] == "BoxGeometry" and (g["width"], g["height"], g["depth"]) == (0.1, 0.2, 0.3),
+        ),
+        (
+            "cylinder",
+            [0.05, 0.4],
+            lambda g: g["type"] == "CylinderGeometry" and g["height"] == 0.4 and g["radiusTop"] == 0.05,
+        ),
+        ("capsule", [0.05, 0.4], lambda g: g["type"] == "BufferGeometry"),
+    ],
+)
 def test_draw_obstacle_kinds(viewer, kind, size, check):
     rec = Recorder(viewer)
     viewer.draw_obstacle(f"o_{kind}", kind, size, [0.3, 0.0, 0.2], rpy=[0.0, 0.0, 0.5])
@@ -312,12 +331,15 @@ def test_draw_obstacle_kinds(viewer, kind, size, check):
     np.testing.assert_allclose(placement[:3, :3], pin.rpy.rpyToMatrix(0.0, 0.0, 0.5), atol=1e-12)
 
 
-@pytest.mark.parametrize("kind,size,match", [
-    ("cone", 0.1, "unknown kind 'cone'"),
-    ("sphere", [0.1, 0.2], "sphere needs size"),
-    ("box", [0.1, -0.2, 0.3], "box needs size"),
-    ("capsule", 0.1, "capsule needs size"),
-])
+@pytest.mark.parametrize(
+    "kind,size,match",
+    [
+        ("cone", 0.1, "unknown kind 'cone'"),
+        ("sphere", [0.1, 0.2], "sphere needs size"),
+        ("box", [0.1, -0.2, 0.3], "box needs size"),
+        ("capsule", 0.1, "capsule needs size"),
+    ],
+)
 def test_draw_obstacle_errors(viewer, kind, size, match):
     with pytest.raises(ConfigError, match=match):
         viewer.draw_obstacle("bad", kind, size, [0, 0, 0])
@@ -326,14 +348,14 @@ def test_draw_obstacle_errors(viewer, kind, size, match):
 
 
 def test_draw_obstacles_from_scenario_obstacles(viewer):
-    from sea_hri.interaction.obstacles import Obstacle
-
     rec = Recorder(viewer)
-    viewer.draw_obstacles([
-        Obstacle(name="ball", shape="sphere", position_m=[0.3, 0, 0.3], radius_m=0.05),
-        Obstacle(name="post", shape="capsule", position_m=[0.5, 0, 0.1], radius_m=0.03, length_m=0.2),
-        {"name": "crate", "kind": "box", "size": [0.1, 0.1, 0.1], "position": [0.2, 0, 0.0]},
-    ])
+    viewer.draw_obstacles(
+        [
+            Obstacle(name="ball", shape="sphere", position_m=[0.3, 0, 0.3], radius_m=0.05),
+            Obstacle(name="post", shape="capsule", position_m=[0.5, 0, 0.1], radius_m=0.03, length_m=0.2),
+            {"name": "crate", "kind": "box", "size": [0.1, 0.1, 0.1], "position": [0.2, 0, 0.0]},
+        ]
+    )
     rec.window.send_raw = rec._send_raw
     paths = {c[1] for c in rec.of("set_object", "/sea_hri/obstacles/")}
     assert paths == {f"/meshcat/sea_hri/obstacles/{n}/shape" for n in ("ball", "post", "crate")}
@@ -384,10 +406,6 @@ def test_live_view_throttles_in_wall_time(viewer, two_link_robot):
 
 
 def test_live_view_in_simulate(viewer, two_link_robot):
-    from sea_hri.interaction.human import RampHoldForce
-    from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
-    from sea_hri.sim.simulation import simulate
-
     class HoldStill:  # a controller that holds theta at the static equilibrium
         def __init__(self, robot):
             self.theta_d = robot.static_equilibrium_theta(robot.q0)
@@ -404,8 +422,14 @@ def test_live_view_in_simulate(viewer, two_link_robot):
     meas = plant.reset(two_link_robot.q0)
     live = LiveView(viewer, rate_hz=1000.0)  # every step is due
     rec = Recorder(viewer)
-    log = simulate(plant, HoldStill(two_link_robot), RampHoldForce(0.0, 0.05, 0.01, [5.0, 0.0]), 0.05,
-                   callback=live, measurement=meas)
+    log = simulate(
+        plant,
+        HoldStill(two_link_robot),
+        RampHoldForce(0.0, 0.05, 0.01, [5.0, 0.0]),
+        0.05,
+        callback=live,
+        measurement=meas,
+    )
     viewer.flush()
     rec.window.send_raw = rec._send_raw
     assert len(log.t) == 50 and live.frames >= 5
@@ -426,6 +450,7 @@ def test_load_log_validation(two_link_robot, tmp_path):
 
     class Attrs:  # SimulationLog-like
         pass
+
     obj = Attrs()
     obj.__dict__.update(log)
     np.testing.assert_array_equal(load_log(obj)["x_d"], log["x_d"])
@@ -486,9 +511,22 @@ def test_replay_records_the_motion(viewer, two_link_robot):
 
 def test_replay_obstacle_visibility(viewer, two_link_robot):
     log = synthetic_log(two_link_robot, 1.0)
-    anim = replay(viewer, log, fps=10.0, play=False,
-                  obstacles=[{"name": "late", "kind": "sphere", "size": 0.05, "position": [0.5, 0, 0.5],
-                              "appears_at_s": 0.3, "disappears_at_s": 0.7}])
+    anim = replay(
+        viewer,
+        log,
+        fps=10.0,
+        play=False,
+        obstacles=[
+            {
+                "name": "late",
+                "kind": "sphere",
+                "size": 0.05,
+                "position": [0.5, 0, 0.5],
+                "appears_at_s": 0.3,
+                "disappears_at_s": 0.7,
+            }
+        ],
+    )
     clips = {path.lower(): clip for path, clip in anim.clips.items()}
     track = clips["/meshcat/sea_hri/obstacles/late"].tracks["visible"]
     assert track.frames == [0, 3, 7] and track.values == [False, True, False]
@@ -512,13 +550,21 @@ def test_export_html_is_self_contained(two_link_robot, tmp_path):
 
 
 def test_live_view_shows_obstacles_when_present(two_link_robot):
-    from sea_hri.interaction.obstacles import Obstacle
-
     v = Viewer(two_link_robot, port=0)
     try:
         rec = Recorder(v)
-        v.draw_obstacles([Obstacle(name="late", shape="sphere", position_m=[0.5, 0, 0.5], radius_m=0.05,
-                                   appears_at_s=0.2, disappears_at_s=0.4)])
+        v.draw_obstacles(
+            [
+                Obstacle(
+                    name="late",
+                    shape="sphere",
+                    position_m=[0.5, 0, 0.5],
+                    radius_m=0.05,
+                    appears_at_s=0.2,
+                    disappears_at_s=0.4,
+                )
+            ]
+        )
         live = LiveView(v, rate_hz=1e6)
         q = two_link_robot.q0
         for k, t in enumerate([0.0, 0.1, 0.25, 0.3, 0.5]):
@@ -532,12 +578,10 @@ def test_live_view_shows_obstacles_when_present(two_link_robot):
 
 
 def test_server_exits_with_its_parent():
-    import subprocess
-    import sys
-    import time
-
-    code = ("import os, sys; from sea_hri.viz.server import LoopbackServer; s = LoopbackServer.start(0); "
-            "print(s.process.pid, flush=True); os._exit(0)")  # no cleanup: the parent just dies
+    code = (
+        "import os, sys; from sea_hri.viz.server import LoopbackServer; s = LoopbackServer.start(0); "
+        "print(s.process.pid, flush=True); os._exit(0)"
+    )  # no cleanup: the parent just dies
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     pid = int(out.stdout.split()[0])
     deadline = time.monotonic() + 10.0
@@ -550,8 +594,6 @@ def test_server_exits_with_its_parent():
             break
         time.sleep(0.1)
     else:
-        import os
-        import signal
         os.kill(pid, signal.SIGTERM)
         pytest.fail("the server outlived its parent by 10 s")
 

@@ -1,19 +1,35 @@
 """The ``sea-hri`` command (also ``python -m sea_hri``).
 
-Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show`` and, when the drivers
-are installed, ``drive``. Exit codes (:data:`EXIT_CODES`) are stable for scripts.
+Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show`` and ``drive``
+(:mod:`sea_hri.app.drive`). Exit codes (:data:`EXIT_CODES`) are stable for scripts.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import cast
 
+from .. import __version__
+from ..control.gains import check_gains
 from ..core.errors import ConfigError, GainConditionError, RobotModelError, SeaHriError
+from ..model.loading import list_example_robot_data, list_shipped_robots, load_robot
+from ..scenario import (
+    build,
+    build_gains,
+    build_robot,
+    list_shipped_scenarios,
+    load_scenario,
+    shipped_scenarios_dir,
+)
+from . import drive
+from .run import default_out_dir, run_scenario
+from .summary import format_summary, json_safe
 
 EXIT_OK = 0
 EXIT_FAILED = 1  # the run diverged, or the gains violate (34)/(62)
@@ -72,21 +88,17 @@ def _err(message: str) -> None:
 # run
 # ---------------------------------------------------------------------------------------------
 def _cmd_run(args: argparse.Namespace) -> int:
-    from ..scenario import build, load_scenario
-    from .run import default_out_dir, run_scenario
-    from .summary import format_summary, json_safe
-
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         if not args.duration > 0:
-            raise ConfigError(f"--duration must be > 0 s, got {args.duration}")
+            raise ConfigError(f"--duration must be > 0 s, got {args.duration}", key="--duration")
         scenario = scenario.with_duration(args.duration)
     out = Path(args.out) if args.out else default_out_dir(scenario)
     setup = build(scenario)
     viewer = None
     callback = None
     if args.view:
-        from ..viz import LiveView, open_viewer
+        from ..viz import LiveView, open_viewer  # here, not at the top: meshcat adds ~1.2 s to every command
 
         viewer = open_viewer(setup.robot, open_browser=False)
         if scenario.obstacles:
@@ -96,7 +108,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     try:
         result = run_scenario(scenario, out, plot=args.plot, progress=progress, callback=callback, setup=setup)
         if args.html:
-            from ..viz import export_html
+            from ..viz import export_html  # here, not at the top: meshcat adds ~1.2 s to every command
 
             result.files["html"] = export_html(setup.robot, result.log, args.html, obstacles=scenario.obstacles)
         if viewer is not None:
@@ -120,8 +132,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(json.dumps(json_safe(summary), indent=2))
     elif not args.quiet:
         print(format_summary(summary))
-        written = ", ".join(str(p.name) for key, p in result.files.items() if key not in ("plots", "html"))
-        plots = result.files.get("plots", [])
+        written = ", ".join(p.name for key, p in result.files.items() if isinstance(p, Path) and key != "html")
+        plots = result.plots
         print(
             f"  wrote {out}/: {written}"
             + (f", {', '.join(p.name for p in plots)}" if plots else "")
@@ -134,9 +146,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
 # check-gains
 # ---------------------------------------------------------------------------------------------
 def _cmd_check_gains(args: argparse.Namespace) -> int:
-    from ..control import check_gains
-    from ..scenario import build_gains, build_robot, load_scenario
-
     scenario = load_scenario(args.scenario)
     robot = build_robot(scenario)
     gains = build_gains(scenario, robot)
@@ -164,8 +173,6 @@ def _cmd_check_gains(args: argparse.Namespace) -> int:
 # listings and viewer
 # ---------------------------------------------------------------------------------------------
 def _cmd_scenarios(args: argparse.Namespace) -> int:
-    from ..scenario import list_shipped_scenarios, load_scenario, shipped_scenarios_dir
-
     directory = shipped_scenarios_dir()
     print(f"shipped scenarios ({directory}):")
     for name in list_shipped_scenarios():
@@ -178,8 +185,6 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from ..model.loading import list_example_robot_data, list_shipped_robots
-
     print("shipped robots (SEA parameters included; load by name):")
     for name in list_shipped_robots():
         print(f"  {name}")
@@ -201,13 +206,12 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from ..model.loading import load_robot
-    from ..viz import open_viewer
+    from ..viz import open_viewer  # here, not at the top: meshcat adds ~1.2 s to every command
 
     try:
         robot = load_robot(args.robot)
     except RobotModelError as exc:
-        raise ConfigError(f"ROBOT {args.robot!r}: {exc}") from exc
+        raise ConfigError(f"ROBOT {args.robot!r}: {exc}", key="ROBOT") from exc
     viewer = open_viewer(robot, open_browser=args.browser, port=args.port)
     try:
         viewer.display(robot.q0)
@@ -244,8 +248,6 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    from .. import __version__
-
     parser.add_argument("--version", action="version", version=f"sea-hri {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
@@ -294,12 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--browser", action="store_true", help="also open a browser tab")
     show.set_defaults(func=_cmd_show)
 
-    try:
-        from . import drive as drivers_cli  # type: ignore[attr-defined]
-    except ImportError:
-        drivers_cli = None
-    if drivers_cli is not None and hasattr(drivers_cli, "register"):
-        drivers_cli.register(sub)
+    # the subparsers make _Parser objects, which are ArgumentParsers (the type parameter is invariant)
+    drive.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     return parser
 
 
@@ -325,8 +323,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         _err("interrupted")
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): the work is done
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except SeaHriError as exc:

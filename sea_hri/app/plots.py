@@ -39,6 +39,7 @@ def _get(log: Any, key: str) -> np.ndarray:
 
 
 def _figure(rows: int, cols: int = 1, size: tuple[float, float] = (8.0, 9.0)) -> tuple[Any, Any]:
+    # here, not at the top: matplotlib takes ~1 s to import, and only --plot needs it
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

@@ -15,9 +15,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from ..core.errors import ConfigError
+from ..core.measurement import Measurement
+from ..interaction.obstacles import Clearance, ClearanceMonitor
 from ..scenario import Scenario, Setup, build
+from ..sim.simulation import SimulationLog, simulate
+from .plots import plot_run
 from .summary import json_safe, summarize
 
 
@@ -27,24 +32,32 @@ class RunResult:
 
     Attributes:
         setup: The built scenario (robot, plant, controller, ...).
-        log: The :class:`sea_hri.sim.simulation.SimulationLog`.
-        summary: The headline figures (also in ``summary.json``).
+        log: The log of the run (one row per control step, SI).
+        summary: The headline figures of :func:`sea_hri.app.summary.summarize` (also in
+            ``summary.json``): a JSON-ready dict, the file's content.
         out_dir: Output directory (``None`` if nothing was written).
-        files: Files written, by role (``log``, ``summary``, ``plots``, ``html``, ...).
-        clearance: The :class:`sea_hri.interaction.obstacles.Clearance` (``None`` without obstacles).
+        files: Files written, by role: ``log``, ``summary``, ``clearance``, ``scenario``, ``html``
+            (a path each), ``plots`` (a list of paths).
+        clearance: The arm-obstacle clearance over the run (``None`` without obstacles).
     """
 
     setup: Setup
-    log: Any
+    log: SimulationLog
     summary: dict[str, Any]
     out_dir: Path | None
-    files: dict[str, Any] = field(default_factory=dict)
-    clearance: Any = None
+    files: dict[str, Path | list[Path]] = field(default_factory=dict)
+    clearance: Clearance | None = None
 
     @property
     def diverged(self) -> bool:
         """Whether the run diverged."""
         return bool(self.summary.get("diverged"))
+
+    @property
+    def plots(self) -> list[Path]:
+        """The PNG files written (``files["plots"]``; empty without ``plot=True``)."""
+        plots = self.files.get("plots", [])
+        return plots if isinstance(plots, list) else [plots]
 
 
 def default_out_dir(scenario: Scenario) -> Path:
@@ -56,11 +69,9 @@ class _Progress:
     """A tqdm progress bar fed from the ``simulate`` callback, in chunks (cheap per step)."""
 
     def __init__(self, total: int, description: str, enabled: bool) -> None:
-        self.bar = None
+        self.bar: tqdm[None] | None = None
         self.chunk = max(1, total // 200)
         if enabled:
-            from tqdm import tqdm
-
             self.bar = tqdm(
                 total=total, desc=description, unit="step", unit_scale=True, leave=False, dynamic_ncols=True
             )
@@ -75,13 +86,15 @@ class _Progress:
 
 
 def _chain(callbacks: Sequence[Callable[..., Any] | None]) -> Callable[..., Any] | None:
+    """One ``simulate`` callback calling each of ``callbacks`` (``None`` entries skipped); it asks
+    to stop when any of them does."""
     active = [c for c in callbacks if c is not None]
     if not active:
         return None
     if len(active) == 1:
         return active[0]
 
-    def call(k: int, measurement: Any, tau: np.ndarray, signals: Mapping[str, Any]) -> bool:
+    def call(k: int, measurement: Measurement, tau: np.ndarray, signals: Mapping[str, Any]) -> bool:
         stop = False
         for c in active:
             stop = bool(c(k, measurement, tau, signals)) or stop
@@ -108,8 +121,8 @@ def run_scenario(
         write: Write ``log.npz``, ``summary.json`` (and a copy of the scenario file).
         plot: Also write PNG figures (:func:`sea_hri.app.plots.plot_run`).
         progress: Show a tqdm progress bar (default: only when stdout is a terminal).
-        callback: Extra ``simulate`` callback (e.g. :class:`sea_hri.viz.viewer.LiveView`).
-        setup: An already built scenario (default: :func:`sea_hri.scenario.schema.build`).
+        callback: Extra ``simulate`` callback (e.g. :class:`sea_hri.viz.live.LiveView`).
+        setup: An already built scenario (default: :func:`sea_hri.scenario.building.build`).
 
     Returns:
         The :class:`RunResult`.
@@ -117,9 +130,6 @@ def run_scenario(
     Raises:
         ConfigError: the scenario cannot be built (names the key).
     """
-    from ..interaction.obstacles import ClearanceMonitor
-    from ..sim.simulation import simulate
-
     setup = setup if setup is not None else build(scenario)
     if progress is None:
         progress = sys.stdout.isatty()
@@ -170,9 +180,7 @@ def run_scenario(
             shutil.copyfile(scenario.path, target)
         result.files["scenario"] = target
     if plot:
-        from .plots import plot_run
-
-        result.files["plots"] = plot_run(
+        plots = plot_run(
             log,
             out,
             robot=setup.robot,
@@ -180,7 +188,8 @@ def run_scenario(
             clearance=None if clearance is None else clearance.series_m,
             obstacles_present=bool(scenario.obstacles),
         )
-        summary["plots"] = [p.name for p in result.files["plots"]]
+        result.files["plots"] = plots
+        summary["plots"] = [p.name for p in plots]
     (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
     result.files["summary"] = out / "summary.json"
     return result

@@ -1,7 +1,7 @@
 """The summary of a run: its headline figures, JSON-ready, and their one-screen text form.
 
-:func:`run_scenario` is what ``sea-hri run`` calls. The summary's headline figures
-(:func:`summarize`), all SI (task units: m for a Cartesian task, rad for a joint task):
+The headline figures of a run (:func:`summarize`, written to ``summary.json`` by
+:func:`sea_hri.app.run.run_scenario`), all SI (task units: m for a Cartesian task, rad for a joint task):
 
 * ``tracking_error``: ``‖x − x_d‖`` by phase of the weight factor ``w`` (logged, shaped ``w``
   of the proposed controller, the 0/1 mode of a baseline):
@@ -35,7 +35,10 @@ from typing import Any
 
 import numpy as np
 
+from ..interaction.obstacles import Clearance
+from ..model.robot import SEARobot
 from ..scenario import Setup
+from ..sim.simulation import SimulationLog
 
 #: ``w`` below which the human counts as (partly) in charge.
 W_HUMAN = 0.99
@@ -76,15 +79,43 @@ def _finite(value: float | None) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = None) -> dict[str, Any]:
-    """The headline figures of a run (module doc), JSON-ready (``None`` for "not applicable")."""
+def summarize(
+    setup: Setup, log: SimulationLog, *, wall_time_s: float, clearance: Clearance | None = None
+) -> dict[str, Any]:
+    """The headline figures of a run (module doc), JSON-ready (``None`` for "not applicable").
+
+    The result is the content of ``summary.json``, a plain dict (keys in the order written).
+
+    Args:
+        setup: The built scenario that ran.
+        log: Its log.
+        wall_time_s: Wall-clock time of the simulation [s].
+        clearance: The arm-obstacle clearance over the run (``None`` without obstacles).
+    """
     sc, robot = setup.scenario, setup.robot
     t = np.asarray(log.t)
     N = len(t)
-    unit = "rad" if robot.task.kind == "joint" else "m"
-    force_unit = "N·m" if robot.task.kind == "joint" else "N"
     dt = sc.control_dt_s
-    out: dict[str, Any] = {
+    out = _run_figures(setup, log, t, wall_time_s)
+    out["gains"] = _gain_figures(setup)
+    if N == 0:
+        return out
+    err = np.linalg.norm(np.asarray(log.x) - np.asarray(log.x_d), axis=1)
+    w = np.asarray(log.w).reshape(-1)
+    out["tracking_error"] = _tracking_figures(setup, t, err, w, out["task_unit"])
+    out["torque"] = _torque_figures(robot, log, t)
+    out["observer_error"] = _observer_figures(log, t)
+    out["human"] = _human_figures(setup, log, t, w, dt)
+    out["clearance"] = _clearance_figures(clearance)
+    return out
+
+
+def _run_figures(setup: Setup, log: SimulationLog, t: np.ndarray, wall_time_s: float) -> dict[str, Any]:
+    """What ran, for how long (simulated and wall time [s]), and whether it diverged."""
+    sc, robot = setup.scenario, setup.robot
+    N = len(t)
+    dt = sc.control_dt_s
+    return {
         "scenario": sc.name,
         "file": str(sc.path) if sc.path else None,
         "description": sc.description,
@@ -92,7 +123,7 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
         "n_joints": robot.n,
         "task": robot.task.kind,
         "task_dim": robot.m,
-        "task_unit": unit,
+        "task_unit": "rad" if robot.task.kind == "joint" else "m",
         "controller": sc.controller.kind,
         "intent": sc.controller.intent,
         "duration_s": sc.simulation.duration_s,
@@ -107,31 +138,34 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
         "diverged": bool(log.diverged_at_s is not None),
         "diverged_at_s": _finite(log.diverged_at_s),
     }
+
+
+def _gain_figures(setup: Setup) -> dict[str, Any] | None:
+    """Conditions (34), (39), (62) with margins, for a controller that reports them (the proposed one)."""
     report = getattr(setup.controller, "gain_report", None)
-    if report is not None:
-        out["gains"] = {
-            "ok": bool(report.ok),
-            "conditions": [
-                {
-                    "name": c.name,
-                    "lhs": float(c.lhs),
-                    "rhs": float(c.rhs),
-                    "margin": float(c.margin),
-                    "holds": bool(c.holds),
-                    "required": bool(c.required),
-                }
-                for c in report.conditions
-            ],
-        }
-    else:
-        out["gains"] = None
-    if N == 0:
-        return out
-    x, x_d = np.asarray(log.x), np.asarray(log.x_d)
-    err = np.linalg.norm(x - x_d, axis=1)
-    w = np.asarray(log.w).reshape(-1)
+    if report is None:
+        return None
+    return {
+        "ok": bool(report.ok),
+        "conditions": [
+            {
+                "name": c.name,
+                "lhs": float(c.lhs),
+                "rhs": float(c.rhs),
+                "margin": float(c.margin),
+                "holds": bool(c.holds),
+                "required": bool(c.required),
+            }
+            for c in report.conditions
+        ],
+    }
+
+
+def _tracking_figures(setup: Setup, t: np.ndarray, err: np.ndarray, w: np.ndarray, unit: str) -> dict[str, Any]:
+    """``‖x − x_d‖`` (task units) by phase of ``w``, convergence and return to the path (times in s)."""
+    N = len(t)
     human = w < W_HUMAN
-    tol = sc.report.path_tolerance
+    tol = setup.scenario.report.path_tolerance
     if human.any():
         i_push = int(np.flatnonzero(human)[0])
         i_release = int(np.flatnonzero(human)[-1])
@@ -154,7 +188,7 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
         i0 = int(np.searchsorted(t, release_t))
         back_at = _stays_below(t, err, tol, i0, N)
         back_after = None if back_at is None else back_at - release_t
-    out["tracking_error"] = {
+    return {
         "unit": unit,
         "tolerance": tol,
         "rms": float(np.sqrt(np.mean(err**2))),
@@ -167,13 +201,18 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
         "back_on_path_after_s": back_after,
         "hand_release_s": hand_release,
     }
+
+
+def _torque_figures(robot: SEARobot, log: SimulationLog, t: np.ndarray) -> dict[str, Any]:
+    """Peak and RMS ``|τ|``, peak per-step change, peak SEA output torque [N·m]; when [s]."""
+    N = len(t)
     tau = np.asarray(log.tau)
     abs_tau = np.abs(tau)
     k_peak = int(np.argmax(abs_tau.max(axis=1)))
     dtau = np.abs(np.diff(tau, axis=0)) if N > 1 else np.zeros((1, robot.n))
     k_step = int(np.argmax(dtau.max(axis=1)))
     tau_o = np.asarray(robot.sea.K) * (np.asarray(log.theta) - np.asarray(log.q))
-    out["torque"] = {
+    return {
         "peak_abs_Nm": float(abs_tau.max()),
         "peak_abs_t_s": float(t[k_peak]),
         "peak_abs_per_joint_Nm": [float(v) for v in abs_tau.max(axis=0)],
@@ -183,40 +222,53 @@ def summarize(setup: Setup, log: Any, *, wall_time_s: float, clearance: Any = No
         "peak_spring_torque_Nm": float(np.abs(tau_o).max()),
         "rms_Nm": float(np.sqrt(np.mean(tau**2))),
     }
+
+
+def _observer_figures(log: SimulationLog, t: np.ndarray) -> dict[str, Any]:
+    """``max |e_o|`` overall and after 1 s, and its RMS [rad]."""
     e_o = np.asarray(log.e_o)
     later = t >= 1.0
-    out["observer_error"] = {
+    return {
         "max_abs_rad": float(np.abs(e_o).max()),
         "max_abs_after_1s_rad": float(np.abs(e_o[later]).max()) if later.any() else None,
         "rms_rad": float(np.sqrt(np.mean(e_o**2))),
     }
+
+
+def _human_figures(setup: Setup, log: SimulationLog, t: np.ndarray, w: np.ndarray, dt: float) -> dict[str, Any]:
+    """Peak ``‖f_e‖`` (N, or N·m for a joint task) and when [s], time with ``w < 0.5`` [s], mode switches."""
+    N = len(t)
     f = np.linalg.norm(np.asarray(log.f_e), axis=1)
     k_f = int(np.argmax(f))
     mode = (w >= 0.5).astype(int)
-    out["human"] = {
-        "kind": sc.human.kind,
-        "force_unit": force_unit,
+    out: dict[str, Any] = {
+        "kind": setup.scenario.human.kind,
+        "force_unit": "N·m" if setup.robot.task.kind == "joint" else "N",
         "peak_force": float(f[k_f]),
         "peak_force_t_s": float(t[k_f]),
         "time_w_below_half_s": float(np.sum(w < 0.5) * dt),
         "mode_switches": int(np.count_nonzero(np.diff(mode))) if N > 1 else 0,
         "min_w": float(w.min()),
     }
+    hand = setup.hand
     if hand is not None:
-        out["human"]["grasp_windows_s"] = [[float(a), float(b)] for a, b in hand.windows]
-        out["human"]["max_force_limit_N"] = float(hand.config.max_force_N)
-    if clearance is not None:
-        out["clearance"] = {
-            "min_m": _finite(clearance.min_m),
-            "t_s": _finite(clearance.t_s),
-            "link": clearance.link or None,
-            "obstacle": clearance.obstacle or None,
-            "per_obstacle_m": {k: _finite(v) for k, v in clearance.per_obstacle_m.items()},
-            "collision": bool(math.isfinite(clearance.min_m) and clearance.min_m <= 0.0),
-        }
-    else:
-        out["clearance"] = None
+        out["grasp_windows_s"] = [[float(a), float(b)] for a, b in hand.windows]
+        out["max_force_limit_N"] = float(hand.config.max_force_N)
     return out
+
+
+def _clearance_figures(clearance: Clearance | None) -> dict[str, Any] | None:
+    """The smallest arm-obstacle distance [m], when [s], between which link and obstacle."""
+    if clearance is None:
+        return None
+    return {
+        "min_m": _finite(clearance.min_m),
+        "t_s": _finite(clearance.t_s),
+        "link": clearance.link or None,
+        "obstacle": clearance.obstacle or None,
+        "per_obstacle_m": {k: _finite(v) for k, v in clearance.per_obstacle_m.items()},
+        "collision": bool(math.isfinite(clearance.min_m) and clearance.min_m <= 0.0),
+    }
 
 
 def json_safe(value: Any) -> Any:

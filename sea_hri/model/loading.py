@@ -51,11 +51,15 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import example_robot_data as erd
 import numpy as np
 import pinocchio as pin
+from example_robot_data.robots_loader import ROBOTS
+from lxml import etree
 
 from ..core.errors import RobotModelError, SEAParameterError
 from .robot import OPTIONAL_DEFAULTS, SEA_KEYS, SEAParameters, SEARobot, TaskSpec, check_joint_values
@@ -90,8 +94,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 def _parse_urdf(path: Path) -> tuple[Any, dict[str, dict[str, float]]]:
     """Parse a URDF strictly; return its yourdfpy model and the ``<sea>`` values per joint."""
-    import yourdfpy
-    from lxml import etree
+    import yourdfpy  # here, not at the top: it adds ~1.2 s to `import sea_hri` (only loading a robot needs it)
 
     if not path.is_file():
         raise RobotModelError(f"{path}: URDF file not found")
@@ -171,15 +174,12 @@ def _sidecar_values(doc: Mapping[str, Any], path: Path) -> tuple[dict[str, float
 
 
 def _example_robot_data_urdf(name: str) -> tuple[Path, tuple[str, ...]]:
-    try:
-        import example_robot_data as erd
-        from example_robot_data.robots_loader import ROBOTS
-    except ImportError as exc:  # pragma: no cover - a declared dependency
-        raise RobotModelError("example-robot-data-loaders is not installed") from exc
+    """The URDF of an example-robot-data robot and the package directory its meshes resolve under."""
     if name not in ROBOTS:
         raise RobotModelError(
             f"unknown robot {name!r}: not a shipped robot ({', '.join(list_shipped_robots())}), "
-            "not an example-robot-data name, not a file"
+            "not an example-robot-data name, not a file",
+            path=name,
         )
     loader = ROBOTS[name]
     robots = Path(erd.getModelPath(loader.path)).resolve()  # .../share/example-robot-data/robots
@@ -197,10 +197,6 @@ def list_shipped_robots() -> list[str]:
 
 def list_example_robot_data() -> list[str]:
     """Names known to example-robot-data (not all are fixed-base arms)."""
-    try:
-        from example_robot_data.robots_loader import ROBOTS
-    except ImportError:  # pragma: no cover
-        return []
     return sorted(ROBOTS)
 
 
@@ -229,6 +225,58 @@ def load_robot(
         RobotModelError: unknown robot, malformed URDF or TOML, missing frame or joint.
         SEAParameterError: a joint without SEA parameters, non-physical values, unknown joints.
     """
+    located = _locate(source, sea_file)
+    robot_doc = located.description.get("robot", {})
+    urdf_path = located.urdf_path
+    urdf, urdf_sea = _parse_urdf(urdf_path)
+    locked = list(locked_joints if locked_joints is not None else robot_doc.get("locked_joints", []))
+    model, collision_model, visual_model = _build_models(urdf_path, located.package_dirs, locked)
+    joint_names = tuple(model.names[1:])
+    layers = _sea_layers(located, sea_overrides, joint_names)
+    sea = _sea_parameters(joint_names, urdf_path, urdf_sea, layers)
+
+    kind = task or robot_doc.get("task", "position")
+    frame = task_frame or robot_doc.get("task_frame") or model.frames[len(model.frames) - 1].name
+    q_init = q0 if q0 is not None else robot_doc.get("q0_rad")
+    if q_init is None:
+        q_init = np.zeros(model.nv)
+    return SEARobot(
+        name=located.name,
+        model=model,
+        visual_model=visual_model,
+        collision_model=collision_model,
+        sea=sea,
+        task=TaskSpec(frame=frame, kind=kind),
+        q0=np.asarray(q_init, dtype=float),
+        urdf_path=urdf_path,
+        package_dirs=located.package_dirs,
+    )
+
+
+@dataclass(frozen=True)
+class _Located:
+    """Where a robot's files are (:func:`_locate`).
+
+    Attributes:
+        name: The robot's name.
+        urdf_path: Its URDF.
+        package_dirs: Directories ``package://`` URIs of its meshes resolve under.
+        description: The robot description ``.toml`` (``{}`` without one).
+        description_path: Its path (``None`` without one).
+        sea_file: The SEA sidecar in effect (given, or ``NAME.sea.toml`` beside a URDF).
+    """
+
+    name: str
+    urdf_path: Path
+    package_dirs: tuple[str, ...]
+    description: dict[str, Any]
+    description_path: Path | None
+    sea_file: str | Path | None
+
+
+def _locate(source: str | Path, sea_file: str | Path | None) -> _Located:
+    """The files of ``source``: a robot description (shipped name or ``.toml`` path), a URDF path,
+    or an example-robot-data name, in that order."""
     description: dict[str, Any] = {}
     description_path: Path | None = None
     src = Path(source)
@@ -243,7 +291,8 @@ def load_robot(
         unknown = set(robot_doc) - _ROBOT_KEYS
         if unknown:
             raise RobotModelError(
-                f"{description_path}: [robot]: unknown keys {sorted(unknown)}; known: {sorted(_ROBOT_KEYS)}"
+                f"{description_path}: [robot]: unknown keys {sorted(unknown)}; known: {sorted(_ROBOT_KEYS)}",
+                path=str(description_path),
             )
         name = robot_doc.get("name", description_path.stem)
         if "urdf" in robot_doc:
@@ -252,7 +301,9 @@ def load_robot(
         elif "example_robot_data" in robot_doc:
             urdf_path, package_dirs = _example_robot_data_urdf(robot_doc["example_robot_data"])
         else:
-            raise RobotModelError(f"{description_path}: [robot] needs 'urdf' or 'example_robot_data'")
+            raise RobotModelError(
+                f"{description_path}: [robot] needs 'urdf' or 'example_robot_data'", path=str(description_path)
+            )
     elif src.suffix == ".urdf" or src.is_file():
         urdf_path = src.resolve()
         package_dirs = (str(urdf_path.parent),)
@@ -261,20 +312,24 @@ def load_robot(
             sea_file = sidecar
     else:
         urdf_path, package_dirs = _example_robot_data_urdf(str(source))
-    robot_doc = description.get("robot", {})
+    return _Located(name, urdf_path, package_dirs, description, description_path, sea_file)
 
-    urdf, urdf_sea = _parse_urdf(urdf_path)
+
+def _build_models(
+    urdf_path: Path, package_dirs: tuple[str, ...], locked: Sequence[str]
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """Pinocchio's ``(model, collision model, visual model)``, the ``locked`` joints (gripper
+    fingers, mimic joints) locked at their neutral value."""
     try:
         model, collision_model, visual_model = pin.buildModelsFromUrdf(str(urdf_path), list(package_dirs))
     except Exception as exc:
-        raise RobotModelError(f"{urdf_path}: Pinocchio cannot build the model: {exc}") from exc
-
-    # lock joints (gripper fingers, mimic joints) at their initial value
-    locked = list(locked_joints if locked_joints is not None else robot_doc.get("locked_joints", []))
+        raise RobotModelError(f"{urdf_path}: Pinocchio cannot build the model: {exc}", path=str(urdf_path)) from exc
     for joint in locked:
         if not model.existJointName(joint):
             raise RobotModelError(
-                f"{urdf_path}: joint to lock {joint!r} does not exist; joints: {list(model.names[1:])}"
+                f"{urdf_path}: joint to lock {joint!r} does not exist; joints: {list(model.names[1:])}",
+                path=str(urdf_path),
+                joint=joint,
             )
     if locked:
         lock_ids = [model.getJointId(j) for j in locked]
@@ -282,14 +337,26 @@ def load_robot(
         model, (visual_model, collision_model) = pin.buildReducedModel(
             model, [visual_model, collision_model], lock_ids, q_ref
         )
+    return model, collision_model, visual_model
 
-    joint_names = tuple(model.names[1:])
-    # SEA parameters: URDF <sea>, description, sidecar file, overrides (later wins)
-    layers: list[tuple[str, dict[str, float], dict[str, dict[str, float]]]] = []
-    if description_path is not None:
-        layers.append((str(description_path), *_sidecar_values(description, description_path)))
-    if sea_file is not None:
-        sea_path = Path(sea_file)
+
+_Layer = tuple[str, dict[str, float], dict[str, dict[str, float]]]
+
+
+def _sea_layers(
+    located: _Located, sea_overrides: Mapping[str, Mapping[str, float]] | None, joint_names: Sequence[str]
+) -> list[_Layer]:
+    """The SEA parameter sources after the URDF's ``<sea>``, later wins: the description, the
+    sidecar file, the overrides; each ``(where, [defaults], [joints.NAME])``, field names as keys.
+
+    Raises:
+        SEAParameterError: a source names a joint that is not an actuated joint.
+    """
+    layers: list[_Layer] = []
+    if located.description_path is not None:
+        layers.append((str(located.description_path), *_sidecar_values(located.description, located.description_path)))
+    if located.sea_file is not None:
+        sea_path = Path(located.sea_file)
         layers.append((str(sea_path), *_sidecar_values(_read_toml(sea_path), sea_path)))
     if sea_overrides:
         overrides = {k: v for k, v in sea_overrides.items()}
@@ -302,8 +369,21 @@ def load_robot(
             if joint not in joint_names:
                 raise SEAParameterError(
                     f"{where}: SEA parameters for joint {joint!r}, which is not an actuated joint of "
-                    f"{urdf_path.name}; actuated joints: {list(joint_names)}"
+                    f"{located.urdf_path.name}; actuated joints: {list(joint_names)}",
+                    path=where,
+                    joint=joint,
                 )
+    return layers
+
+
+def _sea_parameters(
+    joint_names: Sequence[str], urdf_path: Path, urdf_sea: Mapping[str, Mapping[str, float]], layers: Sequence[_Layer]
+) -> SEAParameters:
+    """The SEA parameters per joint (SI): built-in defaults, URDF ``<sea>``, then ``layers``.
+
+    Raises:
+        SEAParameterError: a joint without ``K``, ``B`` or ``D_θ``, or a non-physical value.
+    """
     values: dict[str, list[float]] = {k: [] for k in ("K", "B", "D_theta", "D_q", "tau_max")}
     for joint in joint_names:
         merged: dict[str, float] = dict(OPTIONAL_DEFAULTS)
@@ -316,26 +396,11 @@ def load_robot(
                 raise SEAParameterError(
                     f"{urdf_path}: joint {joint!r} has no SEA {toml_key.split('_')[0]} ({toml_key}): give it in "
                     f"a <transmission><sea {attr}=.../></transmission> of the URDF or in a sidecar "
-                    f"[joints.{joint}] / [defaults] table"
+                    f"[joints.{joint}] / [defaults] table",
+                    path=str(urdf_path),
+                    joint=joint,
                 )
         check_joint_values(joint, merged, where=str(urdf_path))
         for key in values:
             values[key].append(merged[key])
-    sea = SEAParameters(joint_names, **{k: np.array(v) for k, v in values.items()})
-
-    kind = task or robot_doc.get("task", "position")
-    frame = task_frame or robot_doc.get("task_frame") or model.frames[len(model.frames) - 1].name
-    q_init = q0 if q0 is not None else robot_doc.get("q0_rad")
-    if q_init is None:
-        q_init = np.zeros(model.nv)
-    return SEARobot(
-        name=name,
-        model=model,
-        visual_model=visual_model,
-        collision_model=collision_model,
-        sea=sea,
-        task=TaskSpec(frame=frame, kind=kind),
-        q0=np.asarray(q_init, dtype=float),
-        urdf_path=urdf_path,
-        package_dirs=package_dirs,
-    )
+    return SEAParameters(tuple(joint_names), **{k: np.array(v) for k, v in values.items()})

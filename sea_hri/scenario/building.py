@@ -2,24 +2,35 @@
 
 from __future__ import annotations
 
-import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..control.baselines import (
+    HardSwitchConfig,
+    HardSwitchController,
+    ImpedanceSwitchConfig,
+    ImpedanceSwitchController,
+    SwitchCommon,
+)
+from ..control.controller import ControllerConfig, HRIController
+from ..control.gains import Gains
+from ..control.trajectory import Trajectory
 from ..core.errors import ConfigError, SeaHriError
+from ..core.protocols import Controller
 from ..core.tables import Table
-from ..interaction.obstacles import Obstacle
+from ..interaction.human import HumanModel, NoHuman, PiecewiseForce, RampHoldForce, SinusoidForce
+from ..interaction.obstacles import Obstacle, task_point
+from ..interaction.virtual_hand import HandPushes, VirtualHand
 from ..model.ik import solve_ik
+from ..model.loading import load_robot
+from ..model.regressor import Regressors, true_parameters
 from ..model.robot import SEARobot
+from ..sim.plant import ElasticJointPlant, PlantConfig
 from .reading import dataclass_from_table
 from .schema import GAIN_KEYS, Scenario, thaw
-
-if sys.version_info >= (3, 11):
-    pass
-else:  # pragma: no cover
-    pass
 
 
 @dataclass
@@ -29,26 +40,27 @@ class Setup:
     Attributes:
         scenario: The scenario.
         robot: The SEA robot.
-        trajectory: Desired trajectory.
-        human: Human model.
-        controller: The controller (proposed or baseline).
+        trajectory: Desired trajectory (task units, time in s).
+        human: Human model (``f_e`` in N, or N·m for a joint task).
+        controller: The controller (proposed ``HRIController`` or a baseline of
+            :mod:`sea_hri.control.baselines`).
         plant: The simulated plant.
         obstacles: The obstacles.
         q0: Initial joint coordinates [rad].
         gains: The ``Gains`` in effect.
-        hand: The virtual hand (``None`` unless ``human.kind = virtual_hand``).
+        hand: The virtual hand (``None`` unless ``human.kind = virtual_hand``; it is then :attr:`human` too).
     """
 
     scenario: Scenario
     robot: SEARobot
-    trajectory: Any
-    human: Any
-    controller: Any
-    plant: Any
+    trajectory: Trajectory
+    human: HumanModel
+    controller: Controller
+    plant: ElasticJointPlant
     obstacles: tuple[Obstacle, ...]
     q0: np.ndarray
-    gains: Any
-    hand: Any = None
+    gains: Gains
+    hand: VirtualHand | None = None
 
 
 def build_robot(scenario: Scenario) -> SEARobot:
@@ -57,8 +69,6 @@ def build_robot(scenario: Scenario) -> SEARobot:
     Raises:
         ConfigError: the robot cannot be loaded (message names ``robot.source`` and the cause).
     """
-    from ..model.loading import load_robot
-
     r = scenario.robot
     try:
         return load_robot(
@@ -72,7 +82,7 @@ def build_robot(scenario: Scenario) -> SEARobot:
     except SeaHriError as exc:
         if isinstance(exc, ConfigError):
             raise
-        raise ConfigError(f"robot.source = {r.source!r}: {exc}") from exc
+        raise ConfigError(f"robot.source = {r.source!r}: {exc}", key="robot.source") from exc
 
 
 def initial_configuration(scenario: Scenario, robot: SEARobot) -> np.ndarray:
@@ -86,15 +96,22 @@ def initial_configuration(scenario: Scenario, robot: SEARobot) -> np.ndarray:
     n = robot.n
     if init.q0_rad is not None:
         if len(init.q0_rad) != n:
-            raise ConfigError(f"initial.q0_rad has {len(init.q0_rad)} entries; robot {robot.name!r} has {n} joints")
+            raise ConfigError(
+                f"initial.q0_rad has {len(init.q0_rad)} entries; robot {robot.name!r} has {n} joints",
+                key="initial.q0_rad",
+            )
         return np.array(init.q0_rad)
     if init.x0 is not None:
         if len(init.x0) != robot.m:
-            unit = "rad" if robot.task.kind == "joint" else "m"
-            raise ConfigError(f"initial.x0_{unit} has {len(init.x0)} entries; the task has {robot.m} coordinates")
-        seed = init.ik_seed_q_rad if init.ik_seed_q_rad is not None else robot.q0
+            key = f"initial.x0_{'rad' if robot.task.kind == 'joint' else 'm'}"
+            raise ConfigError(f"{key} has {len(init.x0)} entries; the task has {robot.m} coordinates", key=key)
+        # the robot's q0 as a list of the same floats (solve_ik copies the seed into an array)
+        seed: Sequence[float] = init.ik_seed_q_rad if init.ik_seed_q_rad is not None else robot.q0.tolist()
         if len(seed) != n:
-            raise ConfigError(f"initial.ik_seed_q_rad has {len(seed)} entries; robot {robot.name!r} has {n} joints")
+            raise ConfigError(
+                f"initial.ik_seed_q_rad has {len(seed)} entries; robot {robot.name!r} has {n} joints",
+                key="initial.ik_seed_q_rad",
+            )
         return solve_ik(robot, init.x0, seed)
     return np.array(robot.q0)
 
@@ -106,7 +123,12 @@ def _name_gain_keys(message: str) -> str:
     return message.replace("gain R ", "controller.intent.R ").replace("gain kappa ", "controller.intent.kappa ")
 
 
-def build_gains(scenario: Scenario, robot: SEARobot | None = None) -> Any:
+def _renamed(exc: ConfigError) -> ConfigError:
+    """``exc`` (same type, a ``GainConditionError`` stays one) with the ``Gains`` fields named as scenario keys."""
+    return type(exc)(_name_gain_keys(str(exc)), key=exc.key)
+
+
+def build_gains(scenario: Scenario, robot: SEARobot | None = None) -> Gains:
     """The :class:`sea_hri.control.gains.Gains` of the scenario.
 
     Args:
@@ -117,65 +139,61 @@ def build_gains(scenario: Scenario, robot: SEARobot | None = None) -> Any:
     Raises:
         ConfigError: invalid gain; the message names the ``controller.gains`` key.
     """
-    from ..control.gains import Gains
-
     if robot is not None:
         inverse = {fld: key for key, fld in GAIN_KEYS.items()}
         for fld, value in scenario.controller.gains:
             if not isinstance(value, tuple) or len(value) == 1:
                 continue
             if fld == "L_q":
-                from ..model.regressor import Regressors
-
                 allowed = (Regressors(robot).p,)  # one per parameter of ψ_q
             else:
                 allowed = (robot.n,)
             if len(value) not in allowed:
+                key = f"controller.gains.{inverse[fld]}"
                 raise ConfigError(
-                    f"controller.gains.{inverse[fld]} has {len(value)} entries; give 1 or "
-                    f"{' or '.join(map(str, allowed))} (robot {robot.name!r} has {robot.n} joints)"
+                    f"{key} has {len(value)} entries; give 1 or "
+                    f"{' or '.join(map(str, allowed))} (robot {robot.name!r} has {robot.n} joints)",
+                    key=key,
                 )
 
     try:
         return Gains(**scenario.controller.gain_values())
     except ConfigError as exc:
-        raise type(exc)(_name_gain_keys(str(exc))) from exc
+        raise _renamed(exc) from exc
 
 
-def build_human(scenario: Scenario, robot: SEARobot, trajectory: Any) -> tuple[Any, Any]:
-    """``(human model, virtual hand or None)``.
+def build_human(scenario: Scenario, robot: SEARobot, trajectory: Trajectory) -> tuple[HumanModel, VirtualHand | None]:
+    """``(human model, virtual hand or None)``; forces in N (N·m for a joint task).
 
     Raises:
         ConfigError: force vectors of the wrong dimension (names the key).
     """
-    from ..interaction import human as hm
-
     h = scenario.human
     m = robot.m
     unit = "Nm" if robot.task.kind == "joint" else "N"
-    for i, push in enumerate(h.pushes):
+    for push in h.pushes:
         if len(push.magnitude) not in (1, m):
-            raise ConfigError(f"{push.key}.magnitude_{unit} has {len(push.magnitude)} entries; the task has {m}")
+            key = f"{push.key}.magnitude_{unit}"
+            raise ConfigError(f"{key} has {len(push.magnitude)} entries; the task has {m}", key=key)
     if h.kind == "none":
-        return hm.NoHuman(), None
+        return NoHuman(), None
+    # force vectors of one entry are repeated to the m task coordinates (.tolist(): the same floats)
     if h.kind == "ramp_hold":
         p = h.pushes[0]
-        return hm.RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,))), None
+        return RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,)).tolist()), None
     if h.kind == "pushes":
-        return hm.PiecewiseForce(
-            [hm.RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,))) for p in h.pushes]
+        return PiecewiseForce(
+            [RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,)).tolist()) for p in h.pushes]
         ), None
     if h.kind == "hand_pushes":
-        from ..interaction.virtual_hand import HandPushes
-
         return HandPushes(trajectory, h.hand_pushes, h.hand_stiffness, h.hand_damping, h.hand_max_force), None
     if h.kind == "sinusoid":
+        assert h.amplitude is not None  # HumanSection requires it for a sinusoid
         if len(h.amplitude) not in (1, m):
-            raise ConfigError(f"human.amplitude_{unit} has {len(h.amplitude)} entries; the task has {m}")
-        return hm.SinusoidForce(np.broadcast_to(h.amplitude, (m,)), h.omega_rad_s, h.phase_rad), None
-    from ..interaction.obstacles import task_point
-    from ..interaction.virtual_hand import VirtualHand
-
+            key = f"human.amplitude_{unit}"
+            raise ConfigError(f"{key} has {len(h.amplitude)} entries; the task has {m}", key=key)
+        return SinusoidForce(np.broadcast_to(h.amplitude, (m,)).tolist(), h.omega_rad_s, h.phase_rad), None
+    assert h.hand is not None  # HumanSection requires it for a virtual hand
     obstacle = next(o for o in scenario.obstacles if h.obstacle in (None, o.name))
     hand = VirtualHand(
         trajectory,
@@ -189,14 +207,20 @@ def build_human(scenario: Scenario, robot: SEARobot, trajectory: Any) -> tuple[A
     return hand, hand
 
 
-def _controller_config(scenario: Scenario, gains: Any, robot: SEARobot) -> Any:
+#: ``ControllerConfig`` fields a scenario sets outside ``[controller.config]``, and where.
+_SET_ELSEWHERE = {
+    "gains": "controller.gains",
+    "control_dt_s": "simulation.control_rate_hz",
+    "intent": "controller.intent.measure",
+}
+
+
+def _controller_config(scenario: Scenario, gains: Gains, robot: SEARobot) -> ControllerConfig:
     """``ControllerConfig`` from ``[controller.config]`` plus the gains, rate and intent.
 
     ``D_q_lower_bound`` (the friction bound of the gain conditions) defaults to the robot's
     link damping ``D_q`` from its SEA parameters (the simulated truth).
     """
-    from ..control import ControllerConfig
-
     c = scenario.controller
     t = Table(thaw(c.config) if c.config else {}, "controller.config")
     extra: dict[str, Any] = {
@@ -207,35 +231,31 @@ def _controller_config(scenario: Scenario, gains: Any, robot: SEARobot) -> Any:
     }
     if not t.has("D_q_lower_bound"):
         extra["D_q_lower_bound"] = tuple(float(v) for v in robot.sea.D_q)
-    for reserved in ("gains", "control_dt_s", "intent"):
+    for reserved, where in _SET_ELSEWHERE.items():
         if t.has(reserved):
-            raise ConfigError(
-                f"controller.config.{reserved} is set elsewhere in the scenario "
-                f"({'controller.gains' if reserved == 'gains' else 'simulation.control_rate_hz' if reserved == 'control_dt_s' else 'controller.intent.measure'})"
-            )
+            key = f"controller.config.{reserved}"
+            raise ConfigError(f"{key} is set elsewhere in the scenario ({where})", key=key)
     return dataclass_from_table(ControllerConfig, t, extra=extra)
 
 
-def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Any, gains: Any) -> Any:
+def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Trajectory, gains: Gains) -> Controller:
     """The controller the scenario asks for (proposed: ``HRIController``; baselines of
     :mod:`sea_hri.control.baselines`)."""
     c = scenario.controller
     est = scenario.estimates
     if c.kind == "proposed":
-        from ..control import HRIController
-        from ..model.regressor import true_parameters
-
         config = _controller_config(scenario, gains, robot)
         psi_q0 = est.psi_q_fraction * true_parameters(robot)
         psi_theta0 = est.psi_theta_fraction * np.array(robot.sea.D_theta)
         try:
             return HRIController(robot, trajectory, config, psi_q0=psi_q0, psi_theta0=psi_theta0)
         except ConfigError as exc:  # GainConditionError included: keep the type
-            raise type(exc)(_name_gain_keys(str(exc))) from exc
-    from ..control.baselines import HardSwitchController, ImpedanceSwitchController, SwitchCommon
-
+            raise _renamed(exc) from exc
     if c.config:
-        raise ConfigError(f"controller.config applies to the proposed controller only (controller.kind = {c.kind!r})")
+        raise ConfigError(
+            f"controller.config applies to the proposed controller only (controller.kind = {c.kind!r})",
+            key="controller.config",
+        )
     alpha_theta = float(gains.alpha_theta)
     K_theta = float(np.max(gains.vector("K_theta", robot.n)))
     common = SwitchCommon(
@@ -248,15 +268,16 @@ def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Any, gains
         control_dt_s=scenario.control_dt_s,
         saturate=c.saturate,
     )
+    # a ControllerSection made in code may leave the baseline's table out: its defaults, as an empty table gives
     if c.kind == "impedance_switch":
-        return ImpedanceSwitchController(robot, trajectory, common, c.impedance)
-    return HardSwitchController(robot, trajectory, common, c.hard)
+        impedance = c.impedance if c.impedance is not None else ImpedanceSwitchConfig()
+        return ImpedanceSwitchController(robot, trajectory, common, impedance)
+    hard = c.hard if c.hard is not None else HardSwitchConfig()
+    return HardSwitchController(robot, trajectory, common, hard)
 
 
-def build_plant(scenario: Scenario, robot: SEARobot) -> Any:
+def build_plant(scenario: Scenario, robot: SEARobot) -> ElasticJointPlant:
     """The :class:`sea_hri.sim.plant.ElasticJointPlant` of the scenario."""
-    from ..sim.plant import ElasticJointPlant, PlantConfig
-
     s, nz = scenario.simulation, scenario.noise
     noise = None if nz.is_zero else nz
     try:
@@ -268,7 +289,7 @@ def build_plant(scenario: Scenario, robot: SEARobot) -> Any:
             saturate_torque=s.saturate_torque,
         )
     except ConfigError as exc:
-        raise ConfigError(f"simulation: {exc}") from exc
+        raise ConfigError(f"simulation: {exc}", key=exc.key) from exc
     return ElasticJointPlant(robot, config)
 
 
@@ -288,7 +309,8 @@ def build(scenario: Scenario, robot: SEARobot | None = None) -> Setup:
     if trajectory.m != robot.m:
         raise ConfigError(
             f"trajectory: the {scenario.trajectory.kind} has {trajectory.m} coordinates (trajectory.*_{unit}); "
-            f"the task {robot.task.kind!r} of {robot.name!r} has {robot.m}"
+            f"the task {robot.task.kind!r} of {robot.name!r} has {robot.m}",
+            key="trajectory",
         )
     q0 = initial_configuration(scenario, robot)
     gains = build_gains(scenario, robot)

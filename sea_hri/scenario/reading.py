@@ -8,11 +8,13 @@ import sys
 import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
+from ..control.baselines import HardSwitchConfig, ImpedanceSwitchConfig
 from ..core.errors import ConfigError
 from ..core.tables import TASK_UNITS, Table
 from ..interaction.obstacles import SHAPES, Obstacle
+from ..interaction.virtual_hand import HandPush, VirtualHandConfig
 from ..model.loading import list_shipped_robots, shipped_robots_dir
 from ..model.robot import SEA_KEYS, TASK_KINDS
 from ..sim.integrators import METHODS as INTEGRATORS
@@ -41,6 +43,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+_D = TypeVar("_D")
+
 
 def _task_kind_of(source: str, base_dir: Path, task: str | None) -> str:
     """Task kind in effect, without loading the robot model."""
@@ -56,7 +60,7 @@ def _task_kind_of(source: str, base_dir: Path, task: str | None) -> str:
         try:
             doc = tomllib.loads(description.read_text())
         except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ConfigError(f"robot.source: cannot read {description}: {exc}") from exc
+            raise ConfigError(f"robot.source: cannot read {description}: {exc}", key="robot.source") from exc
         kind = doc.get("robot", {}).get("task", "position")
         return kind if isinstance(kind, str) else "position"
     return "position"
@@ -81,7 +85,9 @@ def _parse_robot(t: Table, base_dir: Path) -> RobotSection:
     frame = t.string("task_frame")
     locked = t.raw("locked_joints")
     if locked is not None and (not isinstance(locked, list) or not all(isinstance(j, str) for j in locked)):
-        raise ConfigError(f"robot.locked_joints must be a list of joint names, got {locked!r}")
+        raise ConfigError(
+            f"robot.locked_joints must be a list of joint names, got {locked!r}", key="robot.locked_joints"
+        )
     sea = t.table("sea")
     defaults = sea.table("defaults")
     defaults_values = tuple(
@@ -148,11 +154,24 @@ def _parse_trajectory(t: Table, kind: str) -> TrajectorySection:
     return TrajectorySection(**values)
 
 
-def dataclass_from_table(cls: type, t: Table, extra: Mapping[str, Any] | None = None, skip: Sequence[str] = ()) -> Any:
+def dataclass_from_table(
+    cls: type[_D], t: Table, extra: Mapping[str, Any] | None = None, skip: Sequence[str] = ()
+) -> _D:
     """Build a frozen dataclass from a table whose keys are its field names (nested tables for
-    nested dataclass fields); unknown keys name the dotted path."""
+    nested dataclass fields); unknown keys name the dotted path.
+
+    Args:
+        cls: The dataclass; a ``key`` field, if it has one, receives the table's dotted path.
+        t: The table (finished here).
+        extra: Field values given by the caller (the table's win).
+        skip: Fields the table may not set.
+
+    Raises:
+        ConfigError: unknown key, or the dataclass rejects a value (message starts with the path).
+    """
     hints = typing.get_type_hints(cls)
-    known = {f.name: f for f in dataclasses.fields(cls) if f.init and f.name not in skip and f.name != "key"}
+    fields = dataclasses.fields(cls)  # type: ignore[arg-type]  # cls is a dataclass (callers' contract)
+    known = {f.name: f for f in fields if f.init and f.name not in skip and f.name != "key"}
     values: dict[str, Any] = dict(extra or {})
     for name in list(t.doc):
         if name not in known:
@@ -168,13 +187,13 @@ def dataclass_from_table(cls: type, t: Table, extra: Mapping[str, Any] | None = 
         values[name] = value
     t.finish()
     try:
-        if any(f.name == "key" for f in dataclasses.fields(cls)):
+        if any(f.name == "key" for f in fields):
             values["key"] = t.path
         return cls(**values)
     except ConfigError as exc:
-        raise ConfigError(f"{t.path}: {exc}") from exc
+        raise ConfigError(f"{t.path}: {exc}", key=exc.key or t.path) from exc
     except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{t.path}: {exc}") from exc
+        raise ConfigError(f"{t.path}: {exc}", key=t.path) from exc
 
 
 def _dataclass_type(hint: Any) -> type | None:
@@ -187,8 +206,6 @@ def _dataclass_type(hint: Any) -> type | None:
 
 
 def _parse_controller(t: Table, kind: str) -> ControllerSection:
-    from ..control.baselines import HardSwitchConfig, ImpedanceSwitchConfig
-
     ctrl = t.string("kind", "proposed", choices=CONTROLLER_KINDS)
     gains_t = t.table("gains")
     gains: list[tuple[str, Any]] = []
@@ -196,7 +213,7 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
         if not gains_t.has(key):
             continue
         if fld in VECTOR_GAINS:
-            value = gains_t.vector(key, allow_scalar=True)
+            value = gains_t.vector(key, required=True, allow_scalar=True)
             gains.append((fld, value[0] if len(value) == 1 else value))
         else:
             gains.append((fld, gains_t.number(key, minimum=0.0, strict_min=True)))
@@ -207,7 +224,8 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
     if intent_t.has(wrong):
         raise ConfigError(
             f"controller.intent.{wrong}: the measure {measure!r} has its radius in "
-            f"{'N' if measure == 'force' else 'N·m'}: use controller.intent.{right}"
+            f"{'N' if measure == 'force' else 'N·m'}: use controller.intent.{right}",
+            key=f"controller.intent.{wrong}",
         )
     R = intent_t.number(right, 2.0, minimum=0.0, allow_inf=True)
     kappa = intent_t.number("kappa", 0.7)
@@ -219,15 +237,22 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
     if ctrl == "impedance_switch":
         impedance = _task_unit_dataclass(ImpedanceSwitchConfig, t.table("impedance_switch"), kind)
     elif t.has("impedance_switch"):
-        raise ConfigError("controller.impedance_switch is only read when controller.kind = 'impedance_switch'")
+        raise ConfigError(
+            "controller.impedance_switch is only read when controller.kind = 'impedance_switch'",
+            key="controller.impedance_switch",
+        )
     if ctrl == "hard_switch":
         hard = _task_unit_dataclass(HardSwitchConfig, t.table("hard_switch"), kind)
     elif t.has("hard_switch"):
-        raise ConfigError("controller.hard_switch is only read when controller.kind = 'hard_switch'")
+        raise ConfigError(
+            "controller.hard_switch is only read when controller.kind = 'hard_switch'", key="controller.hard_switch"
+        )
     filt = t.number("derivative_filter_rad_s", 50.0, minimum=0.0, strict_min=True)
     saturate = t.boolean("saturate", True)
     if "saturate" in config_t.doc:
-        raise ConfigError("controller.config.saturate: set controller.saturate instead")
+        raise ConfigError(
+            "controller.config.saturate: set controller.saturate instead", key="controller.config.saturate"
+        )
     t.finish()
     return ControllerSection(
         kind=ctrl,
@@ -246,11 +271,11 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
 _JOINT_UNIT = {"_N_per_ms": "_Nm_per_rads", "_N_per_m": "_Nm_per_rad", "_Ns_per_m": "_Nms_per_rad", "_N": "_Nm"}
 
 
-def _task_unit_dataclass(cls: type, t: Table, kind: str) -> Any:
+def _task_unit_dataclass(cls: type[_D], t: Table, kind: str) -> _D:
     """A baseline config whose field names carry Cartesian units; for a joint task the file uses
     the joint units (``_Nm_per_rad``, ``_Nms_per_rad``, ``_Nm``, ``_Nm_per_rads``)."""
     values: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]  # cls is a dataclass (callers' contract)
         if f.name == "key":
             continue
         name = f.name
@@ -259,15 +284,14 @@ def _task_unit_dataclass(cls: type, t: Table, kind: str) -> Any:
         if suffix is not None and kind == "joint":
             file_key = name[: -len(suffix)] + _JOINT_UNIT[suffix]
             if t.has(name):
-                raise ConfigError(f"{t.key(name)}: the robot's task is 'joint': use {t.key(file_key)}")
+                raise ConfigError(f"{t.key(name)}: the robot's task is 'joint': use {t.key(file_key)}", key=t.key(name))
         elif suffix is not None and t.has(name[: -len(suffix)] + _JOINT_UNIT[suffix]):
-            raise ConfigError(
-                f"{t.key(name[: -len(suffix)] + _JOINT_UNIT[suffix])}: the robot's task is {kind!r}: use {t.key(name)}"
-            )
+            wrong = t.key(name[: -len(suffix)] + _JOINT_UNIT[suffix])
+            raise ConfigError(f"{wrong}: the robot's task is {kind!r}: use {t.key(name)}", key=wrong)
         if t.has(file_key):
             values[name] = t.number(file_key, minimum=0.0)
     t.finish()
-    return cls(**values, key=t.path)
+    return cls(**values, key=t.path)  # type: ignore[call-arg]  # the baseline configs have a key field
 
 
 def _parse_push(t: Table, kind: str) -> Push:
@@ -284,8 +308,6 @@ def _parse_push(t: Table, kind: str) -> Push:
 
 
 def _parse_human(t: Table, kind: str) -> HumanSection:
-    from ..interaction.virtual_hand import VirtualHandConfig
-
     hk = t.string("kind", "none", choices=HUMAN_KINDS)
     if hk == "none":
         t.finish()
@@ -306,32 +328,29 @@ def _parse_human(t: Table, kind: str) -> HumanSection:
     if hk == "pushes":
         raw = t.raw("pushes")
         if not isinstance(raw, list) or not raw:
-            raise ConfigError("human.pushes must be an array of tables [[human.pushes]] with t1_s, t2_s, ...")
+            raise ConfigError(
+                "human.pushes must be an array of tables [[human.pushes]] with t1_s, t2_s, ...", key="human.pushes"
+            )
         pushes = tuple(_parse_push(Table(p, f"human.pushes[{i}]"), kind) for i, p in enumerate(raw))
         t.finish()
         return HumanSection(kind=hk, pushes=pushes)
     if hk == "hand_pushes":
-        from ..interaction.virtual_hand import HandPush
-
-        values = {
-            "hand_stiffness": t.number(
-                t.task_key("stiffness", "stiffness", kind), required=True, minimum=0.0, strict_min=True
-            ),
-            "hand_damping": t.number(t.task_key("damping", "damping", kind), 0.0, minimum=0.0),
-            "hand_max_force": t.number(
-                t.task_key("max_force", "force", kind), required=True, minimum=0.0, strict_min=True
-            ),
-        }
+        hand_stiffness = t.number(
+            t.task_key("stiffness", "stiffness", kind), required=True, minimum=0.0, strict_min=True
+        )
+        hand_damping = t.number(t.task_key("damping", "damping", kind), 0.0, minimum=0.0)
+        hand_max_force = t.number(t.task_key("max_force", "force", kind), required=True, minimum=0.0, strict_min=True)
         raw = t.raw("pushes")
         if not isinstance(raw, list) or not raw:
             raise ConfigError(
                 "human.pushes must be an array of tables [[human.pushes]] with t1_s, t2_s, ramp_s, "
-                f"offset_{TASK_UNITS['length'][kind == 'joint']}"
+                f"offset_{TASK_UNITS['length'][kind == 'joint']}",
+                key="human.pushes",
             )
-        pushes = []
+        hand_pushes: list[HandPush] = []
         for i, doc_i in enumerate(raw):
             pt = Table(doc_i, f"human.pushes[{i}]")
-            pushes.append(
+            hand_pushes.append(
                 HandPush(
                     t1_s=pt.number("t1_s", required=True),
                     t2_s=pt.number("t2_s", required=True),
@@ -342,7 +361,13 @@ def _parse_human(t: Table, kind: str) -> HumanSection:
             )
             pt.finish()
         t.finish()
-        return HumanSection(kind=hk, hand_pushes=tuple(pushes), **values)
+        return HumanSection(
+            kind=hk,
+            hand_pushes=tuple(hand_pushes),
+            hand_stiffness=hand_stiffness,
+            hand_damping=hand_damping,
+            hand_max_force=hand_max_force,
+        )
     obstacle = t.string("obstacle")
     t.used.add("kind")
     sub = Table({k: v for k, v in t.doc.items() if k not in ("kind", "obstacle")}, t.path)
@@ -366,13 +391,17 @@ def _parse_obstacle(t: Table, index: int) -> Obstacle:
     for key in ("radius_m", "length_m"):
         if t.has(key):
             if key not in SHAPES[shape]:
-                raise ConfigError(f"{t.key(key)}: a {shape} has no {key}; it needs {list(SHAPES[shape])}")
+                raise ConfigError(
+                    f"{t.key(key)}: a {shape} has no {key}; it needs {list(SHAPES[shape])}", key=t.key(key)
+                )
             values[key] = t.number(key, minimum=0.0, strict_min=True)
         elif key in SHAPES[shape]:
-            raise ConfigError(f"{t.key(key)} is required for a {shape}")
+            raise ConfigError(f"{t.key(key)} is required for a {shape}", key=t.key(key))
     if t.has("size_m"):
         if shape != "box":
-            raise ConfigError(f"{t.key('size_m')}: a {shape} has no size_m; it needs {list(SHAPES[shape])}")
+            raise ConfigError(
+                f"{t.key('size_m')}: a {shape} has no size_m; it needs {list(SHAPES[shape])}", key=t.key("size_m")
+            )
         values["size_m"] = t.vector("size_m", size=3)
     t.finish()
     return Obstacle(**values, key=t.path)
@@ -404,18 +433,20 @@ def parse_scenario(
     scenario_name = top.string("name", name)
     description = top.string("description", "") or ""
     if not top.has("robot"):
-        raise ConfigError("robot is required: a [robot] table with source = <robot name or URDF path>")
+        raise ConfigError("robot is required: a [robot] table with source = <robot name or URDF path>", key="robot")
     robot = _parse_robot(top.table("robot"), base)
     kind = robot.task_kind
     initial = _parse_initial(top.table("initial"), kind)
     if not top.has("trajectory"):
-        raise ConfigError("trajectory is required: a [trajectory] table with kind = circle | sinusoid | constant")
+        raise ConfigError(
+            "trajectory is required: a [trajectory] table with kind = circle | sinusoid | constant", key="trajectory"
+        )
     trajectory = _parse_trajectory(top.table("trajectory"), kind)
     controller = _parse_controller(top.table("controller"), kind)
     human = _parse_human(top.table("human"), kind)
     raw_obstacles = top.raw("obstacles", [])
     if not isinstance(raw_obstacles, list):
-        raise ConfigError("obstacles must be an array of tables [[obstacles]]")
+        raise ConfigError("obstacles must be an array of tables [[obstacles]]", key="obstacles")
     obstacles = tuple(_parse_obstacle(Table(o, f"obstacles[{i}]"), i) for i, o in enumerate(raw_obstacles))
     sim_t = top.table("simulation")
     simulation = SimulationSection(
@@ -428,10 +459,11 @@ def parse_scenario(
     sim_t.finish()
     noise_t = top.table("noise")
     noise = NoiseConfig(
-        **{
-            k: noise_t.number(k, 0.0, minimum=0.0)
-            for k in ("q_rad", "dq_rad_s", "theta_rad", "dtheta_rad_s", "force_N")
-        },
+        q_rad=noise_t.number("q_rad", 0.0, minimum=0.0),
+        dq_rad_s=noise_t.number("dq_rad_s", 0.0, minimum=0.0),
+        theta_rad=noise_t.number("theta_rad", 0.0, minimum=0.0),
+        dtheta_rad_s=noise_t.number("dtheta_rad_s", 0.0, minimum=0.0),
+        force_N=noise_t.number("force_N", 0.0, minimum=0.0),
         seed=noise_t.integer("seed", 0),
     )
     noise_t.finish()
@@ -513,4 +545,4 @@ def load_scenario(source: str | Path) -> Scenario:
     try:
         return parse_scenario(doc, name=path.stem, base_dir=path.parent, path=path)
     except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
+        raise ConfigError(f"{path}: {exc}", key=exc.key) from exc

@@ -98,25 +98,21 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
 from __future__ import annotations
 
 import dataclasses
-import math
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..control.baselines import HardSwitchConfig, ImpedanceSwitchConfig
+from ..control.trajectory import Circle, Constant, Sinusoid, Trajectory
 from ..core.errors import ConfigError
+from ..core.validation import positive
 from ..interaction.obstacles import Obstacle
+from ..interaction.virtual_hand import HandPush, VirtualHandConfig
 from ..model.robot import SEA_KEYS, TASK_KINDS
 from ..sim.integrators import METHODS as INTEGRATORS
 from ..sim.noise import NoiseConfig
 from ..sim.plant import integer_substeps
-
-if sys.version_info >= (3, 11):
-    pass
-else:  # pragma: no cover
-    pass
-
 
 CONTROLLER_KINDS = ("proposed", "impedance_switch", "hard_switch")
 HUMAN_KINDS = ("none", "ramp_hold", "sinusoid", "pushes", "hand_pushes", "virtual_hand")
@@ -138,6 +134,7 @@ VECTOR_GAINS = {"K_q", "L_q", "K_theta", "L_theta", "K_e", "L_o"}
 
 
 def freeze(value: Any) -> Any:
+    """A TOML value made hashable: tables as sorted ``((key, value), ...)``, arrays as tuples."""
     if isinstance(value, Mapping):
         return tuple(sorted((k, freeze(v)) for k, v in value.items()))
     if isinstance(value, list):
@@ -146,6 +143,7 @@ def freeze(value: Any) -> Any:
 
 
 def thaw(value: Any) -> Any:
+    """The inverse of :func:`freeze` for tables: ``((key, value), ...)`` back to a dict (arrays stay tuples)."""
     if (
         isinstance(value, tuple)
         and value
@@ -158,9 +156,14 @@ def thaw(value: Any) -> Any:
 # ---------------------------------------------------------------------------------------------
 # sections
 # ---------------------------------------------------------------------------------------------
-def _is_number(value: Any) -> bool:
-    """A real number (not a bool), finite or not."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+def _check_positive(
+    key: str, value: object, unit: str = "", *, allow_zero: bool = False, allow_inf: bool = False
+) -> None:
+    """:func:`sea_hri.core.validation.positive` of the scenario key ``key``; its error carries the key."""
+    try:
+        positive(key, value, unit, allow_zero=allow_zero, allow_inf=allow_inf)
+    except ConfigError as exc:
+        raise ConfigError(str(exc), key=key) from None
 
 
 @dataclass(frozen=True)
@@ -191,18 +194,23 @@ class RobotSection:
 
     def __post_init__(self) -> None:
         if not self.source:
-            raise ConfigError("robot.source must name a robot")
+            raise ConfigError("robot.source must name a robot", key="robot.source")
         if self.task is not None and self.task not in TASK_KINDS:
-            raise ConfigError(f"robot.task = {self.task!r} is unknown; known: {sorted(TASK_KINDS)}")
+            raise ConfigError(f"robot.task = {self.task!r} is unknown; known: {sorted(TASK_KINDS)}", key="robot.task")
         if self.task_kind not in TASK_KINDS:
-            raise ConfigError(f"robot.task: task kind {self.task_kind!r} is unknown; known: {sorted(TASK_KINDS)}")
-        for key, value in self.sea_defaults:
+            raise ConfigError(
+                f"robot.task: task kind {self.task_kind!r} is unknown; known: {sorted(TASK_KINDS)}", key="robot.task"
+            )
+        for key, _ in self.sea_defaults:
             if key not in SEA_KEYS:
-                raise ConfigError(f"robot.sea.defaults.{key} is unknown; known: {sorted(SEA_KEYS)}")
+                raise ConfigError(
+                    f"robot.sea.defaults.{key} is unknown; known: {sorted(SEA_KEYS)}", key=f"robot.sea.defaults.{key}"
+                )
         for joint, values in self.sea_joints:
-            for key, value in values:
+            for key, _ in values:
                 if key not in SEA_KEYS:
-                    raise ConfigError(f"robot.sea.joints.{joint}.{key} is unknown; known: {sorted(SEA_KEYS)}")
+                    where = f"robot.sea.joints.{joint}.{key}"
+                    raise ConfigError(f"{where} is unknown; known: {sorted(SEA_KEYS)}", key=where)
 
     @property
     def m_cartesian(self) -> int | None:
@@ -236,7 +244,9 @@ class InitialSection:
 
     def __post_init__(self) -> None:
         if self.q0_rad is not None and self.x0 is not None:
-            raise ConfigError("initial: give either initial.q0_rad or a task-space start initial.x0_m, not both")
+            raise ConfigError(
+                "initial: give either initial.q0_rad or a task-space start initial.x0_m, not both", key="initial"
+            )
 
 
 @dataclass(frozen=True)
@@ -263,27 +273,32 @@ class TrajectorySection:
 
     def __post_init__(self) -> None:
         if self.kind not in TRAJECTORY_KINDS:
-            raise ConfigError(f"trajectory.kind = {self.kind!r} is unknown; known: {list(TRAJECTORY_KINDS)}")
+            raise ConfigError(
+                f"trajectory.kind = {self.kind!r} is unknown; known: {list(TRAJECTORY_KINDS)}", key="trajectory.kind"
+            )
         if self.kind == "circle" and (self.center is None or self.radius is None or self.radius <= 0):
-            raise ConfigError("trajectory: a circle needs trajectory.center_m and trajectory.radius_m > 0")
+            raise ConfigError(
+                "trajectory: a circle needs trajectory.center_m and trajectory.radius_m > 0", key="trajectory"
+            )
         if self.kind == "sinusoid" and (self.offset is None or self.amplitude is None):
-            raise ConfigError("trajectory: a sinusoid needs trajectory.offset_m and trajectory.amplitude_m")
+            raise ConfigError(
+                "trajectory: a sinusoid needs trajectory.offset_m and trajectory.amplitude_m", key="trajectory"
+            )
         if self.kind == "constant" and self.x is None:
-            raise ConfigError("trajectory: a constant needs trajectory.x_m")
+            raise ConfigError("trajectory: a constant needs trajectory.x_m", key="trajectory")
 
-    def build(self) -> Any:
-        """The :mod:`sea_hri.control.trajectory` object."""
-        from ..control import trajectory as tr
-
+    def build(self) -> Trajectory:
+        """The :mod:`sea_hri.control.trajectory` object (task units, time in s)."""
         if self.kind == "circle":
-            return tr.Circle(
+            assert self.center is not None and self.radius is not None  # checked in __post_init__
+            return Circle(
                 center=self.center, radius=self.radius, omega=self.omega_rad_s, u=self.u, v=self.v, phase=self.phase_rad
             )
         if self.kind == "sinusoid":
-            return tr.Sinusoid(
-                offset=self.offset, amplitude=self.amplitude, omega=self.omega_rad_s, phase=self.phase_rad
-            )
-        return tr.Constant(self.x)
+            assert self.offset is not None and self.amplitude is not None  # checked in __post_init__
+            return Sinusoid(offset=self.offset, amplitude=self.amplitude, omega=self.omega_rad_s, phase=self.phase_rad)
+        assert self.x is not None  # checked in __post_init__
+        return Constant(self.x)
 
 
 @dataclass(frozen=True)
@@ -310,29 +325,32 @@ class ControllerSection:
     R: float = 2.0
     kappa: float = 0.7
     config: tuple[tuple[str, Any], ...] = ()
-    impedance: Any = None
-    hard: Any = None
+    impedance: ImpedanceSwitchConfig | None = None
+    hard: HardSwitchConfig | None = None
     derivative_filter_rad_s: float = 50.0
     saturate: bool = True
 
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLER_KINDS:
-            raise ConfigError(f"controller.kind = {self.kind!r} is unknown; known: {list(CONTROLLER_KINDS)}")
-        if self.intent not in ("force", "tau_o"):
-            raise ConfigError(f"controller.intent.measure = {self.intent!r} is unknown; known: ['force', 'tau_o']")
-        unit = "R_N" if self.intent == "force" else "R_Nm"
-        if not (self.R >= 0):
-            raise ConfigError(f"controller.intent.{unit} must be >= 0, got {self.R!r}")
-        if not (0.0 < self.kappa < 1.0):
-            raise ConfigError(f"controller.intent.kappa must satisfy 0 < kappa < 1, got {self.kappa!r}")
-        if not (self.derivative_filter_rad_s > 0 and math.isfinite(self.derivative_filter_rad_s)):
             raise ConfigError(
-                f"controller.derivative_filter_rad_s must be a finite number > 0, got {self.derivative_filter_rad_s!r}"
+                f"controller.kind = {self.kind!r} is unknown; known: {list(CONTROLLER_KINDS)}", key="controller.kind"
             )
+        if self.intent not in ("force", "tau_o"):
+            raise ConfigError(
+                f"controller.intent.measure = {self.intent!r} is unknown; known: ['force', 'tau_o']",
+                key="controller.intent.measure",
+            )
+        unit = "N" if self.intent == "force" else "Nm"
+        _check_positive(f"controller.intent.R_{unit}", self.R, unit, allow_zero=True, allow_inf=True)
+        if not (0.0 < self.kappa < 1.0):
+            raise ConfigError(
+                f"controller.intent.kappa must satisfy 0 < kappa < 1, got {self.kappa!r}", key="controller.intent.kappa"
+            )
+        _check_positive("controller.derivative_filter_rad_s", self.derivative_filter_rad_s, "rad/s")
         fields_ = set(GAIN_KEYS.values())
         for name, _ in self.gains:
             if name not in fields_:
-                raise ConfigError(f"controller.gains: unknown gain {name!r}")
+                raise ConfigError(f"controller.gains: unknown gain {name!r}", key="controller.gains")
 
     def gain_values(self) -> dict[str, Any]:
         """``Gains`` keyword arguments (file values plus ``R``, ``kappa``)."""
@@ -359,12 +377,13 @@ class Push:
 
     def __post_init__(self) -> None:
         if not self.ramp_s > 0:
-            raise ConfigError(f"{self.key}.ramp_s must be > 0, got {self.ramp_s!r}")
+            raise ConfigError(f"{self.key}.ramp_s must be > 0, got {self.ramp_s!r}", key=f"{self.key}.ramp_s")
         if self.t1_s < 0:
-            raise ConfigError(f"{self.key}.t1_s must be >= 0, got {self.t1_s!r}")
+            raise ConfigError(f"{self.key}.t1_s must be >= 0, got {self.t1_s!r}", key=f"{self.key}.t1_s")
         if self.t2_s < self.t1_s + 2 * self.ramp_s:
             raise ConfigError(
-                f"{self.key}.t2_s = {self.t2_s!r} must be >= t1_s + 2 ramp_s = {self.t1_s + 2 * self.ramp_s!r}"
+                f"{self.key}.t2_s = {self.t2_s!r} must be >= t1_s + 2 ramp_s = {self.t1_s + 2 * self.ramp_s!r}",
+                key=f"{self.key}.t2_s",
             )
 
 
@@ -389,24 +408,24 @@ class HumanSection:
     amplitude: tuple[float, ...] | None = None
     omega_rad_s: float = 0.0
     phase_rad: float = 0.0
-    hand: Any = None
+    hand: VirtualHandConfig | None = None
     obstacle: str | None = None
-    hand_pushes: tuple[Any, ...] = ()
+    hand_pushes: tuple[HandPush, ...] = ()
     hand_stiffness: float = 0.0
     hand_damping: float = 0.0
     hand_max_force: float = 0.0
 
     def __post_init__(self) -> None:
         if self.kind not in HUMAN_KINDS:
-            raise ConfigError(f"human.kind = {self.kind!r} is unknown; known: {list(HUMAN_KINDS)}")
+            raise ConfigError(f"human.kind = {self.kind!r} is unknown; known: {list(HUMAN_KINDS)}", key="human.kind")
         if self.kind in ("ramp_hold", "pushes") and not self.pushes:
-            raise ConfigError(f"human: kind {self.kind!r} needs at least one push")
+            raise ConfigError(f"human: kind {self.kind!r} needs at least one push", key="human")
         if self.kind == "sinusoid" and self.amplitude is None:
-            raise ConfigError("human.amplitude_N is required for a sinusoid")
+            raise ConfigError("human.amplitude_N is required for a sinusoid", key="human.amplitude_N")
         if self.kind == "virtual_hand" and self.hand is None:
-            raise ConfigError("human: kind 'virtual_hand' needs the hand parameters")
+            raise ConfigError("human: kind 'virtual_hand' needs the hand parameters", key="human")
         if self.kind == "hand_pushes" and not self.hand_pushes:
-            raise ConfigError("human: kind 'hand_pushes' needs at least one [[human.pushes]]")
+            raise ConfigError("human: kind 'hand_pushes' needs at least one [[human.pushes]]", key="human")
 
     @property
     def force_dim(self) -> int | None:
@@ -439,18 +458,20 @@ class SimulationSection:
     saturate_torque: bool = False
 
     def __post_init__(self) -> None:
-        for key in ("duration_s", "control_rate_hz", "plant_dt_s"):
-            value = getattr(self, key)
-            if not (_is_number(value) and math.isfinite(value) and value > 0):
-                raise ConfigError(f"simulation.{key} must be a finite number > 0, got {value!r}")
+        for key, unit in (("duration_s", "s"), ("control_rate_hz", "Hz"), ("plant_dt_s", "s")):
+            _check_positive(f"simulation.{key}", getattr(self, key), unit)
         if integer_substeps(self.control_dt_s, self.plant_dt_s) is None:
             raise ConfigError(
                 f"simulation.plant_dt_s = {self.plant_dt_s!r} s must divide the control period "
                 f"1/simulation.control_rate_hz = {self.control_dt_s!r} s "
-                f"(ratio {self.control_dt_s / self.plant_dt_s:.6g})"
+                f"(ratio {self.control_dt_s / self.plant_dt_s:.6g})",
+                key="simulation.plant_dt_s",
             )
         if self.integrator not in INTEGRATORS:
-            raise ConfigError(f"simulation.integrator = {self.integrator!r} is unknown; known: {list(INTEGRATORS)}")
+            raise ConfigError(
+                f"simulation.integrator = {self.integrator!r} is unknown; known: {list(INTEGRATORS)}",
+                key="simulation.integrator",
+            )
 
     @property
     def control_dt_s(self) -> float:
@@ -472,9 +493,7 @@ class EstimatesSection:
 
     def __post_init__(self) -> None:
         for key in ("psi_q_fraction", "psi_theta_fraction"):
-            value = getattr(self, key)
-            if not (_is_number(value) and math.isfinite(value) and value >= 0):
-                raise ConfigError(f"estimates.{key} must be a finite number >= 0, got {value!r}")
+            _check_positive(f"estimates.{key}", getattr(self, key), allow_zero=True)
 
 
 @dataclass(frozen=True)
@@ -493,14 +512,15 @@ class ReportSection:
     clearance_stride: int = 10
 
     def __post_init__(self) -> None:
-        if not (_is_number(self.path_tolerance) and math.isfinite(self.path_tolerance) and self.path_tolerance > 0):
-            raise ConfigError(f"report.path_tolerance must be > 0, got {self.path_tolerance!r}")
+        _check_positive("report.path_tolerance", self.path_tolerance)
         if (
             isinstance(self.clearance_stride, bool)
             or not isinstance(self.clearance_stride, int)
             or self.clearance_stride < 1
         ):
-            raise ConfigError(f"report.clearance_stride must be >= 1, got {self.clearance_stride!r}")
+            raise ConfigError(
+                f"report.clearance_stride must be >= 1, got {self.clearance_stride!r}", key="report.clearance_stride"
+            )
 
 
 @dataclass(frozen=True)
@@ -531,20 +551,30 @@ class Scenario:
 
     def __post_init__(self) -> None:
         if not self.name:
-            raise ConfigError("name must be a non-empty string")
+            raise ConfigError("name must be a non-empty string", key="name")
         names = [o.name for o in self.obstacles]
         if len(set(names)) != len(names):
-            raise ConfigError(f"obstacles: names must be unique, got {names}")
+            raise ConfigError(f"obstacles: names must be unique, got {names}", key="obstacles")
         kind = self.robot.task_kind
         if kind == "joint" and self.obstacles:
-            raise ConfigError("obstacles: a joint-space task (robot.task = 'joint') cannot have Cartesian obstacles")
+            raise ConfigError(
+                "obstacles: a joint-space task (robot.task = 'joint') cannot have Cartesian obstacles", key="obstacles"
+            )
         if self.human.kind == "virtual_hand":
             if kind == "joint":
-                raise ConfigError("human.kind = 'virtual_hand' needs a Cartesian task, the robot's task is 'joint'")
+                raise ConfigError(
+                    "human.kind = 'virtual_hand' needs a Cartesian task, the robot's task is 'joint'", key="human.kind"
+                )
             if not self.obstacles:
-                raise ConfigError("human.kind = 'virtual_hand' guides around an obstacle: add an [[obstacles]] table")
+                raise ConfigError(
+                    "human.kind = 'virtual_hand' guides around an obstacle: add an [[obstacles]] table",
+                    key="human.kind",
+                )
             if self.human.obstacle is not None and self.human.obstacle not in names:
-                raise ConfigError(f"human.obstacle = {self.human.obstacle!r} is not an obstacle; obstacles: {names}")
+                raise ConfigError(
+                    f"human.obstacle = {self.human.obstacle!r} is not an obstacle; obstacles: {names}",
+                    key="human.obstacle",
+                )
         m = self.robot.m_cartesian
         if m is not None:
             self._check_dim("trajectory", self.trajectory, m)
@@ -554,9 +584,11 @@ class Scenario:
                     self.human.kind,
                     "human.magnitude_N" if self.human.kind == "ramp_hold" else "human.pushes[0].magnitude_N",
                 )
-                raise ConfigError(f"{key} has {dim} entries; the task {kind!r} has {m} coordinates")
+                raise ConfigError(f"{key} has {dim} entries; the task {kind!r} has {m} coordinates", key=key)
             if self.initial.x0 is not None and len(self.initial.x0) != m:
-                raise ConfigError(f"initial.x0_m has {len(self.initial.x0)} entries; the task {kind!r} has {m}")
+                raise ConfigError(
+                    f"initial.x0_m has {len(self.initial.x0)} entries; the task {kind!r} has {m}", key="initial.x0_m"
+                )
 
     @staticmethod
     def _check_dim(section: str, obj: Any, m: int) -> None:
@@ -568,7 +600,10 @@ class Scenario:
                 and not (name in ("offset", "amplitude") and len(value) == 1)
             ):
                 unit = "_m" if name in ("center", "offset", "amplitude", "x") else ""
-                raise ConfigError(f"{section}.{name}{unit} has {len(value)} entries; the task has {m} coordinates")
+                raise ConfigError(
+                    f"{section}.{name}{unit} has {len(value)} entries; the task has {m} coordinates",
+                    key=f"{section}.{name}{unit}",
+                )
 
     @property
     def control_dt_s(self) -> float:

@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import ConfigError
-from .viewer import Viewer, _positive
+from ..core.validation import positive
+from .viewer import Viewer
 
 
 class _Trail:
@@ -76,7 +77,7 @@ class LiveView:
         clock: Callable[[], float] = time.perf_counter,
     ) -> None:
         self.viewer = viewer
-        self.period_s = 1.0 / _positive(rate_hz, "rate_hz")
+        self.period_s = 1.0 / positive("LiveView rate_hz", rate_hz, "Hz")
         if isinstance(trail_every, bool) or not isinstance(trail_every, int) or trail_every < 1:
             raise ConfigError(f"trail_every must be an integer >= 1, got {trail_every!r}")
         if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:

@@ -9,9 +9,11 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from meshcat.animation import Animation
 
+from ..core.validation import positive
 from ..model.robot import SEARobot
-from .viewer import OWN_NODE, Viewer, ViewerConfig, _positive, load_log, obstacle_fields
+from .viewer import OWN_NODE, Viewer, ViewerConfig, load_log, obstacle_fields
 
 
 def _frame_rows(t: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
@@ -38,7 +40,7 @@ def replay(
     repetitions: int = 1,
     obstacles: Iterable[Any] = (),
     max_path_points: int = 5000,
-) -> Any:
+) -> Animation:
     """Load a recorded run into the viewer as a meshcat animation (the browser plays and scrubs it).
 
     Draws the whole desired and travelled paths, the obstacles, and records per frame (at ``fps``
@@ -63,9 +65,7 @@ def replay(
     Raises:
         ConfigError: bad log (names the key) or ``fps`` ≤ 0.
     """
-    from meshcat.animation import Animation
-
-    fps = _positive(fps, "fps")
+    fps = positive("replay fps", fps, "1/s")
     robot = viewer.robot
     data = load_log(log, robot)
     times, rows = _frame_rows(data["t"], fps)
@@ -103,7 +103,8 @@ def replay(
         )
     levels = viewer.config.mode_levels
     hidden_scale = [1e-6, 1e-6, 1e-6]
-    last_level, last_present = None, {}
+    last_level: int | None = None
+    last_present: dict[str, bool] = {}
     for i, k in enumerate(rows):
         qp = robot.configuration(data["q"][k])
         pin.forwardKinematics(model, pdata, qp)
@@ -126,6 +127,7 @@ def replay(
         # the arrow: keys at every frame (tracks interpolate linearly between keys), hidden by
         # shrinking it to 1e-6 at the end effector
         arrow = viewer._arrow(p, viewer.task_force(data["f_e"][k], data["q"][k]))
+        scale: np.ndarray | list[float]
         if arrow is not None:
             shaft, scale, head = arrow
             head_scale = [1.0, 1.0, 1.0]

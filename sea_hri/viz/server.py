@@ -38,7 +38,15 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import tornado.httpserver
+import tornado.ioloop
+import tornado.netutil
+import tornado.web
 import umsgpack
+import zmq
+from meshcat.commands import SetTransform
+from meshcat.servers import zmqserver
+from meshcat.servers.tree import SceneTree
 
 from ..core.errors import ViewerError
 
@@ -86,132 +94,128 @@ def unpack_batch(body: bytes) -> list[list[bytes]]:
 # ---------------------------------------------------------------------------------------------
 # server side (runs in the child process)
 # ---------------------------------------------------------------------------------------------
-def _make_bridge_class():  # imported lazily: tornado and zmq are only needed in the child
-    import tornado.httpserver
-    import tornado.ioloop
-    import tornado.netutil
-    import tornado.web
-    import zmq
-    from meshcat.servers import zmqserver
-    from meshcat.servers.tree import SceneTree
+class _HostCheck(tornado.web.RequestHandler):
+    """Mixin of the handlers: refuse requests whose Host header is not the loopback address and our port."""
 
-    class _HostCheck:
-        """Mixin: refuse requests whose Host header is not the loopback address and our port."""
+    def prepare(self) -> Any:
+        port = self.application.settings["sea_hri_port"]
+        allowed = {f"{LOOPBACK}:{port}", f"localhost:{port}"}
+        if self.request.host not in allowed:
+            raise tornado.web.HTTPError(403, "sea-hri viewer: Host must be 127.0.0.1 or localhost")
+        return super().prepare()
 
-        def prepare(self):
-            port = self.application.settings["sea_hri_port"]
-            allowed = {f"{LOOPBACK}:{port}", f"localhost:{port}"}
-            if self.request.host not in allowed:
-                raise tornado.web.HTTPError(403, "sea-hri viewer: Host must be 127.0.0.1 or localhost")
-            return super().prepare()
 
-    class StaticHandler(_HostCheck, zmqserver.StaticFileHandlerNoCache):
-        def log_exception(self, *args):  # quiet: a refused request is not a server error
-            pass
+class StaticHandler(_HostCheck, zmqserver.StaticFileHandlerNoCache):
+    """The viewer page and its scripts (meshcat's handler, behind the Host check)."""
 
-    class SocketHandler(_HostCheck, zmqserver.WebSocketHandler):
-        def open(self):
-            self.bridge.websocket_pool.add(self)
-            self.bridge.send_scene(self)
+    def log_exception(self, *args):  # quiet: a refused request is not a server error
+        pass
 
-        def on_close(self):
-            self.bridge.websocket_pool.discard(self)
 
-    class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
-        """meshcat's ZMQ/websocket bridge, bound to 127.0.0.1 for both ZMQ and HTTP."""
+class SocketHandler(_HostCheck, zmqserver.WebSocketHandler):
+    """The websocket of a browser tab (meshcat's handler, behind the Host check)."""
 
-        def __init__(self, web_port: int | None) -> None:
-            self.host = LOOPBACK
-            self.websocket_pool = set()
-            self.ioloop = tornado.ioloop.IOLoop.current()
-            sockets = self._bind_web(web_port)
-            self.fileserver_port = sockets[0].getsockname()[1]
-            self.app = self.make_app()
-            self.http_server = tornado.httpserver.HTTPServer(self.app)
-            self.http_server.add_sockets(sockets)
-            self.zmq_socket = self.context.socket(zmq.REP)
-            port = self.zmq_socket.bind_to_random_port(f"tcp://{LOOPBACK}")
-            self.zmq_url = f"tcp://{LOOPBACK}:{port}"
-            self.zmq_stream = zmqserver.ZMQStream(self.zmq_socket)
-            self.zmq_stream.on_recv(self.handle_zmq)
-            self.web_url = f"http://{LOOPBACK}:{self.fileserver_port}/static/"
-            self.tree = SceneTree()
+    def open(self):
+        self.bridge.websocket_pool.add(self)
+        self.bridge.send_scene(self)
 
-        @staticmethod
-        def _bind_web(web_port: int | None) -> list[socket.socket]:
-            candidates = [web_port] if web_port is not None else [*range(DEFAULT_WEB_PORT, DEFAULT_WEB_PORT + 100), 0]
-            last: OSError | None = None
-            for port in candidates:
-                try:
-                    return tornado.netutil.bind_sockets(port, address=LOOPBACK, family=socket.AF_INET)
-                except OSError as exc:
-                    last = exc
-            raise OSError(f"cannot bind {LOOPBACK}:{candidates[-1]}: {last}")
+    def on_close(self):
+        self.bridge.websocket_pool.discard(self)
 
-        def handle_zmq(self, frames):
-            """meshcat's commands, plus ``sea_hri_batch``: many (type, path, data) triples, one reply."""
-            if frames[0].startswith(_BATCH_PREFIX):
-                try:
-                    commands = unpack_batch(memoryview(frames[0])[len(_BATCH_PREFIX) :].tobytes())
-                except ValueError as exc:
-                    self.zmq_socket.send(f"error: {exc}".encode())
-                    return
-                for command in commands:
-                    self._apply(command)
-                self.zmq_socket.send(b"ok")
-            elif frames[0].decode("utf-8") in zmqserver.MESHCAT_COMMANDS:
-                if len(frames) != 3:
-                    self.zmq_socket.send(b"error: expected 3 frames")
-                    return
-                self._apply(frames)
-                self.zmq_socket.send(b"ok")
-            else:
-                super().handle_zmq(frames)
 
-        def _apply(self, frames):
-            """Forward one command to the browsers and record it in the scene tree (stock logic)."""
-            cmd = frames[0].decode("utf-8")
-            if cmd not in zmqserver.MESHCAT_COMMANDS:
+class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
+    """meshcat's ZMQ/websocket bridge, bound to 127.0.0.1 for both ZMQ and HTTP."""
+
+    def __init__(self, web_port: int | None) -> None:
+        self.host = LOOPBACK
+        self.websocket_pool: set[SocketHandler] = set()
+        self.ioloop = tornado.ioloop.IOLoop.current()
+        sockets = self._bind_web(web_port)
+        self.fileserver_port = sockets[0].getsockname()[1]
+        self.app = self.make_app()
+        self.http_server = tornado.httpserver.HTTPServer(self.app)
+        self.http_server.add_sockets(sockets)
+        self.zmq_socket = self.context.socket(zmq.REP)
+        port = self.zmq_socket.bind_to_random_port(f"tcp://{LOOPBACK}")
+        self.zmq_url = f"tcp://{LOOPBACK}:{port}"
+        self.zmq_stream = zmqserver.ZMQStream(self.zmq_socket)
+        self.zmq_stream.on_recv(self.handle_zmq)
+        self.web_url = f"http://{LOOPBACK}:{self.fileserver_port}/static/"
+        self.tree = SceneTree()
+
+    @staticmethod
+    def _bind_web(web_port: int | None) -> list[socket.socket]:
+        candidates = [web_port] if web_port is not None else [*range(DEFAULT_WEB_PORT, DEFAULT_WEB_PORT + 100), 0]
+        last: OSError | None = None
+        for port in candidates:
+            try:
+                return tornado.netutil.bind_sockets(port, address=LOOPBACK, family=socket.AF_INET)
+            except OSError as exc:
+                last = exc
+        raise OSError(f"cannot bind {LOOPBACK}:{candidates[-1]}: {last}")
+
+    def handle_zmq(self, frames):
+        """meshcat's commands, plus ``sea_hri_batch``: many (type, path, data) triples, one reply."""
+        if frames[0].startswith(_BATCH_PREFIX):
+            try:
+                commands = unpack_batch(memoryview(frames[0])[len(_BATCH_PREFIX) :].tobytes())
+            except ValueError as exc:
+                self.zmq_socket.send(f"error: {exc}".encode())
                 return
-            path = [p for p in frames[1].decode("utf-8").split("/") if p]
-            data = frames[2]
-            node = zmqserver.find_node(self.tree, path)
-            cache_hit = cmd == "set_object" and node.object and node.object == data
-            if not cache_hit:
-                self.forward_to_websockets(frames)
-            if cmd == "set_transform":
-                node.transform = data
-            elif cmd == "set_object":
-                node.object = data
-                node.properties = []
-            elif cmd == "set_property":  # keep the last value of each property (stock: all of them)
-                key = umsgpack.unpackb(data).get("property")
-                node.properties = [d for d in node.properties if umsgpack.unpackb(d).get("property") != key]
-                node.properties.append(data)
-            elif cmd == "set_animation":
-                node.animation = data
-            elif cmd == "delete":
-                if path:
-                    parent = zmqserver.find_node(self.tree, path[:-1])
-                    if path[-1] in parent:
-                        del parent[path[-1]]
-                else:
-                    self.tree = SceneTree()
+            for command in commands:
+                self._apply(command)
+            self.zmq_socket.send(b"ok")
+        elif frames[0].decode("utf-8") in zmqserver.MESHCAT_COMMANDS:
+            if len(frames) != 3:
+                self.zmq_socket.send(b"error: expected 3 frames")
+                return
+            self._apply(frames)
+            self.zmq_socket.send(b"ok")
+        else:
+            super().handle_zmq(frames)
 
-        def make_app(self):
-            return tornado.web.Application(
-                [
-                    (
-                        r"/static/(.*)",
-                        StaticHandler,
-                        {"path": zmqserver.VIEWER_ROOT, "default_filename": zmqserver.VIEWER_HTML},
-                    ),
-                    (r"/", SocketHandler, {"bridge": self}),
-                ],
-                sea_hri_port=self.fileserver_port,
-            )
+    def _apply(self, frames):
+        """Forward one command to the browsers and record it in the scene tree (stock logic)."""
+        cmd = frames[0].decode("utf-8")
+        if cmd not in zmqserver.MESHCAT_COMMANDS:
+            return
+        path = [p for p in frames[1].decode("utf-8").split("/") if p]
+        data = frames[2]
+        node = zmqserver.find_node(self.tree, path)
+        cache_hit = cmd == "set_object" and node.object and node.object == data
+        if not cache_hit:
+            self.forward_to_websockets(frames)
+        if cmd == "set_transform":
+            node.transform = data
+        elif cmd == "set_object":
+            node.object = data
+            node.properties = []
+        elif cmd == "set_property":  # keep the last value of each property (stock: all of them)
+            key = umsgpack.unpackb(data).get("property")
+            node.properties = [d for d in node.properties if umsgpack.unpackb(d).get("property") != key]
+            node.properties.append(data)
+        elif cmd == "set_animation":
+            node.animation = data
+        elif cmd == "delete":
+            if path:
+                parent = zmqserver.find_node(self.tree, path[:-1])
+                if path[-1] in parent:
+                    del parent[path[-1]]
+            else:
+                self.tree = SceneTree()
 
-    return LoopbackBridge
+    def make_app(self):
+        return tornado.web.Application(
+            [
+                (
+                    r"/static/(.*)",
+                    StaticHandler,
+                    {"path": zmqserver.VIEWER_ROOT, "default_filename": zmqserver.VIEWER_HTML},
+                ),
+                (r"/", SocketHandler, {"bridge": self}),
+            ],
+            sea_hri_port=self.fileserver_port,
+        )
 
 
 def serve(web_port: int | None = None, parent_pid: int | None = None) -> None:
@@ -219,9 +223,7 @@ def serve(web_port: int | None = None, parent_pid: int | None = None) -> None:
 
     Prints ``zmq_url=...`` and ``web_url=...`` (one line each) on stdout once listening.
     """
-    import tornado.ioloop
-
-    bridge = _make_bridge_class()(web_port)
+    bridge = LoopbackBridge(web_port)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
     if parent_pid is not None:
@@ -370,21 +372,17 @@ class LoopbackWindow:
     """
 
     def __init__(self, server: LoopbackServer, timeout_s: float = 10.0) -> None:
-        import zmq
-
-        self._zmq = zmq
         self.server = server
         self.zmq_url = server.zmq_url
         self.web_url = server.web_url
         self._timeout_ms = int(1000 * timeout_s)
-        self._context = zmq.Context.instance()
+        self._context: zmq.Context[zmq.Socket[bytes]] = zmq.Context.instance()
         self._batch: list[tuple[bytes, bytes, bytes]] | None = None
         self._pending = False
-        self._socket = None
+        self._socket: zmq.Socket[bytes] | None = None
         self._connect()
 
     def _connect(self) -> None:
-        zmq = self._zmq
         socket = self._context.socket(zmq.REQ)
         socket.setsockopt(zmq.RCVTIMEO, self._timeout_ms)
         socket.setsockopt(zmq.SNDTIMEO, self._timeout_ms)
@@ -393,25 +391,32 @@ class LoopbackWindow:
         self._socket = socket
         self._pending = False
 
+    def _open_socket(self) -> zmq.Socket[bytes]:
+        """The connected socket; :class:`ViewerError` once :meth:`close` was called."""
+        if self._socket is None:
+            raise ViewerError(f"the viewer window of {self.web_url} is closed")
+        return self._socket
+
     def _request(self, frames: list[bytes], wait: bool = True) -> bytes | None:
         """Send one message (after collecting a pending reply); return the reply, or None if not waited."""
+        socket = self._open_socket()
         try:
             self._collect()
-            self._socket.send_multipart(frames)
+            socket.send_multipart(frames)
             if not wait:
                 self._pending = True
                 return None
-            return self._socket.recv()
-        except self._zmq.error.Again as exc:
+            return socket.recv()
+        except zmq.error.Again as exc:
             state = "running" if self.server.alive() else f"dead (exit code {self.server.process.returncode})"
-            self._socket.close(linger=0)
+            socket.close(linger=0)
             self._connect()
             raise ViewerError(f"the meshcat server at {self.web_url} did not answer (server {state})") from exc
 
     def _collect(self) -> None:
         if self._pending:
             self._pending = False
-            reply = self._socket.recv()
+            reply = self._open_socket().recv()
             if reply != b"ok":
                 raise ViewerError(f"the meshcat server refused a command: {reply[:200]!r}")
 
@@ -419,15 +424,13 @@ class LoopbackWindow:
         """Wait for the acknowledgement of the last message, if it is pending."""
         try:
             self._collect()
-        except self._zmq.error.Again as exc:
-            self._socket.close(linger=0)
+        except zmq.error.Again as exc:
+            self._open_socket().close(linger=0)
             self._connect()
             raise ViewerError(f"the meshcat server at {self.web_url} did not answer") from exc
 
     @staticmethod
     def _frames(command: Any) -> tuple[bytes, bytes, bytes]:
-        from meshcat.commands import SetTransform
-
         if isinstance(command, SetTransform):
             path = command.path.lower()
             return b"set_transform", path.encode("utf-8"), pack_set_transform(path, command.matrix)
@@ -463,12 +466,14 @@ class LoopbackWindow:
             commands, self._batch = self._batch, None
             if commands:
                 reply = self._request([pack_batch(commands)], wait=wait)
-                if wait and reply != b"ok":
+                if reply is not None and reply != b"ok":  # a reply only when waited for
                     raise ViewerError(f"the meshcat server refused a batch: {reply[:200]!r}")
 
     def get_scene(self) -> str:
         """The self-contained HTML of the current scene (and animation)."""
-        return self._request([b"get_scene"]).decode("utf-8")
+        reply = self._request([b"get_scene"])
+        assert reply is not None  # waited for: always a reply
+        return reply.decode("utf-8")
 
     def request_web_url(self) -> str:
         return self.web_url

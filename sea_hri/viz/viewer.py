@@ -40,10 +40,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import coal
+import meshcat
+import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
+from pinocchio.visualize import MeshcatVisualizer
+from pinocchio.visualize.meshcat_visualizer import createCapsule
 
 from ..core.errors import ConfigError
+from ..core.validation import positive
 from ..model.robot import TASK_KINDS, SEARobot
 from .server import LoopbackServer, LoopbackWindow, pack_set_transform
 
@@ -82,12 +88,6 @@ def _hex(rgb: Sequence[float]) -> int:
     return (r << 16) | (g << 8) | b
 
 
-def _positive(value: float, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (value > 0 and math.isfinite(value)):
-        raise ConfigError(f"viewer config {key} must be a finite number > 0, got {value!r}")
-    return float(value)
-
-
 @dataclass(frozen=True)
 class ViewerConfig:
     """How the viewer draws a run.
@@ -111,7 +111,7 @@ class ViewerConfig:
 
     def __post_init__(self) -> None:
         for key in ("force_scale_m_per_N", "force_threshold_N", "arrow_radius_m", "marker_radius_m"):
-            _positive(getattr(self, key), key)
+            positive(f"viewer config {key}", getattr(self, key))
         if isinstance(self.mode_levels, bool) or not isinstance(self.mode_levels, int) or self.mode_levels < 2:
             raise ConfigError(f"viewer config mode_levels must be an integer >= 2, got {self.mode_levels!r}")
 
@@ -273,14 +273,11 @@ class Viewer:
     def __init__(
         self, robot: SEARobot, config: ViewerConfig | None = None, *, port: int | None = None, timeout_s: float = 10.0
     ) -> None:
-        import meshcat
-        from pinocchio.visualize import MeshcatVisualizer
-
         self.robot = robot
         self.config = config or ViewerConfig()
         self.server = LoopbackServer.start(port)
         try:
-            self._window = LoopbackWindow(self.server, _positive(timeout_s, "timeout_s"))
+            self._window = LoopbackWindow(self.server, positive("viewer timeout_s", timeout_s, "s"))
             self.meshcat = meshcat.Visualizer(window=self._window)
             visual = robot.visual_model
             if visual.ngeoms == 0:  # a URDF without <visual>: show the collision shapes instead
@@ -361,8 +358,6 @@ class Viewer:
     def _geometry_nodes(self) -> list[tuple[Any, Any, list[tuple[int, str, bytes, np.ndarray | None]]]] | None:
         """Per loaded geometry model: ``(model, data, [(id, path, path bytes, column scale or None)])``;
         None if a geometry needs Pinocchio's own placement code (planes, half-spaces)."""
-        import coal
-
         pv = self.pinocchio
         groups = [(pv.visual_model, pv.visual_data, pin.GeometryType.VISUAL)]
         if self.config.show_collisions:
@@ -439,8 +434,6 @@ class Viewer:
 
     # -- markers: mode sphere, force arrow ---------------------------------------------------------------
     def _create_markers(self) -> None:
-        import meshcat.geometry as mg
-
         c = self.config
         for i in range(c.mode_levels):
             node = self.meshcat[f"{OWN_NODE}/mode/level{i:02d}"]
@@ -506,8 +499,6 @@ class Viewer:
     # -- paths and obstacles -----------------------------------------------------------------------------
     def draw_path(self, name: str, points: np.ndarray, color: int = 0x2CA02C) -> None:
         """Draw (or replace) the polyline ``sea_hri/NAME`` through world points [m], shape (k, 3)."""
-        import meshcat.geometry as mg
-
         pts = np.asarray(points, dtype=np.float32)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ConfigError(f"path {name!r}: points must have shape (k, 3), got {pts.shape}")
@@ -532,7 +523,7 @@ class Viewer:
 
         Planar tasks take the missing coordinate at ``q`` (default ``q0``). Returns the world points (k, 3) [m].
         """
-        _positive(duration_s, "duration_s")
+        positive("draw_trajectory duration_s", duration_s, "s")
         q = self.robot.q0 if q is None else np.asarray(q, dtype=float)
         ts = np.linspace(0.0, float(duration_s), max(int(samples), 2))
         points = np.array([self.task_point(np.array(trajectory.evaluate(float(t))[0], dtype=float), q) for t in ts])
@@ -566,9 +557,6 @@ class Viewer:
         Raises:
             ConfigError: unknown kind, wrong number of sizes, non-positive size, bad position.
         """
-        import meshcat.geometry as mg
-        from pinocchio.visualize.meshcat_visualizer import createCapsule
-
         where = f"obstacle {name!r}"
         if kind not in OBSTACLE_KINDS:
             raise ConfigError(f"{where}: unknown kind {kind!r}; known: {sorted(OBSTACLE_KINDS)}")
@@ -653,7 +641,9 @@ class Viewer:
         offset = offset / np.linalg.norm(offset)
         return target + 1.4 * reach * offset, target
 
-    def set_camera(self, position: Sequence[float], target: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+    def set_camera(
+        self, position: Sequence[float] | np.ndarray, target: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)
+    ) -> None:
         """Put the camera at ``position`` looking at ``target`` (world, [m]).
 
         meshcat 0.3.2's orbit controls always look at the scene origin; the target is made the
