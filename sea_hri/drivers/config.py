@@ -81,8 +81,7 @@ from ..model.regressor import true_parameters
 from ..model.robot import SEARobot
 from ..scenario import build as build_scenario
 from ..scenario import load_scenario, resolve_scenario_path
-from ..scenario.reading import dataclass_from_table
-from ..scenario.schema import GAIN_KEYS, VECTOR_GAINS
+from ..scenario.reading import dataclass_from_table, read_gains, read_intent
 from .calibration import JointCalibration
 from .canopen.driver import CanBusConfig, CanopenDriverConfig, DriveConfig
 from .emulation.standin import MotorPDController
@@ -317,41 +316,15 @@ def _parse_controller(t: Table) -> ControllerSection:
     for key in ("kp_Nm_per_rad", "kd_Nms_per_rad"):
         if t.has(key):
             raise ConfigError(f"{t.key(key)} is only read when controller.kind = 'pd'")
-    gains_t = t.table("gains")
-    gains: list[tuple[str, float | tuple[float, ...]]] = []
-    for key, fld in GAIN_KEYS.items():
-        if not gains_t.has(key):
-            continue
-        if fld in VECTOR_GAINS:
-            vector = gains_t.vector(key, allow_scalar=True)
-            assert vector is not None
-            gains.append((fld, vector[0] if len(vector) == 1 else vector))
-        else:
-            number = gains_t.number(key, minimum=0.0, strict_min=True)
-            assert number is not None
-            gains.append((fld, number))
-    gains_t.finish()
-    intent_t = t.table("intent")
-    measure = intent_t.string("measure", "tau_o", choices=("force", "tau_o"))
-    right, wrong = ("R_N", "R_Nm") if measure == "force" else ("R_Nm", "R_N")
-    if intent_t.has(wrong):
-        raise ConfigError(
-            f"{intent_t.key(wrong)}: the measure {measure!r} has its radius in "
-            f"{'N' if measure == 'force' else 'N·m'}: use {intent_t.key(right)}"
-        )
-    R = intent_t.number(right, 2.0, minimum=0.0, allow_inf=True)
-    kappa = intent_t.number("kappa", 0.7)
-    intent_t.finish()
+    gains = read_gains(t)
+    measure, R, kappa = read_intent(t, default_measure="tau_o")
     config_t = t.table("config")
     for reserved, where in (("gains", "gains"), ("control_dt_s", "loop.period_s"), ("intent", "intent.measure")):
         if config_t.has(reserved):
             raise ConfigError(f"{config_t.key(reserved)} is set elsewhere ({t.key(where)})")
     config_t.used.update(config_t.doc)
     t.finish()
-    assert measure is not None and R is not None and kappa is not None
-    return ControllerSection(
-        kind, trajectory, gains=tuple(gains), intent=measure, R=R, kappa=kappa, config=dict(config_t.doc)
-    )
+    return ControllerSection(kind, trajectory, gains=gains, intent=measure, R=R, kappa=kappa, config=dict(config_t.doc))
 
 
 def _resolve_scenario(name: str, base: Path) -> Path:

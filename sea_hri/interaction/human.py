@@ -30,7 +30,7 @@ class HumanModel(Protocol):
         ...
 
 
-def _vector(name: str, value: Sequence[float] | float) -> np.ndarray:
+def _vector(name: str, value: Sequence[float] | np.ndarray | float) -> np.ndarray:
     return finite_vector(f"human {name}", value)
 
 
@@ -54,7 +54,7 @@ class RampHoldForce:
         magnitude: Held force (m,) [N] (paper: (5, 5)).
     """
 
-    def __init__(self, t1: float, t2: float, ramp_s: float, magnitude: Sequence[float]) -> None:
+    def __init__(self, t1: float, t2: float, ramp_s: float, magnitude: Sequence[float] | np.ndarray) -> None:
         self.t1, self.t2 = _number("t1", t1, "s"), _number("t2", t2, "s")
         self.ramp_s = _number("ramp_s", ramp_s, "s")
         if self.ramp_s <= 0:
@@ -85,7 +85,7 @@ class SinusoidForce:
         amplitude: ``A`` (m,) [N]. omega: ``ω`` [rad/s]. phase: ``φ`` [rad].
     """
 
-    def __init__(self, amplitude: Sequence[float], omega: float, phase: float = 0.0) -> None:
+    def __init__(self, amplitude: Sequence[float] | np.ndarray, omega: float, phase: float = 0.0) -> None:
         self.amplitude = _vector("amplitude", amplitude)
         self.omega = _number("omega", omega, "rad/s")
         self.phase = _number("phase", phase, "rad")

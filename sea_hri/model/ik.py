@@ -20,8 +20,8 @@ else:  # pragma: no cover
 
 def solve_ik(
     robot: SEARobot,
-    x_target: Sequence[float],
-    q_seed: Sequence[float],
+    x_target: Sequence[float] | np.ndarray,
+    q_seed: Sequence[float] | np.ndarray,
     *,
     tol: float = 1e-9,
     max_iter: int = 200,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -106,7 +105,7 @@ def initial_configuration(scenario: Scenario, robot: SEARobot) -> np.ndarray:
             key = f"initial.x0_{'rad' if robot.task.kind == 'joint' else 'm'}"
             raise ConfigError(f"{key} has {len(init.x0)} entries; the task has {robot.m} coordinates", key=key)
         # the robot's q0 as a list of the same floats (solve_ik copies the seed into an array)
-        seed: Sequence[float] = init.ik_seed_q_rad if init.ik_seed_q_rad is not None else robot.q0.tolist()
+        seed = init.ik_seed_q_rad if init.ik_seed_q_rad is not None else robot.q0
         if len(seed) != n:
             raise ConfigError(
                 f"initial.ik_seed_q_rad has {len(seed)} entries; robot {robot.name!r} has {n} joints",
@@ -177,13 +176,13 @@ def build_human(scenario: Scenario, robot: SEARobot, trajectory: Trajectory) -> 
             raise ConfigError(f"{key} has {len(push.magnitude)} entries; the task has {m}", key=key)
     if h.kind == "none":
         return NoHuman(), None
-    # force vectors of one entry are repeated to the m task coordinates (.tolist(): the same floats)
+    # force vectors of one entry are repeated to the m task coordinates
     if h.kind == "ramp_hold":
         p = h.pushes[0]
-        return RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,)).tolist()), None
+        return RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,))), None
     if h.kind == "pushes":
         return PiecewiseForce(
-            [RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,)).tolist()) for p in h.pushes]
+            [RampHoldForce(p.t1_s, p.t2_s, p.ramp_s, np.broadcast_to(p.magnitude, (m,))) for p in h.pushes]
         ), None
     if h.kind == "hand_pushes":
         return HandPushes(trajectory, h.hand_pushes, h.hand_stiffness, h.hand_damping, h.hand_max_force), None
@@ -192,7 +191,7 @@ def build_human(scenario: Scenario, robot: SEARobot, trajectory: Trajectory) -> 
         if len(h.amplitude) not in (1, m):
             key = f"human.amplitude_{unit}"
             raise ConfigError(f"{key} has {len(h.amplitude)} entries; the task has {m}", key=key)
-        return SinusoidForce(np.broadcast_to(h.amplitude, (m,)).tolist(), h.omega_rad_s, h.phase_rad), None
+        return SinusoidForce(np.broadcast_to(h.amplitude, (m,)), h.omega_rad_s, h.phase_rad), None
     assert h.hand is not None  # HumanSection requires it for a virtual hand
     obstacle = next(o for o in scenario.obstacles if h.obstacle in (None, o.name))
     hand = VirtualHand(

@@ -205,10 +205,14 @@ def _dataclass_type(hint: Any) -> type | None:
     return None
 
 
-def _parse_controller(t: Table, kind: str) -> ControllerSection:
-    ctrl = t.string("kind", "proposed", choices=CONTROLLER_KINDS)
+def read_gains(t: Table) -> tuple[tuple[str, float | tuple[float, ...]], ...]:
+    """The ``gains`` table of ``t`` (keys of :data:`~sea_hri.scenario.schema.GAIN_KEYS`, units in the
+    names) as ``(Gains field, value)`` pairs, in the order of ``GAIN_KEYS``; absent keys are left out.
+
+    Shared by scenarios and drive configurations (one key vocabulary). Vector gains accept a scalar.
+    """
     gains_t = t.table("gains")
-    gains: list[tuple[str, Any]] = []
+    gains: list[tuple[str, float | tuple[float, ...]]] = []
     for key, fld in GAIN_KEYS.items():
         if not gains_t.has(key):
             continue
@@ -216,20 +220,36 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
             value = gains_t.vector(key, required=True, allow_scalar=True)
             gains.append((fld, value[0] if len(value) == 1 else value))
         else:
-            gains.append((fld, gains_t.number(key, minimum=0.0, strict_min=True)))
+            gains.append((fld, gains_t.number(key, required=True, minimum=0.0, strict_min=True)))
     gains_t.finish()
+    return tuple(gains)
+
+
+def read_intent(t: Table, default_measure: str) -> tuple[str, float, float]:
+    """The ``intent`` table of ``t``: ``(measure, R, kappa)`` of the weight factor (9)-(10), (65).
+
+    ``measure`` is ``"force"`` (radius ``R_N`` [N]) or ``"tau_o"`` (radius ``R_Nm`` [N·m]); the
+    radius key of the other measure is an error. Defaults: ``R = 2.0``, ``kappa = 0.7``.
+    """
     intent_t = t.table("intent")
-    measure = intent_t.string("measure", "force", choices=("force", "tau_o"))
+    measure = intent_t.string("measure", default_measure, choices=("force", "tau_o"))
     right, wrong = ("R_N", "R_Nm") if measure == "force" else ("R_Nm", "R_N")
     if intent_t.has(wrong):
         raise ConfigError(
-            f"controller.intent.{wrong}: the measure {measure!r} has its radius in "
-            f"{'N' if measure == 'force' else 'N·m'}: use controller.intent.{right}",
-            key=f"controller.intent.{wrong}",
+            f"{intent_t.key(wrong)}: the measure {measure!r} has its radius in "
+            f"{'N' if measure == 'force' else 'N·m'}: use {intent_t.key(right)}",
+            key=intent_t.key(wrong),
         )
     R = intent_t.number(right, 2.0, minimum=0.0, allow_inf=True)
     kappa = intent_t.number("kappa", 0.7)
     intent_t.finish()
+    return measure, R, kappa
+
+
+def _parse_controller(t: Table, kind: str) -> ControllerSection:
+    ctrl = t.string("kind", "proposed", choices=CONTROLLER_KINDS)
+    gains = read_gains(t)
+    measure, R, kappa = read_intent(t, default_measure="force")
     config_t = t.table("config")
     config = tuple((k, freeze(v)) for k, v in sorted(config_t.doc.items()))
     config_t.used.update(config_t.doc)
@@ -256,7 +276,7 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
     t.finish()
     return ControllerSection(
         kind=ctrl,
-        gains=tuple(gains),
+        gains=gains,
         intent=measure,
         R=R,
         kappa=kappa,

@@ -3,9 +3,10 @@ a live view during a run (:mod:`.live`), replay and offline HTML (:mod:`.replay`
 loopback-only server (:mod:`.server`)."""
 
 from .live import LiveView
+from .log import LOG_KEYS, load_log
 from .replay import export_html, open_viewer, replay
 from .server import ViewerError
-from .viewer import BLUE, LOG_KEYS, OBSTACLE_KINDS, ORANGE, ROBOT_NODE, Viewer, ViewerConfig, load_log, mode_color
+from .viewer import BLUE, OBSTACLE_KINDS, ORANGE, ROBOT_NODE, Viewer, ViewerConfig, mode_color
 
 __all__ = [
     "BLUE",

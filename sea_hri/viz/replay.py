@@ -13,7 +13,8 @@ from meshcat.animation import Animation
 
 from ..core.validation import positive
 from ..model.robot import SEARobot
-from .viewer import OWN_NODE, Viewer, ViewerConfig, load_log, obstacle_fields
+from .log import load_log
+from .viewer import OWN_NODE, Viewer, ViewerConfig, obstacle_fields
 
 
 def _frame_rows(t: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
