@@ -59,16 +59,6 @@ examples:
   sea-hri show panda --seconds 10                                   # the robot in the viewer
 
 exit codes:
-  0    success
-  1    the run diverged, or the gains violate the stability conditions (34)/(62)
-  2    usage or configuration error (the message names the key or file)
-  3    runtime failure (viewer, file system, unexpected numerical error)
-  130  interrupted (Ctrl-C)
-
-Outputs of `run` (in --out, default runs/<scenario name>): log.npz (t, q, dq, theta, dtheta,
-theta_d, tau, e_o, x, x_d, f_e, w: one row per control step, SI), summary.json (tracking error
-by phase, torque peak and per-step change, observer error, clearance, divergence), a copy of the
-scenario, clearance.npz with obstacles, and with --plot the PNG figures.
 """
 
 
@@ -245,7 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sea-hri",
         description="Adaptive human-robot interaction control for robots driven by series elastic actuators "
         "(Li, Pan, Chen, Yu, T-RO 2017): run scenarios, check gains, view robots.",
-        epilog=_EPILOG,
+        epilog=_EPILOG + "\n".join(f"  {code:<4} {meaning}" for code, meaning in EXIT_CODES.items()),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"sea-hri {__version__}")
@@ -255,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="simulate a scenario; write log.npz, summary.json (and plots)",
         description="Simulate a scenario file (or a shipped scenario by name) and write its log and summary.",
-        epilog=_EPILOG,
+        epilog=_EPILOG + "\n".join(f"  {code:<4} {meaning}" for code, meaning in EXIT_CODES.items()),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     run.add_argument("scenario", metavar="SCENARIO", help="scenario .toml file, or the name of a shipped scenario")
