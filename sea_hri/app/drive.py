@@ -30,10 +30,10 @@ import numpy as np
 
 from ..core.errors import ConfigError, DriverError
 from ..drivers.calibration import ArmCalibration
-from ..drivers.canopen.driver import CanBusConfig, CanopenDriver
-from ..drivers.config import DriveSystemConfig, assemble, load_drive_config
+from ..drivers.canopen.driver import CanBusConfig, CanopenDriver, CanopenDriverConfig
+from ..drivers.config import Assembly, DriveSystemConfig, assemble, load_drive_config
 from ..drivers.emulation.emulated_drive import EmulatedArm
-from ..drivers.rt.blackbox import BlackBox, read_blackbox
+from ..drivers.rt.blackbox import BlackBox, BlackBoxLog, read_blackbox
 from ..drivers.rt.loop import LoopResult, OnCycle, RealTimeLoop, blackbox_fields
 from ..drivers.safety.supervisor import EStop, SafetySupervisor
 from ..model.kinematics import TaskKinematics
@@ -82,29 +82,11 @@ def run_drive(
         driver_cfg = replace(driver_cfg, tpdo_timeout_s=0.1)
     emulator = None
     if dry_run:
-        ch = channel or f"sea-hri-dry-{os.getpid()}-{id(cfg)}"
-        driver_cfg = replace(driver_cfg, bus=CanBusConfig("virtual", ch, driver_cfg.bus.bitrate))
-        ext: Callable[[float, ElasticJointPlant], np.ndarray | None] | None = None
-        human = asm.human
-        if human is not None:
-            kin = TaskKinematics(robot)
-
-            def ext(t: float, plant: ElasticJointPlant) -> np.ndarray | None:
-                q, dq = plant.q, plant.dq
-                kin.update(q, dq)
-                return human.force(t, kin.x, kin.J @ dq)
-
-        emulator = EmulatedArm(
-            robot,
-            [d.node_id for d in driver_cfg.drives],
-            cal,
-            channel=ch,
-            period_s=cfg.loop.period_s,
-            plant_config=PlantConfig(dt_s=cfg.plant_dt_s),
-            q0=asm.q0,
-            hold=cfg.hold,
-            external_force=ext,
-        ).start()
+        driver_cfg = replace(
+            driver_cfg,
+            bus=CanBusConfig("virtual", channel or f"sea-hri-dry-{os.getpid()}-{id(cfg)}", driver_cfg.bus.bitrate),
+        )
+        emulator = _start_emulator(cfg, asm, cal, driver_cfg)
     driver = CanopenDriver(driver_cfg)
     sup = SafetySupervisor(limits, cfg.loop.period_s, estop)
     bb_path = out / "blackbox.bin"
@@ -124,7 +106,42 @@ def run_drive(
         bb.close()
         if emulator is not None:
             emulator.stop()
-    log = read_blackbox(bb_path)
+    summary = _summary(result, sup, read_blackbox(bb_path), asm)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    return DriveRun(result, summary, bb_path, emulator)
+
+
+def _start_emulator(
+    cfg: DriveSystemConfig, asm: Assembly, cal: ArmCalibration, driver_cfg: CanopenDriverConfig
+) -> EmulatedArm:
+    """Emulated CiA 402 drives on ``driver_cfg``'s virtual bus, one plant behind them; the scenario's
+    human (if any) pushes the emulated arm."""
+    robot = asm.robot
+    ext: Callable[[float, ElasticJointPlant], np.ndarray | None] | None = None
+    human = asm.human
+    if human is not None:
+        kin = TaskKinematics(robot)
+
+        def ext(t: float, plant: ElasticJointPlant) -> np.ndarray | None:
+            q, dq = plant.q, plant.dq
+            kin.update(q, dq)
+            return human.force(t, kin.x, kin.J @ dq)
+
+    return EmulatedArm(
+        robot,
+        [d.node_id for d in driver_cfg.drives],
+        cal,
+        channel=driver_cfg.bus.channel,
+        period_s=cfg.loop.period_s,
+        plant_config=PlantConfig(dt_s=cfg.plant_dt_s),
+        q0=asm.q0,
+        hold=cfg.hold,
+        external_force=ext,
+    ).start()
+
+
+def _summary(result: LoopResult, sup: SafetySupervisor, log: BlackBoxLog, asm: Assembly) -> dict[str, Any]:
+    """``summary.json`` of a drive run: loop figures, the stop, the weight factor and (joint task) tracking."""
     summary = {
         "loop": result.stats.summary(),
         "stopped": result.stopped,
@@ -142,7 +159,7 @@ def run_drive(
             "max": float(np.nanmax(w)),
             "fraction_robot_in_charge": float(np.mean(w[np.isfinite(w)] > 0.5)),
         }
-    traj = asm.trajectory
+    traj, robot = asm.trajectory, asm.robot
     if traj is not None and robot.task.kind == "joint" and log.records:
         t, q = log["t"][:, 0], log["q"]
         ok = np.isfinite(q).all(axis=1)
@@ -155,8 +172,7 @@ def run_drive(
                 "max_abs_err_after_1s_rad": float(err[late].max()) if late.any() else math.nan,
                 "rms_err_rad": float(np.sqrt(np.mean(err**2))),
             }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
-    return DriveRun(result, summary, bb_path, emulator)
+    return summary
 
 
 def _handler(args: argparse.Namespace) -> int:
