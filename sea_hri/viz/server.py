@@ -108,18 +108,18 @@ class _HostCheck(tornado.web.RequestHandler):
 class StaticHandler(_HostCheck, zmqserver.StaticFileHandlerNoCache):
     """The viewer page and its scripts (meshcat's handler, behind the Host check)."""
 
-    def log_exception(self, *args):  # quiet: a refused request is not a server error
+    def log_exception(self, *args: Any) -> None:  # quiet: a refused request is not a server error
         pass
 
 
 class SocketHandler(_HostCheck, zmqserver.WebSocketHandler):
     """The websocket of a browser tab (meshcat's handler, behind the Host check)."""
 
-    def open(self):
+    def open(self) -> None:
         self.bridge.websocket_pool.add(self)
         self.bridge.send_scene(self)
 
-    def on_close(self):
+    def on_close(self) -> None:
         self.bridge.websocket_pool.discard(self)
 
 
@@ -154,7 +154,7 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
                 last = exc
         raise OSError(f"cannot bind {LOOPBACK}:{candidates[-1]}: {last}")
 
-    def handle_zmq(self, frames):
+    def handle_zmq(self, frames: list[bytes]) -> None:
         """meshcat's commands, plus ``sea_hri_batch``: many (type, path, data) triples, one reply."""
         if frames[0].startswith(_BATCH_PREFIX):
             try:
@@ -174,7 +174,7 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
         else:
             super().handle_zmq(frames)
 
-    def _apply(self, frames):
+    def _apply(self, frames: list[bytes]) -> None:
         """Forward one command to the browsers and record it in the scene tree (stock logic)."""
         cmd = frames[0].decode("utf-8")
         if cmd not in zmqserver.MESHCAT_COMMANDS:
@@ -204,7 +204,7 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
             else:
                 self.tree = SceneTree()
 
-    def make_app(self):
+    def make_app(self) -> tornado.web.Application:
         return tornado.web.Application(
             [
                 (

@@ -16,13 +16,15 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ...control.trajectory import Trajectory
 from ...core.measurement import Measurement
+from ...model.robot import SEARobot
 
 
 class MotorPDController:
     """See the module docstring. ``trajectory.evaluate(t)`` gives ``q_d`` (a joint-space task)."""
 
-    def __init__(self, robot, trajectory, kp: float = 200.0, kd: float = 10.0) -> None:
+    def __init__(self, robot: SEARobot, trajectory: Trajectory, kp: float = 200.0, kd: float = 10.0) -> None:
         self.robot = robot
         self.trajectory = trajectory
         self.kp, self.kd = float(kp), float(kd)

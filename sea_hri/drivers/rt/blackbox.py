@@ -106,7 +106,7 @@ class BlackBox:
     def __enter__(self) -> BlackBox:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
