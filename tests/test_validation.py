@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sea_hri.core.errors import ConfigError
-from sea_hri.core.validation import finite_number, finite_vector, positive
+from sea_hri.core.validation import finite_number, finite_vector, integer, positive
 
 
 def test_finite_number():
@@ -41,3 +41,26 @@ def test_positive():
     for bad in (True, "1", None, [1.0]):
         with pytest.raises(ConfigError, match=r"^k = .* must be a number > 0$"):
             positive("k", bad)
+
+
+def test_integer():
+    assert integer("n", 3) == 3 and isinstance(integer("n", np.int32(2)), int)
+    assert integer("n", -1, minimum=-1) == -1
+    for bad in (2.0, True, "2", None, 0):
+        with pytest.raises(ConfigError, match=r"^viewer mode_levels = .* must be an integer >= 1$"):
+            integer("viewer mode_levels", bad, 1)
+
+
+def test_errors_carry_the_key_they_are_given():
+    for check in (
+        lambda: finite_number("a.b", "x", key="a.b"),
+        lambda: finite_vector("a.b", [np.nan], key="a.b"),
+        lambda: positive("a.b", -1, key="a.b"),
+        lambda: integer("a.b", -1, key="a.b"),
+    ):
+        with pytest.raises(ConfigError) as info:
+            check()
+        assert info.value.key == "a.b"
+    with pytest.raises(ConfigError) as info:
+        positive("controller dt", 0)
+    assert info.value.key is None

@@ -57,6 +57,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.errors import ConfigError
+from ..core.validation import positive
 
 CAPTURE, RETURN, ENGAGED = "capture", "return", "engaged"
 
@@ -100,9 +101,7 @@ class EngagementConfig:
             "a_return_max",
             "T_return_min_s",
         ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.inf):
-                raise ConfigError(f"engagement {name} = {value!r} must be a finite number > 0")
+            positive(f"engagement {name}", getattr(self, name))
         if not (0.0 < self.return_start_w <= 1.0):
             raise ConfigError(f"engagement return_start_w = {self.return_start_w!r} must be in (0, 1]")
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..core.errors import ConfigError
+from ..core.validation import positive
 
 #: A gain that is the same on every joint (float) or one value per joint / parameter.
 GainValue = float | tuple[float, ...]
@@ -95,10 +96,7 @@ class Gains:
             object.__setattr__(self, name, _as_gain(name, getattr(self, name)))
         for name in ("L_q", "L_theta", "L_o"):  # 0 switches adaptation off
             object.__setattr__(self, name, _as_gain(name, getattr(self, name), positive=False))
-        R = self.R
-        if isinstance(R, bool) or not isinstance(R, (int, float)) or not (R >= 0):
-            raise ConfigError(f"gain R = {R!r} must be a number >= 0 (inf allowed)")
-        object.__setattr__(self, "R", float(R))
+        object.__setattr__(self, "R", positive("gain R", self.R, allow_zero=True, allow_inf=True))
         if not (0.0 < float(self.kappa) < 1.0):
             raise ConfigError(f"gain kappa = {self.kappa!r} must satisfy 0 < kappa < 1")
         object.__setattr__(self, "kappa", float(self.kappa))

@@ -25,7 +25,7 @@ from collections.abc import Collection, Iterable, Mapping, Sequence
 from typing import Any, Literal, overload
 
 from .errors import ConfigError
-from .validation import finite_number, positive
+from .validation import finite_number, integer, positive
 
 #: Unit suffixes of task quantities: (Cartesian task, joint task).
 TASK_UNITS: dict[str, tuple[str, str]] = {
@@ -84,10 +84,6 @@ class Table:
         """A :class:`ConfigError` ``"<dotted key> <message>"`` carrying the dotted key."""
         key = self.key(name)
         return ConfigError(f"{key} {message}", key=key)
-
-    def _checked(self, error: ConfigError, name: str) -> ConfigError:
-        """``error`` of a :mod:`sea_hri.core.validation` helper, with the dotted key attached."""
-        return ConfigError(str(error), key=self.key(name))
 
     def _missing(self, name: str, hint: str = "") -> ConfigError:
         """The error of a missing required key; names a close misspelling the table has instead."""
@@ -163,13 +159,11 @@ class Table:
         value = self.doc[name]
         if not _is_real(value):
             raise self._error(name, f"must be a number, got {value!r}")
-        try:
-            if minimum == 0.0:
-                return positive(self.key(name), value, allow_zero=not strict_min, allow_inf=allow_inf)
-            if not allow_inf:
-                value = finite_number(self.key(name), value)
-        except ConfigError as exc:
-            raise self._checked(exc, name) from None
+        key = self.key(name)
+        if minimum == 0.0:
+            return positive(key, value, allow_zero=not strict_min, allow_inf=allow_inf, key=key)
+        if not allow_inf:
+            value = finite_number(key, value, key=key)
         if math.isnan(value):
             raise self._error(name, f"must be a number (inf allowed), got {value!r}")
         value = float(value)
@@ -184,10 +178,7 @@ class Table:
             ConfigError: not an integer (a float or a bool is not) or below ``minimum``.
         """
         self.used.add(name)
-        value = self.doc.get(name, default)
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self._error(name, f"must be an integer >= {minimum}, got {value!r}")
-        return value
+        return integer(self.key(name), self.doc.get(name, default), minimum, key=self.key(name))
 
     @overload
     def string(

@@ -39,6 +39,7 @@ import numpy as np
 
 from ..control.trajectory import Trajectory
 from ..core.errors import ConfigError
+from ..core.validation import finite_number
 
 
 @dataclass(frozen=True)
@@ -274,9 +275,7 @@ class HandPush:
 
     def __post_init__(self) -> None:
         for name in ("t1_s", "t2_s", "ramp_s"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(f"{self.key}.{name} must be a finite number, got {value!r}")
+            finite_number(f"{self.key}.{name}", getattr(self, name), "s", key=f"{self.key}.{name}")
         if not self.ramp_s > 0:
             raise ConfigError(f"{self.key}.ramp_s must be > 0, got {self.ramp_s!r}")
         if self.t2_s < self.t1_s + 2 * self.ramp_s:

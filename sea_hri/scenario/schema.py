@@ -156,16 +156,6 @@ def thaw(value: Any) -> Any:
 # ---------------------------------------------------------------------------------------------
 # sections
 # ---------------------------------------------------------------------------------------------
-def _check_positive(
-    key: str, value: object, unit: str = "", *, allow_zero: bool = False, allow_inf: bool = False
-) -> None:
-    """:func:`sea_hri.core.validation.positive` of the scenario key ``key``; its error carries the key."""
-    try:
-        positive(key, value, unit, allow_zero=allow_zero, allow_inf=allow_inf)
-    except ConfigError as exc:
-        raise ConfigError(str(exc), key=key) from None
-
-
 @dataclass(frozen=True)
 class RobotSection:
     """``[robot]``: which robot and task.
@@ -341,12 +331,14 @@ class ControllerSection:
                 key="controller.intent.measure",
             )
         unit = "N" if self.intent == "force" else "Nm"
-        _check_positive(f"controller.intent.R_{unit}", self.R, unit, allow_zero=True, allow_inf=True)
+        key = f"controller.intent.R_{unit}"
+        positive(key, self.R, unit, allow_zero=True, allow_inf=True, key=key)
         if not (0.0 < self.kappa < 1.0):
             raise ConfigError(
                 f"controller.intent.kappa must satisfy 0 < kappa < 1, got {self.kappa!r}", key="controller.intent.kappa"
             )
-        _check_positive("controller.derivative_filter_rad_s", self.derivative_filter_rad_s, "rad/s")
+        key = "controller.derivative_filter_rad_s"
+        positive(key, self.derivative_filter_rad_s, "rad/s", key=key)
         fields_ = set(GAIN_KEYS.values())
         for name, _ in self.gains:
             if name not in fields_:
@@ -459,7 +451,7 @@ class SimulationSection:
 
     def __post_init__(self) -> None:
         for key, unit in (("duration_s", "s"), ("control_rate_hz", "Hz"), ("plant_dt_s", "s")):
-            _check_positive(f"simulation.{key}", getattr(self, key), unit)
+            positive(f"simulation.{key}", getattr(self, key), unit, key=f"simulation.{key}")
         if integer_substeps(self.control_dt_s, self.plant_dt_s) is None:
             raise ConfigError(
                 f"simulation.plant_dt_s = {self.plant_dt_s!r} s must divide the control period "
@@ -493,7 +485,7 @@ class EstimatesSection:
 
     def __post_init__(self) -> None:
         for key in ("psi_q_fraction", "psi_theta_fraction"):
-            _check_positive(f"estimates.{key}", getattr(self, key), allow_zero=True)
+            positive(f"estimates.{key}", getattr(self, key), allow_zero=True, key=f"estimates.{key}")
 
 
 @dataclass(frozen=True)
@@ -512,7 +504,7 @@ class ReportSection:
     clearance_stride: int = 10
 
     def __post_init__(self) -> None:
-        _check_positive("report.path_tolerance", self.path_tolerance)
+        positive("report.path_tolerance", self.path_tolerance, key="report.path_tolerance")
         if (
             isinstance(self.clearance_stride, bool)
             or not isinstance(self.clearance_stride, int)

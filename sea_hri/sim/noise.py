@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-import numpy as np
-
-from ..core.errors import ConfigError
+from ..core.validation import integer, positive
 
 
 @dataclass(frozen=True)
@@ -37,12 +34,8 @@ class NoiseConfig:
 
     def __post_init__(self) -> None:
         for key in ("q_rad", "dq_rad_s", "theta_rad", "dtheta_rad_s", "force_N"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise ConfigError(f"NoiseConfig.{key} must be a finite standard deviation >= 0, got {value!r}")
-            object.__setattr__(self, key, float(value))
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ConfigError(f"NoiseConfig.seed must be an integer >= 0, got {self.seed!r}")
+            object.__setattr__(self, key, positive(f"NoiseConfig.{key}", getattr(self, key), allow_zero=True))
+        integer("NoiseConfig.seed", self.seed, 0)
 
     @property
     def is_zero(self) -> bool:

@@ -76,6 +76,7 @@ import pinocchio as pin
 
 from ..core.errors import ConfigError, MeasurementError
 from ..core.measurement import Measurement
+from ..core.validation import positive
 from ..model.robot import TASK_KINDS, SEARobot
 from .integrators import METHODS, StepMaps, compile_step
 from .noise import NoiseConfig
@@ -133,10 +134,7 @@ class PlantConfig:
 
     def __post_init__(self) -> None:
         for key in ("control_dt_s", "dt_s"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                raise ConfigError(f"PlantConfig.{key} must be a finite time > 0 [s], got {value!r}")
-            object.__setattr__(self, key, float(value))
+            object.__setattr__(self, key, positive(f"PlantConfig.{key}", getattr(self, key), "s"))
         if integer_substeps(self.control_dt_s, self.dt_s) is None:
             raise ConfigError(
                 f"PlantConfig.control_dt_s ({self.control_dt_s!r} s) must be a positive integer multiple "

@@ -9,8 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.errors import ConfigError
-from ..core.validation import positive
+from ..core.validation import integer, positive
 from .viewer import Viewer
 
 
@@ -78,11 +77,8 @@ class LiveView:
     ) -> None:
         self.viewer = viewer
         self.period_s = 1.0 / positive("LiveView rate_hz", rate_hz, "Hz")
-        if isinstance(trail_every, bool) or not isinstance(trail_every, int) or trail_every < 1:
-            raise ConfigError(f"trail_every must be an integer >= 1, got {trail_every!r}")
-        if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
-            raise ConfigError(f"max_points must be an integer >= 2, got {max_points!r}")
-        self.trail_every = trail_every
+        integer("LiveView max_points", max_points, 2)
+        self.trail_every = integer("LiveView trail_every", trail_every, 1)
         self._travelled = _Trail(max_points) if trail else None
         self._desired = _Trail(max_points) if desired else None
         self._clock = clock

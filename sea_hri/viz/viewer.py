@@ -48,7 +48,7 @@ from pinocchio.visualize import MeshcatVisualizer
 from pinocchio.visualize.meshcat_visualizer import createCapsule
 
 from ..core.errors import ConfigError
-from ..core.validation import positive
+from ..core.validation import integer, positive
 from ..model.robot import TASK_KINDS, SEARobot
 from .server import LoopbackServer, LoopbackWindow, pack_set_transform
 
@@ -109,8 +109,7 @@ class ViewerConfig:
     def __post_init__(self) -> None:
         for key in ("force_scale_m_per_N", "force_threshold_N", "arrow_radius_m", "marker_radius_m"):
             positive(f"viewer config {key}", getattr(self, key))
-        if isinstance(self.mode_levels, bool) or not isinstance(self.mode_levels, int) or self.mode_levels < 2:
-            raise ConfigError(f"viewer config mode_levels must be an integer >= 2, got {self.mode_levels!r}")
+        integer("viewer config mode_levels", self.mode_levels, 2)
 
 
 def _rotation_y_to(u: np.ndarray) -> np.ndarray:
