@@ -46,9 +46,9 @@ import numpy as np
 
 from ..core.errors import ConfigError, GainConditionError, MeasurementError
 from ..core.measurement import Measurement
-from ..core.validation import positive
+from ..core.validation import integer, positive
 from ..model.kinematics import TaskKinematics
-from ..model.regressor import Regressors, true_parameters
+from ..model.regressor import Regressors, parameter_scales, true_parameters
 from ..model.robot import SEARobot
 from .engagement import EngagementConfig, ReferenceOffset, WeightShaper
 from .gains import GainReport, Gains, check_gains
@@ -56,10 +56,14 @@ from .motor_level import MotorLevel
 from .observer import DERIVATIVE_MODES, DesiredInputObserver, FilteredDerivative
 from .robot_level import RobotLevel
 from .trajectory import Trajectory
+from .velocity_observer import LinkVelocityObserver, estimated_model
 from .weight import WeightFactor
 
 INTENTS = ("force", "tau_o")
 W_FILTERS = ("second_order", "none")
+ADAPTATION_METRICS = ("relative", "uniform")
+LINK_VELOCITIES = ("measured", "observer")
+E_P_SIGNS = ("corrected", "printed")
 
 
 @dataclass(frozen=True)
@@ -78,16 +82,40 @@ class ControllerConfig:
         theta_d_ddot: ``"filtered"`` | ``"none"`` | ``"backward_difference"`` (printed, diverges).
         theta_d_ddot_bandwidth_rad_s: ``N`` of the filtered derivative [rad/s].
         pinv_damping: ``λ`` of the damped pseudoinverse [task unit].
+        pinv_singular_threshold: ``ε`` [task unit]: below a smallest singular value of about
+            ``ε`` the pseudoinverse gains damping, up to ``pinv_singular_damping`` at the
+            singularity (:func:`~sea_hri.control.robot_level.singular_damping`; 0: off).
+        pinv_singular_damping: ``λ_s,max`` [task unit].
         null_space_gain_per_s: ``k_n`` of the posture term [1/s] (redundant arms only).
         q_rest: Posture of the null-space term [rad] (default: ``q`` at reset).
         regressor_filter_rad_s: ``λ`` of the filtered regressor (7) [rad/s].
         composite_adaptation: Use the prediction-error term of (16).
+        adaptation_metric: ``"relative"``: the gain of parameter ``j`` is ``L_q σ_j²`` with
+            ``σ_j`` its class scale from ``ψ^_q(0)`` (:func:`sea_hri.model.regressor.parameter_scales`),
+            so ``L_q`` is dimensionless and every parameter moves by the same fraction of its
+            size; ``"uniform"``: ``L_q`` as given, in each parameter's own units (the paper).
         composite_every: Evaluate the filtered regressor ``W_q`` and the prediction-error term
             every this many control steps (1: every step; 4 cuts the cost of the composite term
             by 4 on average, the term weighted ×4 and the filter sampled at 4 dt).
         robust_adaptation: Scale the tracking term of (16) by ``w`` (see robot_level).
         leakage_per_s: ``σ`` of the leakage of ``ψ^_q`` towards ``ψ^_q(0)`` [1/s].
         saturate: Clip ``τ`` at the robot's ``tau_max`` and freeze adaptation meanwhile.
+        e_p_sign: ``"corrected"``: ``e_p = W_q ψ^_q − F[τ]`` (predicted minus measured, the sign
+            that gives (23)); ``"printed"``: the paper's ``F[τ] − W_q ψ^_q``, which destabilizes.
+        projection: Clip the friction estimates of ``ψ^_q``, ``ψ^_θ``, ``ψ^_o`` at ``≥ 0``.
+        friction_columns: Adapt ``D_q`` through the friction columns of ``Y_q`` (False: no
+            friction in the link model, as the paper's 5-parameter ``ψ_q``: those entries of
+            ``ψ^_q`` are 0 and not adapted).
+        freeze_when_saturated: Freeze (16) and (54) while ``τ`` is clipped at ``τ_max``.
+        link_velocity: ``"measured"``: ``q'`` of the measurement; ``"observer"``: ``q'`` from
+            :class:`~sea_hri.control.velocity_observer.LinkVelocityObserver` (the joint angle
+            and the spring torque, with the inertia of ``ψ^_q(0)``), for sensors whose ``q'``
+            is a differentiated potentiometer.
+        link_velocity_bandwidth_rad_s: ``ω_o`` of that observer [rad/s].
+        command_latency_cycles: Control periods between the command and the torque acting
+            (0: the simulator; 1: a CiA 402 drive in CST mode, see
+            :mod:`sea_hri.core.protocols`). The observer (49) integrates the motor model with
+            the torque that acts over the coming period, ``τ_{k−L}``, not the one just sent.
         D_q_lower_bound: Lower bound of the link friction [N·m·s/rad] (scalar or (n,)), used
             by the gain conditions; the controller does not read the robot's ``D_q``.
             Default 2.5, the shipped two_link value: set it for another robot.
@@ -104,14 +132,24 @@ class ControllerConfig:
     theta_d_ddot: str = "filtered"
     theta_d_ddot_bandwidth_rad_s: float = 5.0
     pinv_damping: float = 1e-3
+    pinv_singular_threshold: float = 0.15
+    pinv_singular_damping: float = 0.15
     null_space_gain_per_s: float = 1.0
     q_rest: tuple[float, ...] | None = None
     regressor_filter_rad_s: float = 10.0
     composite_adaptation: bool = True
+    adaptation_metric: str = "relative"
     composite_every: int = 1
     robust_adaptation: bool = True
     leakage_per_s: float = 0.0
     saturate: bool = True
+    command_latency_cycles: int = 0
+    link_velocity: str = "measured"
+    e_p_sign: str = "corrected"
+    projection: bool = True
+    friction_columns: bool = True
+    freeze_when_saturated: bool = True
+    link_velocity_bandwidth_rad_s: float = 50.0
     D_q_lower_bound: float | tuple[float, ...] = 2.5
     allow_unstable_gains: bool = False
     validate_measurements: bool = True
@@ -126,10 +164,16 @@ class ControllerConfig:
             raise ConfigError(f"controller intent = {self.intent!r}; known: {INTENTS}")
         if self.w_filter not in W_FILTERS:
             raise ConfigError(f"controller w_filter = {self.w_filter!r}; known: {W_FILTERS}")
+        if self.adaptation_metric not in ADAPTATION_METRICS:
+            raise ConfigError(
+                f"controller adaptation_metric = {self.adaptation_metric!r}; known: {ADAPTATION_METRICS}"
+            )
         if self.theta_d_ddot not in DERIVATIVE_MODES:
             raise ConfigError(f"controller theta_d_ddot = {self.theta_d_ddot!r}; known: {DERIVATIVE_MODES}")
         positive("controller theta_d_ddot_bandwidth_rad_s", self.theta_d_ddot_bandwidth_rad_s)
         positive("controller pinv_damping", self.pinv_damping, allow_zero=True)
+        positive("controller pinv_singular_threshold", self.pinv_singular_threshold, allow_zero=True)
+        positive("controller pinv_singular_damping", self.pinv_singular_damping, allow_zero=True)
         positive("controller null_space_gain_per_s", self.null_space_gain_per_s, allow_zero=True)
         positive("controller regressor_filter_rad_s", self.regressor_filter_rad_s)
         positive("controller leakage_per_s", self.leakage_per_s, allow_zero=True)
@@ -144,11 +188,20 @@ class ControllerConfig:
             "composite_adaptation",
             "robust_adaptation",
             "saturate",
+            "projection",
+            "friction_columns",
+            "freeze_when_saturated",
             "allow_unstable_gains",
             "validate_measurements",
         ):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"controller {name} = {getattr(self, name)!r} must be True or False")
+        if self.link_velocity not in LINK_VELOCITIES:
+            raise ConfigError(f"controller link_velocity = {self.link_velocity!r}; known: {LINK_VELOCITIES}")
+        if self.e_p_sign not in E_P_SIGNS:
+            raise ConfigError(f"controller e_p_sign = {self.e_p_sign!r}; known: {E_P_SIGNS}")
+        positive("controller link_velocity_bandwidth_rad_s", self.link_velocity_bandwidth_rad_s)
+        integer("controller command_latency_cycles", self.command_latency_cycles, 0)
         d = np.asarray(self.D_q_lower_bound, dtype=float).reshape(-1)
         if d.size == 0 or not np.all(np.isfinite(d)) or np.any(d < 0):
             raise ConfigError(f"controller D_q_lower_bound = {self.D_q_lower_bound!r} must be >= 0")
@@ -157,6 +210,45 @@ class ControllerConfig:
             if not np.all(np.isfinite(qr)):
                 raise ConfigError(f"controller q_rest = {self.q_rest!r} is not finite")
             object.__setattr__(self, "q_rest", tuple(float(x) for x in qr))
+
+
+    @classmethod
+    def printed(cls, **changes: object) -> ControllerConfig:
+        """The paper's law as printed, as closely as it can be computed (``changes`` on top).
+
+        Item by item (``docs/equations.md`` §13): raw ``w`` with ``w'`` a backward difference
+        (``w_filter="none"``); no re-planned reference and ``w`` rising as fast as it falls
+        (``safe_reengagement=False``); ``θ^_d''`` dropped (``theta_d_ddot="none"``: the printed
+        derivative of ``θ^_d'`` is an algebraic loop, and its backward difference diverges within
+        0.1 s); the printed ``e_p`` sign; ``c_s = 1`` (``robust_adaptation=False``); the
+        unnormalised composite term (``gains.gamma_p = 0``) with ``L_q`` in
+        each parameter's units (``adaptation_metric="uniform"``); no projection; no friction
+        columns in ``Y_q`` (the paper's ``ψ_q`` has no ``D_q``); adaptation not frozen at the torque
+        limit (the clip itself stays: it is the actuator's); no null-space term; the undamped
+        pseudoinverse; ``q'`` as measured and no latency compensation.
+        """
+        values: dict[str, object] = {
+            "w_filter": "none",
+            "safe_reengagement": False,
+            "theta_d_ddot": "none",
+            "e_p_sign": "printed",
+            "robust_adaptation": False,
+            "adaptation_metric": "uniform",
+            "projection": False,
+            "friction_columns": False,
+            "freeze_when_saturated": False,
+            "null_space_gain_per_s": 0.0,
+            "pinv_damping": 0.0,
+            "pinv_singular_threshold": 0.0,
+            "link_velocity": "measured",
+            "command_latency_cycles": 0,
+        }
+        values.update(changes)
+        gains = values.get("gains", Gains())
+        if not isinstance(gains, Gains):
+            raise ConfigError(f"controller gains must be a Gains, got {type(gains).__name__}")
+        values["gains"] = gains.replace(gamma_p=0.0)
+        return cls(**values)  # type: ignore[arg-type]
 
 
 class HRIController:
@@ -216,12 +308,21 @@ class HRIController:
         self.p = p
         self.psi_q0 = self._vector("psi_q0", psi_q0, p, self._nominal_parameters())
         self.psi_theta0 = self._vector("psi_theta0", psi_theta0, n, np.zeros(n))
+        L_q = g.vector("L_q", p)
+        friction = slice(self.regressors.p_inertial, self.regressors.p_inertial + n)
+        if not config.friction_columns:
+            self.psi_q0[friction] = 0.0
+            L_q[friction] = 0.0
+        if config.adaptation_metric == "relative":
+            L_q = L_q * parameter_scales(self.regressors, self.psi_q0, config.D_q_lower_bound) ** 2
+        #: Adaptation gain of each parameter of ψ^_q as used by (16).
+        self.L_q = L_q
         self.robot_level = RobotLevel(
             self.regressors,
             self.K,
             g.alpha_q,
             g.vector("K_q", n),
-            g.vector("L_q", p),
+            L_q,
             dt,
             config.pinv_damping,
             config.null_space_gain_per_s,
@@ -229,10 +330,30 @@ class HRIController:
             composite=config.composite_adaptation,
             leakage=config.leakage_per_s,
             composite_every=config.composite_every,
+            gamma_p=g.gamma_p,
+            singular_threshold=config.pinv_singular_threshold,
+            singular_damping=config.pinv_singular_damping,
+            printed_e_p_sign=config.e_p_sign == "printed",
+            project=config.projection,
         )
-        self.observer = DesiredInputObserver(self.B, g.beta, g.vector("K_e", n), g.vector("L_o", n), dt)
+        self.velocity_observer = (
+            LinkVelocityObserver(
+                robot,
+                estimated_model(robot, self.psi_q0),
+                config.link_velocity_bandwidth_rad_s,
+                dt,
+                self.psi_q0[friction],
+            )
+            if config.link_velocity == "observer"
+            else None
+        )
+        self.observer = DesiredInputObserver(
+            self.B, g.beta, g.vector("K_e", n), g.vector("L_o", n), dt, project=config.projection
+        )
         self.ddtheta = FilteredDerivative(n, config.theta_d_ddot, config.theta_d_ddot_bandwidth_rad_s, dt)
-        self.motor = MotorLevel(self.B, g.alpha_theta, g.vector("K_theta", n), g.vector("L_theta", n), dt)
+        self.motor = MotorLevel(
+            self.B, g.alpha_theta, g.vector("K_theta", n), g.vector("L_theta", n), dt, project=config.projection
+        )
         self.weight = WeightFactor(g.R, g.kappa)
         ec = config.engagement
         omega_up = ec.omega_up_rad_s if config.safe_reengagement else ec.omega_down_rad_s
@@ -268,6 +389,8 @@ class HRIController:
         #: True parameters, for logging only ("psi_q_error_norm"); never used by the law.
         self.psi_q_true: np.ndarray | None = None
         self._reset_done = False
+        # torques sent but not acting yet (command latency), oldest first
+        self._in_flight = [np.zeros(n) for _ in range(config.command_latency_cycles)]
         # config flags read once (the config is frozen)
         self._validate = config.validate_measurements
         self._force = config.intent == "force"
@@ -275,6 +398,8 @@ class HRIController:
         self._second_order = config.w_filter == "second_order"
         self._safe = config.safe_reengagement
         self._robust = config.robust_adaptation
+        self._freeze = config.freeze_when_saturated
+        self._capture_w = config.engagement.capture_below_w
         self._joint_task = robot.task.kind == "joint"
         # TaskKinematics.update(q, q') runs computeJointJacobiansTimeVariation on its own data
         # (not for the joint task): the filtered regressor reads joint velocity derivatives there
@@ -328,19 +453,25 @@ class HRIController:
         self.shaper.reset(w_raw)
         self.shaper_ref.reset(w_raw)
         self._w_prev = w_raw
-        x_d, dx_d, _ = self.trajectory.evaluate(self.t)
+        x_d, dx_d, ddx_d = self.trajectory.evaluate(self.t)
         np.dot(self.kin.J, dq, out=self.dx)
         if self.config.safe_reengagement:
-            self.offset.reset(self.t, self.kin.x - x_d, self.dx - dx_d, human_present=w_raw < 1.0)
+            self.offset.reset(
+                self.t, self.kin.x - x_d, self.dx - dx_d, w_raw < self._capture_w, (x_d, dx_d, ddx_d)
+            )
         else:
             self.offset.reset(self.t, self._zero_m, self._zero_m, human_present=False)
         np.add(self.tau_e, self.tau_o, out=self.tau_meas)
+        if self.velocity_observer is not None:
+            self.velocity_observer.reset(q, dq, self.tau_meas)
         self.robot_level.reset(q, dq, self.tau_meas, self.psi_q0, self.q_rest)
         self.motor.reset(self.psi_theta0)
         # θ^_d(0) = θ_d(0) from (15)
         theta_d = self._theta_d(meas, w_raw, 0.0)
         self.observer.reset(theta_d, meas.dtheta)
         self.ddtheta.reset(self.observer.dtheta_hat)
+        for old in self._in_flight:  # the drive holds what acts at the start: τ = K(θ − q)
+            old[...] = self.tau_o
         self._reset_done = True
 
     def _theta_d(self, meas: Measurement, w: float, dw: float) -> np.ndarray:
@@ -361,6 +492,9 @@ class HRIController:
         if self._validate:
             meas.validate(self.n, self._m_validate)
         q, dq, theta, dtheta = meas.q, meas.dq, meas.theta, meas.dtheta
+        vel_obs = self.velocity_observer
+        if vel_obs is not None:
+            dq = vel_obs.correct(q)
         t = float(meas.t)
         self.t = t
         kin = self.kin
@@ -384,10 +518,11 @@ class HRIController:
         self.x_d[...] = x_d
         self.dx_d[...] = dx_d
         offset = self.offset
-        if self._safe and (offset.mode != "engaged" or w_raw < 1.0):
+        human = w_raw < self._capture_w
+        if self._safe and (offset.mode != "engaged" or human):
             np.subtract(x, x_d, self.e)
             np.subtract(dx, dx_d, self.de)
-            o, do, ddo = offset.update(t, self.e, self.de, w_raw < 1.0, min(w, w_r))
+            o, do, ddo = offset.update(t, self.e, self.de, human, min(w, w_r), (x_d, dx_d, ddx_d))
             np.add(x_d, o, self.x_ref)
             np.add(dx_d, do, self.dx_ref)
             np.add(ddx_d, ddo, self.ddx_ref)
@@ -426,16 +561,24 @@ class HRIController:
             tau_meas,
             w if self._robust else 1.0,
             1.0 if self._force else w,
-            enabled=not saturated,
+            enabled=not (saturated and self._freeze),
             same_sample=True,
             kinematics=self._kin_data,
         )
-        if not saturated:
+        if not (saturated and self._freeze):
             self.motor.adapt()
         self.theta_hat_used[...] = theta_hat
         self.dtheta_hat_used[...] = dtheta_hat
         self.ddtheta_hat_used[...] = ddtheta_hat
-        obs.advance(tau, self.tau_o, dtheta)
+        if vel_obs is not None:
+            vel_obs.predict(q, tau_meas)
+        if self._in_flight:  # the torque acting over the coming period was sent L periods ago
+            acting = self._in_flight.pop(0)
+            obs.advance(acting, self.tau_o, dtheta)
+            acting[...] = tau
+            self._in_flight.append(acting)
+        else:
+            obs.advance(tau, self.tau_o, dtheta)
         return tau
 
     @property

@@ -74,7 +74,12 @@ class EngagementConfig:
         omega_up_rad_s: Bandwidth of the rising weight (re-engagement) [rad/s]; ignored
             (= ``omega_down_rad_s``) when safe re-engagement is off.
         omega_capture_rad_s: Bandwidth ``ω_c`` of the capture of the arm by the offset [rad/s].
+        capture_below_w: Raw weight (10) below which the human is taken to be in charge and the
+            offset captures the arm, in (0, 1]. Above it (a light touch, or nobody) the
+            reference is not re-planned onto the arm.
         return_start_w: ``w_s`` above which the offset starts returning to 0, in (0, 1].
+        omega_stop_rad_s: Bandwidth of the critically damped stop of the anchor of the return
+            (the captured motion brought to rest) [rad/s].
         v_return_max: Return speed bound [task unit/s] (m/s for positions).
         a_return_max: Return acceleration bound [task unit/s²].
         T_return_min_s: Shortest return [s].
@@ -85,7 +90,9 @@ class EngagementConfig:
     omega_reference_down_rad_s: float = 20.0
     omega_up_rad_s: float = 5.0
     omega_capture_rad_s: float = 20.0
+    capture_below_w: float = 0.5
     return_start_w: float = 0.95
+    omega_stop_rad_s: float = 5.0
     v_return_max: float = 0.25
     a_return_max: float = 0.5
     T_return_min_s: float = 0.5
@@ -97,13 +104,15 @@ class EngagementConfig:
             "omega_reference_down_rad_s",
             "omega_up_rad_s",
             "omega_capture_rad_s",
+            "omega_stop_rad_s",
             "v_return_max",
             "a_return_max",
             "T_return_min_s",
         ):
             positive(f"engagement {name}", getattr(self, name))
-        if not (0.0 < self.return_start_w <= 1.0):
-            raise ConfigError(f"engagement return_start_w = {self.return_start_w!r} must be in (0, 1]")
+        for name in ("capture_below_w", "return_start_w"):
+            if not (0.0 < getattr(self, name) <= 1.0):
+                raise ConfigError(f"engagement {name} = {getattr(self, name)!r} must be in (0, 1]")
 
 
 def critically_damped_step(x: float, v: float, target: float, omega: float, dt: float) -> tuple[float, float]:
@@ -188,7 +197,6 @@ class ReferenceOffset:
         self.config = config
         self.dt = float(dt)
         self.mode = ENGAGED
-        self._coef = np.zeros((6, m))
         self._t0 = 0.0
         self.T = 0.0
         self._tmp = np.zeros(m)
@@ -197,11 +205,23 @@ class ReferenceOffset:
         self.out_ddo = np.zeros(m)
         self._odd = np.zeros((3, m))  # rows o, o', o'' (the public arrays are views)
         self.o, self.do, self.ddo = self._odd[0], self._odd[1], self._odd[2]
-        self._basis = np.zeros((3, 6))
-        self._basis[0, 0], self._basis[1, 1], self._basis[2, 2] = 1.0, 1.0, 2.0
+        self._zero_path = (np.zeros(m), np.zeros(m), np.zeros(m))
+        self._stop = np.zeros(m)
+        self._c1 = np.zeros(m)
+        self._c2 = np.zeros(m)
 
-    def reset(self, t: float, e: np.ndarray, de: np.ndarray, human_present: bool) -> None:
-        """Start: capture ``(e, e')`` and return from there (``at_start``), or start engaged."""
+    def reset(
+        self,
+        t: float,
+        e: np.ndarray,
+        de: np.ndarray,
+        human_present: bool,
+        path: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """Start: capture ``(e, e')`` and return from there (``at_start``), or start engaged.
+
+        ``path``: ``(x_d, x_d', x_d'')`` at ``t`` (default zero), as in :meth:`update`.
+        """
         self.ddo[:] = 0.0
         if self.config.at_start or human_present:
             self.o[:] = e
@@ -209,36 +229,60 @@ class ReferenceOffset:
             if human_present:
                 self.mode = CAPTURE
             else:
-                self._start_return(t)
+                self._start_return(t, path)
         else:
             self.o[:] = 0.0
             self.do[:] = 0.0
             self.mode = ENGAGED
 
-    def _start_return(self, t: float) -> None:
+    def _start_return(self, t: float, path: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> None:
         cfg = self.config
         d = float(np.sqrt(np.dot(self.o, self.o)))
         T = max(cfg.T_return_min_s, 1.875 * d / cfg.v_return_max, math.sqrt(5.7735 * d / cfg.a_return_max))
         self.T = T
         self._t0 = t
-        self._coef = quintic_coefficients(self.o, self.do, self.ddo, T)
+        x_d, dx_d, ddx_d = self._zero_path if path is None else path
+        # the anchor A: the arm's state (x_d + o, ...) brought to rest by a critically damped stop
+        w = cfg.omega_stop_rad_s
+        x0, v0, a0 = x_d + self.o, dx_d + self.do, ddx_d + self.ddo
+        x_stop = x0 + (2.0 * w * v0 + a0) / (w * w)
+        self._stop = x_stop
+        self._c1 = x0 - x_stop
+        self._c2 = v0 + w * self._c1
         self.mode = RETURN
 
+    def _anchor(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A, A', A'')`` at ``dt`` after the start of the return: ``A = x_stop + (c1 + c2 dt) e^{−ω dt}``."""
+        w = self.config.omega_stop_rad_s
+        decay = math.exp(-w * dt)
+        lin = self._c1 + self._c2 * dt
+        A = self._stop + lin * decay
+        dA = (self._c2 - w * lin) * decay
+        ddA = (w * w * lin - 2.0 * w * self._c2) * decay
+        return A, dA, ddA
+
     def update(
-        self, t: float, e: np.ndarray, de: np.ndarray, human_present: bool, w_s: float
+        self,
+        t: float,
+        e: np.ndarray,
+        de: np.ndarray,
+        human_present: bool,
+        w_s: float,
+        path: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(o, o', o'')`` at time ``t`` (arrays owned by this object), then advance.
 
         Args:
             t: Time [s] of the current sample. e: ``x − x_d`` (m,). de: ``x' − x_d'`` (m,).
-            human_present: Raw weight below 1.
+            human_present: The human is in charge (raw weight below ``capture_below_w``).
             w_s: Shaped weight at this sample.
+            path: ``(x_d, x_d', x_d'')`` at ``t`` (default zero: ``o`` is then the reference itself).
         """
         cfg = self.config
         if human_present:
             self.mode = CAPTURE
         elif self.mode == CAPTURE and w_s >= cfg.return_start_w:
-            self._start_return(t)
+            self._start_return(t, path)
         if self.mode == RETURN and t - self._t0 >= self.T:
             self.o[:] = 0.0
             self.do[:] = 0.0
@@ -261,12 +305,17 @@ class ReferenceOffset:
             self.o += self.dt * self.do
             return self.out_o, self.out_do, self.out_ddo
         if self.mode == RETURN:
-            tau = t - self._t0
+            # x_ref = (1 − s) A + s x_d, i.e. o = (1 − s)(A − x_d), s = 10τ³ − 15τ⁴ + 6τ⁵, τ = (t − t0)/T
+            T = self.T
+            tau = (t - self._t0) / T
             t2 = tau * tau
-            t3 = t2 * tau
-            B = self._basis  # rows: d^k/dτ^k of [1, τ, …, τ⁵], k = 0, 1, 2
-            B[0, 1:] = (tau, t2, t3, t2 * t2, t3 * t2)
-            B[1, 2:] = (2.0 * tau, 3.0 * t2, 4.0 * t3, 5.0 * t2 * t2)
-            B[2, 3:] = (6.0 * tau, 12.0 * t2, 20.0 * t3)
-            np.dot(B, self._coef, out=self._odd)
+            s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2)
+            ds = 30.0 * t2 * (1.0 - tau) ** 2 / T
+            dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (T * T)
+            A, dA, ddA = self._anchor(t - self._t0)
+            x_d, dx_d, ddx_d = self._zero_path if path is None else path
+            gap, dgap, ddgap = A - x_d, dA - dx_d, ddA - ddx_d
+            self.o[:] = (1.0 - s) * gap
+            self.do[:] = (1.0 - s) * dgap - ds * gap
+            self.ddo[:] = (1.0 - s) * ddgap - 2.0 * ds * dgap - dds * gap
         return self.o, self.do, self.ddo

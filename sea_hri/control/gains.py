@@ -66,6 +66,11 @@ class Gains:
         alpha_theta: ``α_θ`` [1/s], motor position gain (51)-(52).
         K_theta: ``K_θ`` [N·m·s/rad] *(n)*, motor sliding gain (53).
         L_theta: ``L_θ`` [(N·m·s/rad)²/(N·m·rad)] *(n)*, adaptation gain of ``D_θ`` (54).
+        gamma_p: ``γ_p`` [1/s], bandwidth of the normalised prediction-error term of (16)
+            (beyond the paper; 0: the printed term ``L_q W_qᵀ e_p``). With ``γ_p > 0`` the
+            composite term is ``L_q W_qᵀ N e_p``, ``N = γ_p (W_q L_q W_qᵀ + ε I)⁻¹``, so the
+            prediction error decays at ``γ_p`` whatever the robot, its parameters' units or
+            the size of ``L_q`` (see :mod:`sea_hri.control.robot_level`).
         beta: ``β`` [1/s], observer gain (49).
         K_e: ``K_e`` [N·m/rad] *(n)*, observer gain (49).
         L_o: ``L_o`` *(n)*, observer adaptation gain of ``D_θ`` (50).
@@ -77,6 +82,7 @@ class Gains:
     alpha_q: float = 4.0
     K_q: GainValue = 20.0
     L_q: GainValue = 5e-5
+    gamma_p: float = 5.0
     alpha_theta: float = 4.0
     K_theta: GainValue = 20.0
     L_theta: GainValue = 5e-4
@@ -87,6 +93,7 @@ class Gains:
     kappa: float = 0.7
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "gamma_p", positive("gain gamma_p", self.gamma_p, allow_zero=True))
         for name in ("alpha_q", "alpha_theta", "beta"):
             value = _as_gain(name, getattr(self, name))
             if isinstance(value, tuple):

@@ -22,19 +22,29 @@ class MotorLevel:
     Args:
         B: Rotor inertias [kg·m²] (n,). alpha_theta: ``α_θ`` [1/s].
         K_theta: [N·m·s/rad] (n,). L_theta: (n,). dt: Control period [s].
+        project: Clip ``ψ^_θ`` at ``≥ 0`` after each step (False: the printed (54)).
 
     Attributes:
         psi_theta: ``ψ^_θ``, estimate of ``diag(D_θ)`` [N·m·s/rad].
         s_theta: last ``s^_θ`` [rad/s]. dtheta_r: last ``θ^_r'`` [rad/s]. ddtheta_r: last ``θ^_r''``.
     """
 
-    def __init__(self, B: np.ndarray, alpha_theta: float, K_theta: np.ndarray, L_theta: np.ndarray, dt: float) -> None:
+    def __init__(
+        self,
+        B: np.ndarray,
+        alpha_theta: float,
+        K_theta: np.ndarray,
+        L_theta: np.ndarray,
+        dt: float,
+        project: bool = True,
+    ) -> None:
         n = B.size
         self.B = np.asarray(B, dtype=float)
         self.alpha = float(alpha_theta)
         self.K_theta = np.asarray(K_theta, dtype=float)
         self.L_theta = np.asarray(L_theta, dtype=float)
         self.dt = float(dt)
+        self.project = bool(project)
         self.psi_theta = np.zeros(n)
         self.s_theta = np.zeros(n)
         self.dtheta_r = np.zeros(n)
@@ -83,4 +93,5 @@ class MotorLevel:
         tmp = np.multiply(self.dtheta_r, self.s_theta, self._tmp)
         tmp *= self._minus_dt_L
         self.psi_theta += tmp
-        np.maximum(self.psi_theta, 0.0, out=self.psi_theta)  # projection: D_θ ≥ 0
+        if self.project:
+            np.maximum(self.psi_theta, 0.0, out=self.psi_theta)  # projection: D_θ ≥ 0

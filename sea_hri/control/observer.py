@@ -102,14 +102,18 @@ class DesiredInputObserver:
     Args:
         B: Rotor inertias [kg·m²] (n,). beta: ``β`` [1/s]. K_e: [N·m/rad] (n,).
         L_o: Adaptation gain of ``D^_θo`` (n,). dt: Control period [s].
+        project: Clip ``ψ^_o`` at ``≥ 0`` after each step (False: the printed (50)).
 
     Attributes:
         theta_hat: ``θ^_d`` [rad]. eta: ``η`` [rad/s]. psi_o: ``ψ^_o`` = diag of ``D^_θo``
             [N·m·s/rad]. e_o: last ``θ_d − θ^_d``. dtheta_hat: last ``θ^_d'``.
     """
 
-    def __init__(self, B: np.ndarray, beta: float, K_e: np.ndarray, L_o: np.ndarray, dt: float) -> None:
+    def __init__(
+        self, B: np.ndarray, beta: float, K_e: np.ndarray, L_o: np.ndarray, dt: float, project: bool = True
+    ) -> None:
         n = B.size
+        self.project = bool(project)
         self.B_inv = 1.0 / np.asarray(B, dtype=float)
         self.beta = float(beta)
         self.K_e = np.asarray(K_e, dtype=float)
@@ -167,4 +171,5 @@ class DesiredInputObserver:
         self.eta += t1
         if adapt:
             self.psi_o += self._t2
-            np.maximum(self.psi_o, 0.0, out=self.psi_o)  # projection: D^_θo ≥ 0
+            if self.project:
+                np.maximum(self.psi_o, 0.0, out=self.psi_o)  # projection: D^_θo ≥ 0

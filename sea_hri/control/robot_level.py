@@ -67,6 +67,62 @@ def _inverse_spd_small(A: np.ndarray, lam2: float, out: np.ndarray) -> np.ndarra
     return out
 
 
+def _det_adjugate(A: np.ndarray) -> tuple[float, np.ndarray] | None:
+    """``(det A, adj A)`` of a small symmetric matrix (m ≤ 3), or None for larger ones."""
+    m = A.shape[0]
+    if m == 1:
+        return float(A[0, 0]), np.ones((1, 1))
+    if m == 2:
+        (a, b), (_, d) = A.tolist()
+        return a * d - b * b, np.array(((d, -b), (-b, a)))
+    if m == 3:
+        (a, b, c), (_, e, f), (_, _, i) = A.tolist()
+        c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
+        c11, c12, c22 = a * i - c * c, b * c - a * f, a * e - b * b
+        return a * c00 + b * c01 + c * c02, np.array(((c00, c01, c02), (c01, c11, c12), (c02, c12, c22)))
+    return None
+
+
+def singular_damping(J: np.ndarray, dJ: np.ndarray, threshold: float, damping: float) -> tuple[float, float]:
+    """Extra damping ``λ_s²`` of the pseudoinverse near a singularity and its time derivative.
+
+    ``μ = det(JJᵀ) / (tr(JJᵀ)/(m − 1))^{m−1}`` (``= JJᵀ`` for ``m = 1``) is a smooth measure of
+    the smallest squared singular value of ``J`` [task unit²]; ``λ_s² = λ_s,max² (1 − μ/ε²)²``
+    while ``μ < ε²``, else 0 (C¹ in ``μ``). ``μ'`` uses ``(JJᵀ)' = J'Jᵀ + JJ'ᵀ`` and
+    ``det' = tr(adj(JJᵀ) (JJᵀ)')``, so ``q''_r`` stays the exact derivative of ``q'_r``.
+
+    Args:
+        J, dJ: Task Jacobian and its time derivative (m, n). threshold: ``ε`` [task unit].
+        damping: ``λ_s,max`` [task unit].
+
+    Returns:
+        ``(λ_s², (λ_s²)')`` [task unit², task unit²/s]; ``(0, 0)`` for ``m > 3``.
+    """
+    A0 = J @ J.T
+    m = A0.shape[0]
+    da = _det_adjugate(A0)
+    if da is None:
+        return 0.0, 0.0
+    det, adj = da
+    A0_dot = dJ @ J.T
+    A0_dot += A0_dot.T
+    det_dot = float(np.sum(adj * A0_dot))
+    if m == 1:
+        mu, mu_dot = det, det_dot
+    else:
+        k = m - 1
+        T = float(np.trace(A0)) / k
+        T_dot = float(np.trace(A0_dot)) / k
+        mu = det / T**k
+        mu_dot = det_dot / T**k - k * det * T_dot / T ** (k + 1)
+    eps2 = threshold * threshold
+    if mu >= eps2:
+        return 0.0, 0.0
+    r = 1.0 - mu / eps2
+    lam2 = damping * damping
+    return lam2 * r * r, -2.0 * lam2 * r * mu_dot / eps2
+
+
 class RobotLevel:
     """Computes ``q'_r, q''_r, s_q, θ_d`` (11)-(15) and updates ``ψ^_q`` (16).
 
@@ -84,6 +140,11 @@ class RobotLevel:
         composite_every: Run the filtered regressor and the prediction-error term every this
             many steps (filter sampled at ``composite_every·dt``, term weighted by
             ``composite_every`` so its mean rate is unchanged); 1 = every step.
+        gamma_p: ``γ_p`` [1/s] of the normalised prediction-error term (0: printed ``W_qᵀ e_p``).
+        singular_threshold, singular_damping: ``ε``, ``λ_s,max`` of :func:`singular_damping`
+            [task unit] (0: constant damping only).
+        printed_e_p_sign: Use the printed ``e_p = F[τ] − W_q ψ^_q`` (for the printed preset).
+        project: Clip the friction estimates at ``≥ 0`` after each step.
     """
 
     def __init__(
@@ -101,6 +162,11 @@ class RobotLevel:
         leakage: float = 0.0,
         friction_columns: np.ndarray | None = None,
         composite_every: int = 1,
+        gamma_p: float = 0.0,
+        singular_threshold: float = 0.0,
+        singular_damping: float = 0.0,
+        printed_e_p_sign: bool = False,
+        project: bool = True,
     ) -> None:
         self.regressors = regressors
         n, p = regressors.n, regressors.p
@@ -111,6 +177,10 @@ class RobotLevel:
         self.L_q = np.asarray(L_q, dtype=float)
         self.dt = float(dt)
         self.lam2 = float(pinv_damping) ** 2
+        self.singular_threshold = float(singular_threshold)
+        self.singular_damping = float(singular_damping)
+        self._adaptive = self.singular_threshold > 0.0 and self.singular_damping > 0.0
+        self.lam2_s = 0.0  # singular damping of the last reference() [task unit²]
         self.k_n = null_space_gain
         self.composite = bool(composite) and bool(np.any(self.L_q > 0))
         self.leakage = float(leakage)
@@ -120,6 +190,13 @@ class RobotLevel:
             else np.asarray(friction_columns)
         )
         self.every = int(composite_every)
+        self.gamma_p = float(gamma_p)
+        self.printed_e_p_sign = bool(printed_e_p_sign)
+        self.project = bool(project)
+        self._normalised = self.composite and self.gamma_p > 0.0
+        self._WL = np.zeros((n, p))
+        self._G = np.zeros((n, n))
+        self._Ne_p = np.zeros(n)
         self._count = 0
         self.filtered = FilteredRegressor(regressors, filter_lambda, dt * self.every)
         self.psi = np.zeros(p)
@@ -237,7 +314,12 @@ class RobotLevel:
         """
         # A = J Jᵀ + λ² I, factorized once (explicit inverse of an m×m matrix)
         A = _dot(J, J.T, self._A)
-        A_inv = _inverse_spd_small(A, self.lam2, self._A_inv)
+        lam2, dlam2 = self.lam2, 0.0
+        if self._adaptive and w != 0.0:
+            lam2_s, dlam2 = singular_damping(J, dJ, self.singular_threshold, self.singular_damping)
+            self.lam2_s = lam2_s
+            lam2 += lam2_s
+        A_inv = _inverse_spd_small(A, lam2, self._A_inv)
         self._J[...] = J
         self._dJ_left[...] = dJ
         self._dJ_right[...] = dJ
@@ -273,6 +355,8 @@ class RobotLevel:
         else:
             _dot(u, P, BZ)  # [b, β] = [Jᵀy, J'ᵀy]
         du -= _dot(self._dJ_J, BZ, self._tmp_m)  # u'' = u' − J' b − J β
+        if dlam2 != 0.0:  # (A⁻¹)' gains −(λ²)' A⁻² : u'' −= (λ²)' A⁻¹ v, v = u here
+            du -= dlam2 * (A_inv @ u)
         inner = _dot(du, self._P_J, self._inner)  # J⁺u''
 
         bracket, beta = self._BZ_halves
@@ -340,8 +424,19 @@ class RobotLevel:
                 self.W = W
                 _dot(W, self.psi, self.e_p)
                 self.e_p -= F_tau
+                if self.printed_e_p_sign:  # printed: measured minus predicted (destabilizing)
+                    np.negative(self.e_p, out=self.e_p)
         if not enabled:
             return
+        e_p = self.e_p
+        if composite_step and self._normalised:
+            # N e_p = γ_p (W L Wᵀ + ε I)⁻¹ e_p: the prediction error then decays at γ_p [1/s]
+            WL = _multiply(self.W, self.L_q, self._WL)
+            G = _dot(WL, self.W.T, self._G)
+            G.flat[:: self.n + 1] += 1e-2 * float(np.trace(G)) / self.n + 1e-12
+            e_p = self._Ne_p
+            e_p[...] = np.linalg.solve(G, self.e_p)
+            e_p *= self.gamma_p
         psi_dot = self._psi_dot
         ell = self._uniform_L
         weighted = self._tmp_n
@@ -352,18 +447,20 @@ class RobotLevel:
             _dot(_multiply(self.s_q, c0, weighted), self.Y, psi_dot)
             if composite_step and c_p != 0.0:
                 c0.fill(ell * c_p * self.every)
-                psi_dot += _dot(_multiply(self.e_p, c0, weighted), self.W, self._psi_dot2)
+                psi_dot += _dot(_multiply(e_p, c0, weighted), self.W, self._psi_dot2)
         else:
             np.dot(self.s_q, self.Y, out=psi_dot)  # Yᵀ s_q
             if c_s != 1.0:
                 psi_dot *= c_s
             if composite_step and c_p != 0.0:
-                np.multiply(self.e_p, c_p * self.every, out=weighted)
+                np.multiply(e_p, c_p * self.every, out=weighted)
                 psi_dot += np.dot(weighted, self.W, out=self._psi_dot2)
             if self.leakage > 0.0:
                 psi_dot += self.leakage * (self.psi - self.psi0)
             psi_dot *= self._minus_dt_L
         self.psi += psi_dot
+        if not self.project:
+            return
         if self._psi_friction is not None:
             np.maximum(self._psi_friction, 0.0, out=self._psi_friction)
         elif self.friction_columns.size:

@@ -51,6 +51,48 @@ def true_parameters(robot: SEARobot) -> np.ndarray:
     return np.concatenate(parts)
 
 
+def parameter_scales(regressors: Regressors, psi0: np.ndarray, D_q_floor: float | np.ndarray = 0.0) -> np.ndarray:
+    """Typical magnitude ``σ_j`` of every entry of ``ψ_q``, per parameter class, from a nominal ``psi0``.
+
+    For body ``b`` with nominal mass ``m`` [kg] and length scale ``ℓ = max(‖mc‖/m, √(I_max/m))``
+    [m] (centre-of-mass distance or radius of gyration): ``σ = m`` for the mass, ``m ℓ`` [kg·m]
+    for the three first moments, ``m ℓ²`` [kg·m²] for the six inertia entries; ``max(D^_q, D_floor,
+    0.1)`` [N·m·s/rad] for a link friction; for an armature, the inertia scale of its joint's body.
+    A massless body takes the mean scales of the others. Adaptation gains multiplied by ``σ²``
+    (``L_j = L σ_j²``) then move every parameter by the same fraction of its own size: one
+    dimensionless ``L`` carries from a 1 kg arm to a 20 kg one (``sea_hri.control.robot_level``).
+
+    Args:
+        regressors: The robot's regressors (layout of ``ψ_q``).
+        psi0: Nominal parameters (p,), e.g. the controller's initial estimate.
+        D_q_floor: Lower bound of the link friction [N·m·s/rad] (scalar or (n,)).
+    """
+    n, nb = regressors.n, regressors.p_inertial // 10
+    psi0 = np.asarray(psi0, dtype=float)
+    body = np.abs(psi0[: 10 * nb].reshape(nb, 10))
+    mass = body[:, 0]
+    inertia = body[:, 4:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ell = np.maximum(np.linalg.norm(body[:, 1:4], axis=1) / mass, np.sqrt(inertia.max(axis=1) / mass))
+    ok = (mass > 0) & np.isfinite(ell) & (ell > 0)
+    if not ok.any():
+        mass, ell, ok = np.ones(nb), np.full(nb, 0.1), np.ones(nb, bool)
+    mass = np.where(ok, mass, mass[ok].mean())
+    ell = np.where(ok, ell, ell[ok].mean())
+    scales = np.empty(regressors.p)
+    per_body = scales[: 10 * nb].reshape(nb, 10)
+    per_body[:, 0] = mass
+    per_body[:, 1:4] = (mass * ell)[:, None]
+    per_body[:, 4:] = (mass * ell * ell)[:, None]
+    f0 = 10 * nb
+    floor = np.broadcast_to(np.asarray(D_q_floor, dtype=float), (n,))
+    scales[f0 : f0 + n] = np.maximum(np.maximum(np.abs(psi0[f0 : f0 + n]), floor), 0.1)
+    if regressors.has_armature:
+        joint_body = np.minimum(np.arange(n), nb - 1)
+        scales[f0 + n :] = (mass * ell * ell)[joint_body]
+    return scales
+
+
 def _momentum_regressor_pattern() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sparsity pattern of the regressor of the spatial momentum ``h = I v`` of one body.
 

@@ -220,7 +220,8 @@ def read_gains(t: Table) -> tuple[tuple[str, float | tuple[float, ...]], ...]:
             value = gains_t.vector(key, required=True, allow_scalar=True)
             gains.append((fld, value[0] if len(value) == 1 else value))
         else:
-            gains.append((fld, gains_t.number(key, required=True, minimum=0.0, strict_min=True)))
+            strict = fld != "gamma_p"  # 0 switches the normalised prediction-error term off
+            gains.append((fld, gains_t.number(key, required=True, minimum=0.0, strict_min=strict)))
     gains_t.finish()
     return tuple(gains)
 

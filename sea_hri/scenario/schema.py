@@ -123,6 +123,7 @@ GAIN_KEYS: dict[str, str] = {
     "alpha_q_per_s": "alpha_q",
     "K_q_Nms_per_rad": "K_q",
     "L_q": "L_q",
+    "gamma_p_per_s": "gamma_p",
     "alpha_theta_per_s": "alpha_theta",
     "K_theta_Nms_per_rad": "K_theta",
     "L_theta": "L_theta",

@@ -1,0 +1,82 @@
+"""Robustness matrix of the HRI controller: wrong estimates, plant damping, stiffness error, sensor effects.
+
+Run: ``python benchmarks/robustness.py [--robot two_link|panda|all] [--workers N] [--quick] [--no-sensors]``.
+
+Runs the cases of :func:`sea_hri.app.robustness.two_link_matrix` (144 two-link cases, ~7-15 s each) and
+:func:`~sea_hri.app.robustness.panda_matrix` (4 Panda cases) in a process pool, and prints one row per
+case with every figure (violations of the issue's limits marked ``*``), the worst case per figure and the
+total wall time. ``--quick`` runs only the corners (:func:`~sea_hri.app.robustness.two_link_corners`: 9
+two-link cases; the Panda's ψ_q 0.5 / 1.5 with ψ_θ = 0). ``--no-sensors`` runs the same cases with
+:meth:`SensorEffects.off() <sea_hri.app.robustness.SensorEffects.off>` (the controller sees the plant's state).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from sea_hri.app.robustness import (
+    CaseResult,
+    RobustnessCase,
+    SensorEffects,
+    format_table,
+    panda_matrix,
+    run_case,
+    two_link_corners,
+    two_link_matrix,
+)
+
+
+def cases(robot: str, quick: bool, sensors: SensorEffects) -> list[RobustnessCase]:
+    """The cases to run for ``--robot``, ``--quick`` and the sensor effects."""
+    out: list[RobustnessCase] = []
+    if robot in ("two_link", "all"):
+        out += two_link_corners(sensors) if quick else two_link_matrix(sensors)
+    if robot in ("panda", "all"):
+        panda = panda_matrix(sensors)
+        out += [c for c in panda if c.psi_theta_fraction == 0.0] if quick else panda
+    return out
+
+
+def _run(case: RobustnessCase) -> CaseResult:
+    """One case in a worker, without its time series (they are not printed; keeps the results small)."""
+    return dataclasses.replace(run_case(case), trace=None)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("--robot", choices=("two_link", "panda", "all"), default="all")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: all CPUs)")
+    parser.add_argument("--quick", action="store_true", help="only the corners of the matrix")
+    parser.add_argument(
+        "--no-sensors", action="store_true", help="SensorEffects.off(): no latency, noise, quantisation"
+    )
+    args = parser.parse_args(argv)
+    if args.workers < 1:
+        parser.error("--workers must be >= 1")
+    sensors = SensorEffects.off() if args.no_sensors else SensorEffects()
+    todo = cases(args.robot, args.quick, sensors)
+    print(f"{len(todo)} cases on {args.workers} workers, sensors {'off' if args.no_sensors else 'on'}", flush=True)
+    start = time.perf_counter()
+    results: dict[int, CaseResult] = {}
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        futures = {pool.submit(_run, c): i for i, c in enumerate(todo)}
+        for done, fut in enumerate(as_completed(futures), 1):
+            i = futures[fut]
+            results[i] = fut.result()
+            r = results[i]
+            print(f"  [{done}/{len(todo)}] {r.case.label}: {r.wall_s:.1f} s", file=sys.stderr, flush=True)
+    wall = time.perf_counter() - start
+    ordered = [results[i] for i in range(len(todo))]
+    print(format_table(ordered))
+    cpu = sum(r.wall_s for r in ordered)
+    print(f"total wall time {wall:.1f} s ({cpu:.1f} s of simulation, {cpu / max(len(ordered), 1):.1f} s per case)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,223 @@
+"""Robustness harness (sea_hri.app.robustness): unit tests, and the two-link matrix against bounds.
+
+The matrix test runs every case of ``two_link_matrix()`` (144 closed-loop runs of 18 s through the
+driver-level sensor effects, ~7-15 s each) and checks its figures against :data:`BOUNDS`. Only the
+corners and the true-model case (``two_link_corners()``, 9 cases) are unmarked; the others are
+``slow`` (``pytest -m "not slow"`` deselects them; the marker is registered in pyproject.toml).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sea_hri.app.robustness import (
+    CaseResult,
+    Limits,
+    RobustnessCase,
+    SensorEffects,
+    _setup,
+    calibration_for,
+    format_table,
+    initial_link_estimate,
+    panda_matrix,
+    run_case,
+    two_link_corners,
+    two_link_matrix,
+)
+from sea_hri.core.errors import ConfigError
+from sea_hri.model.regressor import Regressors, true_parameters
+from sea_hri.sim.simulation import simulate
+
+#: Bounds of the matrix test: ``"*"`` applies to every case, an entry keyed by a case's ``label``
+#: overrides figures for that case. For now the issue's targets (sea_hri.app.robustness.Limits);
+#: to be replaced by the measured figures (with a margin) once the controller change is final.
+#: Figures: upper bounds in SI units (``back_s``: None in a result counts as a failure).
+BOUNDS: dict[str, dict[str, float]] = {
+    "*": {
+        "saturated_steps": 0,
+        "push_step_Nm": 10.0,
+        "yield_s": 0.05,
+        "release_peak_Nm": 40.0,
+        "release_step_Nm": 2.5,
+        "back_s": 3.0,
+        "max_e_o_rad": 0.2,
+    },
+}
+
+CORNERS = {c.label for c in two_link_corners()}
+
+
+def _matrix_params() -> list:
+    return [
+        pytest.param(c, id=c.label, marks=() if c.label in CORNERS else pytest.mark.slow) for c in two_link_matrix()
+    ]
+
+
+def bounds_for(label: str) -> dict[str, float]:
+    """The bounds of the case ``label``: ``BOUNDS["*"]`` updated by ``BOUNDS[label]``."""
+    return {**BOUNDS["*"], **BOUNDS.get(label, {})}
+
+
+# --- unit tests of the harness ------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"wrong": "inertia"},
+        {"robot": "ur5"},
+        {"psi_q_fraction": -0.1},
+        {"psi_theta_fraction": -1.0},
+        {"psi_q_fraction": math.nan},
+        {"D_q": -0.5},
+        {"K_factor": 0.0},
+        {"duration_s": 10.0},  # before the release at 11.6 s
+        {"sensors": "off"},
+    ],
+)
+def test_case_validation(kwargs):
+    with pytest.raises(ConfigError):
+        RobustnessCase(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"latency_cycles": 4}, {"latency_cycles": 1.0}, {"noise_q_rad": -1e-5}, {"dq_source": "x"}, {"quantise": 1}],
+)
+def test_sensor_effects_validation(kwargs):
+    with pytest.raises(ConfigError):
+        SensorEffects(**kwargs)
+
+
+def test_sensor_effects_off():
+    off = SensorEffects.off()
+    assert off.is_off and not SensorEffects().is_off
+    assert off.latency_cycles == 0 and not off.quantise and off.dq_source == "plant"
+    assert RobustnessCase(sensors=off).label.endswith(", sensors off")
+
+
+def test_label():
+    case = RobustnessCase(psi_q_fraction=0.5, psi_theta_fraction=0.0, D_q=0.5, K_factor=0.8)
+    assert case.label == "psi_q=0.5 all, psi_th=0, D_q=0.5, K x0.8"
+    assert RobustnessCase("panda").label.startswith("panda: ")
+    assert RobustnessCase().duration == 18.0 and RobustnessCase("panda").duration == 8.0
+
+
+@pytest.mark.parametrize("name", ["two_link", "panda"])
+def test_initial_estimates(name, two_link, panda):
+    robot = {"two_link": two_link, "panda": panda}[name]
+    psi = true_parameters(robot)
+    pi = Regressors(robot).p_inertial
+    fr = slice(pi, pi + robot.n)
+    np.testing.assert_array_equal(initial_link_estimate(robot, 0.5, "all"), 0.5 * psi)
+    g = initial_link_estimate(robot, 0.5, "gravity")
+    np.testing.assert_array_equal(g[:pi], 0.5 * psi[:pi])
+    np.testing.assert_array_equal(g[pi:], psi[pi:])  # friction (and armature) true
+    f = initial_link_estimate(robot, 1.5, "friction")
+    np.testing.assert_array_equal(f[fr], 1.5 * psi[fr])
+    np.testing.assert_array_equal(
+        np.delete(f, np.arange(pi, pi + robot.n)), np.delete(psi, np.arange(pi, pi + robot.n))
+    )
+
+
+def test_setup_builds_the_case():
+    case = RobustnessCase(psi_q_fraction=0.5, wrong="gravity", psi_theta_fraction=0.0, D_q=10.0, K_factor=1.2)
+    s = _setup(case, {"composite_every": 2}, None)
+    ctl = s.controller
+    np.testing.assert_allclose(s.robot.sea.D_q, [10.0, 10.0])
+    np.testing.assert_allclose(ctl.K, 1.2 * np.asarray(s.robot.sea.K))
+    np.testing.assert_allclose(ctl.psi_q0, initial_link_estimate(s.robot, 0.5, "gravity"))
+    np.testing.assert_allclose(ctl.psi_theta0, [0.0, 0.0])
+    np.testing.assert_allclose(ctl.psi_q_true, true_parameters(s.robot))
+    assert ctl.config.command_latency_cycles == 1 and ctl.config.allow_unstable_gains
+    assert ctl.config.D_q_lower_bound == 10.0 and ctl.config.composite_every == 2
+
+
+def test_panda_calibration_matches_the_robot(panda):
+    cal = calibration_for(panda)  # check_stiffness inside
+    np.testing.assert_allclose(cal.stiffness, panda.sea.K)
+    assert np.all(cal.torque_from_raw(np.full(panda.n, 3000)) >= panda.sea.tau_max)
+
+
+def test_matrix_sizes():
+    cases = two_link_matrix()
+    assert len(cases) == (4 + 4) * 2 * 3 * 3 == 144
+    assert len({c.label for c in cases}) == 144  # ids are unique
+    assert CORNERS <= {c.label for c in cases} and len(CORNERS) == 9
+    assert len(panda_matrix()) == 4 and all(not c.sensors.is_off for c in panda_matrix())
+
+
+def _result(**figures) -> CaseResult:
+    base = dict(
+        case=RobustnessCase(),
+        diverged_at_s=None,
+        saturated_steps=0,
+        push_peak_Nm=20.0,
+        push_step_Nm=4.0,
+        yield_s=0.04,
+        release_peak_Nm=17.0,
+        release_step_Nm=0.6,
+        back_s=1.7,
+        max_e_o_rad=0.01,
+        final_error_m=1e-5,
+        human_phase_drift_m=0.6,
+        wall_s=7.0,
+    )
+    base.update(figures)
+    return CaseResult(**base)
+
+
+def test_violations_and_table():
+    ok = _result()
+    assert ok.violations(Limits()) == []
+    bad = _result(release_step_Nm=74.0, back_s=None, saturated_steps=3, diverged_at_s=12.8)
+    v = bad.violations(Limits())
+    assert len(v) == 4 and any(s.startswith("release_step_Nm") for s in v) and any("back_s" in s for s in v)
+    assert bad.violations(Limits.for_robot("panda")) == [
+        "diverged at 12.800 s",
+        "saturated 3 steps",
+        "release_step_Nm = 74 > 5 N·m",
+    ]
+    table = format_table([ok, bad])
+    assert "74.000*" in table and "never*" in table and "1 with violations" in table
+    assert "worst case per figure" in table
+
+
+# --- the driver path with the sensor effects off is the simulator -----------------------------------------------
+@pytest.fixture(scope="module")
+def true_model_off():
+    case = RobustnessCase(sensors=SensorEffects.off())
+    harness = run_case(case)
+    s = _setup(case, None, None)
+    log = simulate(s.plant, s.controller, s.human, case.duration)
+    return harness, log
+
+
+def test_sensors_off_reproduces_simulate(true_model_off):
+    r, log = true_model_off
+    assert not r.diverged and not log.diverged
+    assert r.trace is not None and r.trace.t.size == log.t.size
+    # Not bit-identical: the driver forms τ_o = K (θ − q), the plant K θ − K q (one dot product), so the
+    # torques differ by rounding, ~1e-11 N·m over 18 s; the figures agree to far better than 1e-6.
+    np.testing.assert_allclose(r.trace.tau, log.tau, rtol=0, atol=1e-8)
+    np.testing.assert_array_equal(r.trace.w, log.w)
+    t = log.t
+    s = t >= 11.6 - 0.05
+    assert r.release_peak_Nm == pytest.approx(float(np.abs(log.tau[s]).max()), rel=1e-6)
+    s = (t >= 8.5 - 0.05) & (t < 9.5)
+    assert r.push_peak_Nm == pytest.approx(float(np.abs(log.tau[s]).max()), rel=1e-6)
+    assert r.final_error_m == pytest.approx(float(np.linalg.norm(log.x[-1] - log.x_d[-1])), rel=1e-6)
+
+
+# --- the matrix ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("case", _matrix_params())
+def test_matrix_case(case):
+    r = run_case(case)
+    assert not r.diverged, f"diverged at {r.diverged_at_s} s"
+    failed = []
+    for name, bound in bounds_for(case.label).items():
+        value = getattr(r, name)
+        if value is None or not math.isfinite(value) or value > bound:
+            failed.append(f"{name} = {value!r} > {bound!r}")
+    assert not failed, "; ".join(failed)
