@@ -163,3 +163,41 @@ def test_human_in_charge_is_the_damped_system_19(robot):
     travel = np.abs(qs[-1] - Q0).max()
     assert travel > 0.3  # the push really moves the arm
     assert np.abs(log.q - qs).max() < 0.05 * travel
+
+
+def test_latency_compensation_feeds_the_observer_the_acting_torque(robot):
+    """With ``command_latency_cycles = L`` the observer (49) integrates ``τ_{k−L}`` (what acts over the coming
+    period), starting from the spring torque the drive holds at reset."""
+    for L in (0, 1, 2):
+        ctl = HRIController(robot, paper_circle(), ControllerConfig(command_latency_cycles=L))
+        seen = []
+        advance = ctl.observer.advance
+        ctl.observer.advance = lambda tau, tau_o, dtheta, adapt=True: (seen.append(tau.copy()),
+                                                                         advance(tau, tau_o, dtheta, adapt))
+        m0 = meas(robot)
+        ctl.reset(m0)
+        sent = [ctl.step(meas(robot, t=0.001 * k, dq=np.array([0.01 * k, 0.0]))).copy() for k in range(1, 6)]
+        tau_o0 = robot.sea.K * (m0.theta - m0.q)
+        expected = [tau_o0] * L + sent[: len(sent) - L]
+        np.testing.assert_allclose(np.array(seen), np.array(expected), rtol=1e-12)
+
+
+def test_printed_preset_is_the_printed_law(robot):
+    cfg = ControllerConfig.printed()
+    assert (cfg.w_filter, cfg.safe_reengagement, cfg.theta_d_ddot, cfg.e_p_sign) == ("none", False, "none", "printed")
+    assert not (cfg.robust_adaptation or cfg.projection or cfg.friction_columns or cfg.freeze_when_saturated)
+    assert cfg.gains.gamma_p == 0.0 and cfg.adaptation_metric == "uniform"
+    assert cfg.pinv_damping == 0.0 and cfg.pinv_singular_threshold == 0.0 and cfg.null_space_gain_per_s == 0.0
+    ctl = HRIController(robot, paper_circle(), ControllerConfig.printed(gains=Gains(L_q=1.0)),
+                        psi_q0=true_parameters(robot))
+    rl = ctl.regressors.p_inertial
+    assert not ctl.psi_q0[rl : rl + 2].any() and not ctl.L_q[rl : rl + 2].any()  # no friction columns
+    np.testing.assert_allclose(ctl.L_q[:rl], 1.0)  # L_q in each parameter's own units
+
+
+def test_relative_metric_scales_L_q_by_the_parameter_classes(robot):
+    ctl = HRIController(robot, paper_circle(), ControllerConfig(gains=Gains(L_q=1.0)), psi_q0=true_parameters(robot))
+    # body 1 of two_link: m = 2 kg, |mc| = 0.42 kg·m, I_max = 0.5882 kg·m² -> ℓ = √(0.5882/2) = 0.5423 m
+    m, ell = 2.0, np.sqrt(0.5882 / 2.0)
+    np.testing.assert_allclose(ctl.L_q[:10], [m**2] + [(m * ell) ** 2] * 3 + [(m * ell * ell) ** 2] * 6, rtol=1e-3)
+    np.testing.assert_allclose(ctl.L_q[20:22], 2.5**2)  # friction: max(D^_q, D_q lower bound)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sea_hri.control.engagement import (CAPTURE, ENGAGED, RETURN, EngagementConfig, ReferenceOffset, WeightShaper,
-                                        critically_damped_step, quintic_coefficients)
+                                        critically_damped_step)
 from sea_hri.core.errors import ConfigError
 
 DT = 1e-3
@@ -45,16 +45,6 @@ def test_shaper_yields_fast_and_rises_slowly_with_consistent_derivative():
     ws = [s.update(1.0)[0] for _ in range(2000)]
     assert np.all(np.diff(ws) >= 0) and max(ws) <= 1.0
     assert ws[int(4.74 / 5.0 / DT) + 5] >= 0.95 > ws[int(4.74 / 5.0 / DT) - 50]
-
-
-def test_quintic_boundary_conditions():
-    p0, v0, a0, T = np.array([0.3, -0.2]), np.array([0.1, 0.4]), np.array([-1.0, 0.5]), 2.0
-    c = quintic_coefficients(p0, v0, a0, T)
-    pos = lambda t: sum(c[k] * t ** k for k in range(6))  # noqa: E731
-    vel = lambda t: sum(k * c[k] * t ** (k - 1) for k in range(1, 6))  # noqa: E731
-    acc = lambda t: sum(k * (k - 1) * c[k] * t ** (k - 2) for k in range(2, 6))  # noqa: E731
-    np.testing.assert_allclose([pos(0), vel(0), acc(0)], [p0, v0, a0])
-    np.testing.assert_allclose([pos(T), vel(T), acc(T)], np.zeros((3, 2)), atol=1e-12)
 
 
 def test_offset_capture_return_engaged_cycle():
@@ -100,3 +90,63 @@ def test_bad_engagement_config():
         EngagementConfig(omega_down_rad_s=0.0)
     with pytest.raises(ConfigError, match="return_start_w"):
         EngagementConfig(return_start_w=1.5)
+
+
+def test_return_blends_from_the_arm_to_the_moving_path():
+    """The return: x_ref = (1 − s) A + s x_d from the captured state to a moving path, C² at both ends
+    (o'' continuous), o' the derivative of o, and x_ref between the anchor and the path (never beyond them)."""
+    cfg = EngagementConfig(v_return_max=0.25, a_return_max=0.5, T_return_min_s=0.5, return_start_w=0.95)
+    off = ReferenceOffset(2, cfg, DT)
+
+    def path(t):  # a circle of radius 0.2 m at 0.5 rad/s, as (63)
+        c, s_ = np.cos(0.5 * t), np.sin(0.5 * t)
+        return (np.array([0.2 + 0.2 * s_, 0.4 + 0.2 * c]), np.array([0.1 * c, -0.1 * s_]),
+                np.array([-0.05 * s_, -0.05 * c]))
+
+    x_arm, v_arm = np.array([0.7, 0.2]), np.array([0.05, -0.02])  # where the human left it, still moving
+    t = 0.0
+    for k in range(400):  # capture the moving arm
+        t = k * DT
+        xd, dxd, ddxd = path(t)
+        x = x_arm + v_arm * t
+        off.update(t, x - xd, v_arm - dxd, True, 0.0, path(t))
+    before = off.ddo.copy()
+    rows = []
+    while True:
+        t += DT
+        o, do, ddo = (v.copy() for v in off.update(t, np.zeros(2), np.zeros(2), False, 1.0, path(t)))
+        rows.append((t, o, do, ddo))
+        if off.mode == ENGAGED:
+            break
+    assert rows[0][0] - 400 * DT < 2 * DT and off.T > 2.0
+    np.testing.assert_allclose(rows[0][3], before, atol=0.05)  # o'' continuous at the start of the return
+    ts = np.array([r[0] for r in rows])
+    os_ = np.array([r[1] for r in rows])
+    dos = np.array([r[2] for r in rows])
+    np.testing.assert_allclose(np.gradient(os_, ts, axis=0)[1:-2], dos[1:-2], atol=2e-4)
+    np.testing.assert_allclose(os_[-2], 0.0, atol=1e-6)
+    np.testing.assert_allclose(dos[-2], 0.0, atol=1e-4)
+    # x_ref within the circle of the workspace that holds the start and the path (radius 0.75 m about the base)
+    x_ref = os_ + np.array([path(t_)[0] for t_ in ts])
+    assert np.linalg.norm(x_ref, axis=1).max() < 0.75
+
+
+def test_capture_only_while_the_human_is_in_charge():
+    """A light touch (raw w above capture_below_w) does not re-plan the reference."""
+    from sea_hri import load_robot
+    from sea_hri.control import ControllerConfig, HRIController
+    from sea_hri.control.trajectory import paper_circle
+    from sea_hri.core.measurement import Measurement
+
+    robot = load_robot("two_link")
+    ctl = HRIController(robot, paper_circle(), ControllerConfig(engagement=EngagementConfig(at_start=False)))
+    q = np.array([0.776, 1.057])
+    theta = robot.static_equilibrium_theta(q)
+    ctl.reset(Measurement(0.0, q, np.zeros(2), theta, np.zeros(2), np.zeros(2)))
+    light = np.array([1.5, 0.0])  # 1.5 N: inside the band (1.4, 2) N of R = 2, κ = 0.7: w ≈ 0.97
+    for k in range(1, 50):
+        ctl.step(Measurement(k * DT, q, np.zeros(2), theta, np.zeros(2), light))
+    assert 0.5 < ctl.w_raw < 1.0 and ctl.offset.mode == ENGAGED
+    for k in range(50, 100):
+        ctl.step(Measurement(k * DT, q, np.zeros(2), theta, np.zeros(2), 3 * light))
+    assert ctl.w_raw == 0.0 and ctl.offset.mode == CAPTURE

@@ -86,3 +86,21 @@ def test_printed_backward_difference_diverges_and_filtered_does_not(two_link):
     for mode in ("filtered", "none"):
         log = _run(two_link, mode)
         assert not log.diverged and np.abs(log.tau).max() < 50.0
+
+
+def test_observer_step_is_49_term_by_term():
+    """One period of (49)-(50): θ^_d, η and ψ^_o move exactly as printed, ``K_e e_o`` included (dropping or
+    flipping a term fails)."""
+    B, beta, K_e, L_o, dt = np.array([0.2, 0.5]), 100.0, np.array([80.0, 40.0]), np.array([20.0, 10.0]), 1e-3
+    obs = DesiredInputObserver(B, beta, K_e, L_o, dt)
+    obs.reset(np.array([0.3, -0.2]), np.array([0.1, 0.4]), psi_o=np.array([0.5, 1.5]))
+    theta_d = np.array([0.31, -0.23])
+    theta_hat, dtheta_hat, e_o = (v.copy() for v in obs.output(theta_d))
+    np.testing.assert_allclose(e_o, theta_d - np.array([0.3, -0.2]))
+    np.testing.assert_allclose(dtheta_hat, np.array([0.1, 0.4]) + beta * e_o)
+    eta, psi_o = obs.eta.copy(), obs.psi_o.copy()
+    tau, tau_o, dtheta = np.array([2.0, -1.0]), np.array([1.5, -0.5]), np.array([0.12, 0.35])
+    obs.advance(tau, tau_o, dtheta)
+    np.testing.assert_allclose(obs.theta_hat, theta_hat + dt * dtheta_hat)
+    np.testing.assert_allclose(obs.eta, eta + dt / B * (tau - tau_o - psi_o * eta + K_e * e_o), rtol=1e-13)
+    np.testing.assert_allclose(obs.psi_o, psi_o - dt * L_o * eta * (dtheta - eta), rtol=1e-13)

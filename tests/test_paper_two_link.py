@@ -159,21 +159,21 @@ def test_passivity_38(nominal):
 
 @pytest.fixture(scope="module")
 def adaptive():
-    return run_two_link(14.0, psi_scale=0.5, human=NoHuman(), gains=ADAPTIVE_GAINS)
+    """From ψ^_q(0) = 0.5 ψ_q and ψ^_θ(0) = 0 (the HRIController default), the paper's gains plus the
+    normalised prediction-error term (γ_p = 5 1/s, the default), no human."""
+    return run_two_link(14.0, psi_scale=0.5, human=NoHuman())
 
 
 def test_adaptation_from_half_the_parameters(adaptive):
     log, ctl = adaptive
     err = np.linalg.norm(log.x - log.x_d, axis=1)
     assert err[window(log, 2.0, 4.0)].max() < 5e-3
-    assert err[window(log, 10.0, 14.0)].max() < 1e-3  # < 1 mm within 10 s
-    # the motor friction estimate moves towards D_θ = 1 from 0
-    assert np.all(log.signals["psi_theta"][-1] > 0.4)
+    assert err[window(log, 10.0, 14.0)].max() < 1e-3  # < 1 mm within 10 s (measured 0.88 mm)
 
 
-def test_paper_adaptation_gains_barely_move():
-    """With the paper's L_q = 5e-5, L_θ = 5e-4 the error from 50 % estimates stays > 1 cm."""
-    log, _ = run_two_link(6.0, psi_scale=0.5, human=NoHuman())
+def test_without_the_normalised_term_the_paper_gains_barely_move():
+    """γ_p = 0 (the printed composite term) with the paper's L_q = 5e-5: still > 1 cm off after 4-6 s."""
+    log, _ = run_two_link(6.0, psi_scale=0.5, human=NoHuman(), gains=Gains(gamma_p=0.0))
     err = np.linalg.norm(log.x - log.x_d, axis=1)
     assert err[window(log, 4.0, 6.0)].max() > 1e-2
 

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from sea_hri import load_robot
 from sea_hri.model.regressor import FilteredRegressor, Regressors, true_parameters
 from sea_hri.core.errors import ConfigError
 
@@ -240,3 +241,24 @@ def test_slotine_li_two_call_form_and_shared_work(any_robot, rng):
         Yp, Yn = reg.momentum_and_rest(q, dq, reg.last_gravity, kin.data)
         np.testing.assert_allclose(Yp @ psi, M @ dq, atol=TOL, rtol=0)
         np.testing.assert_allclose(Yn @ psi, -C.T @ dq + any_robot.sea.D_q * dq + g, atol=TOL, rtol=0)
+
+
+def test_parameter_scales_follow_the_parameter_classes():
+    from sea_hri.model.regressor import parameter_scales
+
+    robot = load_robot("panda")
+    reg = Regressors(robot)
+    psi = true_parameters(robot)
+    sigma = parameter_scales(reg, psi, 1.0)
+    body = psi[:10].reshape(10)
+    m = body[0]
+    ell = max(np.linalg.norm(body[1:4]) / m, np.sqrt(np.abs(body[4:]).max() / m))
+    np.testing.assert_allclose(sigma[:10], [m] + [m * ell] * 3 + [m * ell * ell] * 6)
+    f0 = reg.p_inertial
+    np.testing.assert_allclose(sigma[f0 : f0 + robot.n], np.maximum(np.abs(psi[f0 : f0 + robot.n]), 1.0))
+    # a scaled estimate scales the classes with it; a massless body borrows the mean scales
+    np.testing.assert_allclose(parameter_scales(reg, 0.5 * psi)[:10], 0.5 * sigma[:10])
+    psi0 = psi.copy()
+    psi0[10:20] = 0.0
+    s0 = parameter_scales(reg, psi0)
+    assert np.all(np.isfinite(s0)) and np.all(s0 > 0)

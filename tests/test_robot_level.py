@@ -134,3 +134,113 @@ def test_small_damped_inverse(m):
     A = J @ J.T
     out = np.zeros((m, m))
     np.testing.assert_allclose(_inverse_spd_small(A, 1e-4, out), np.linalg.inv(A + 1e-4 * np.eye(m)), rtol=1e-10)
+
+
+def test_tracking_term_of_16_has_the_sign_of_the_analysis():
+    """One step of (16) with the composite term off: Δψ^ = −Δt L c_s Y_qᵀ s_q exactly (a flipped
+    or dropped ``Y_qᵀ s_q`` fails)."""
+    robot = load_robot("two_link")
+    reg = Regressors(robot)
+    L = np.linspace(0.5, 2.0, reg.p)
+    level = RobotLevel(reg, robot.sea.K, 4.0, np.full(2, 20.0), L, 1e-3, 1e-3, 0.0, 10.0, composite=False,
+                       project=False)
+    at, kin = smooth_motion(robot)
+    q, dq, xr, dxr, ddxr, w, dw = at(0.7)
+    psi0 = true_parameters(robot)
+    level.reset(q, dq, np.zeros(2), psi0)
+    kin.update(q, dq)
+    level.reference(q, dq, kin.x, kin.J, kin.dJ, xr, dxr, ddxr, w, dw)
+    level.desired_input(q, dq, w)
+    Y, s_q = level.Y.copy(), level.s_q.copy()
+    assert np.linalg.norm(Y.T @ s_q) > 1e-2  # a step that moves the estimate
+    level.adapt(q, dq, np.zeros(2), c_s=0.7, c_p=0.0)
+    np.testing.assert_allclose(level.psi - psi0, -1e-3 * L * 0.7 * (Y.T @ s_q), rtol=1e-12, atol=1e-15)
+
+
+def test_normalised_prediction_error_decays_at_gamma_p():
+    """With γ_p > 0 the composite term shrinks e_p by ≈ (1 − γ_p Δt) per step, whatever the scale of L_q."""
+    robot = load_robot("two_link")
+    q, dq = np.array([0.6, 0.9]), np.zeros(2)
+    tau = robot.gravity(q)
+    rates = []
+    for L in (1e-6, 1.0):
+        reg = Regressors(robot)
+        level = RobotLevel(reg, robot.sea.K, 4.0, np.full(2, 20.0), np.full(reg.p, L), 1e-3, 1e-3, 0.0, 10.0,
+                           gamma_p=5.0)
+        level.reset(q, dq, tau, 0.5 * true_parameters(robot))
+        e = []
+        for _ in range(200):
+            level.s_q[:] = 0.0
+            level.adapt(q, dq, tau, c_s=0.0, c_p=1.0)
+            e.append(np.linalg.norm(level.e_p))
+        rates.append(np.log(e[150] / e[50]) / (100 * 1e-3))
+    # −γ_p/(1 + 0.01) with the relative regularisation ε = 1e-2 tr(G)/n, independent of L
+    np.testing.assert_allclose(rates, -5.0 / 1.01, rtol=0.03)
+
+
+def test_printed_prediction_error_sign_ascends():
+    """The printed e_p = F[τ] − W ψ^ drives the estimate away: |e_p| grows (item 4b of docs §13)."""
+    robot = load_robot("two_link")
+    reg = Regressors(robot)
+    level = RobotLevel(reg, robot.sea.K, 4.0, np.full(2, 20.0), np.full(reg.p, 1.0), 1e-3, 1e-3, 0.0, 10.0,
+                       printed_e_p_sign=True, project=False)
+    q, dq = np.array([0.6, 0.9]), np.zeros(2)
+    tau = robot.gravity(q)
+    level.reset(q, dq, tau, 0.5 * true_parameters(robot))
+    e = []
+    for _ in range(100):
+        level.s_q[:] = 0.0
+        level.adapt(q, dq, tau, c_s=0.0, c_p=1.0)
+        e.append(np.linalg.norm(level.e_p))
+    assert e[-1] > 2.0 * e[1]
+
+
+def test_singular_damping_and_its_derivative():
+    """λ_s² of the pseudoinverse: 0 away from singularities, λ_max² at one, (λ_s²)' by finite differences."""
+    from sea_hri.control.robot_level import singular_damping
+
+    robot = load_robot("two_link")
+    kin = TaskKinematics(robot)
+    kin.update(np.array([0.7, 1.2]), np.zeros(2))
+    assert singular_damping(kin.J, kin.dJ, 0.15, 0.15) == (0.0, 0.0)
+    kin.update(np.array([0.3, 0.0]), np.zeros(2))  # arm stretched: J has rank 1
+    lam2, _ = singular_damping(kin.J, kin.dJ, 0.15, 0.15)
+    assert lam2 == pytest.approx(0.15**2, rel=1e-9)
+
+    def at(t):
+        q, dq = np.array([0.3 + 0.2 * t, 0.05 + 0.1 * np.sin(3 * t)]), np.array([0.2, 0.3 * np.cos(3 * t)])
+        kin.update(q, dq)
+        return singular_damping(kin.J, kin.dJ, 0.15, 0.15)
+
+    h = 1e-6
+    for t in (0.1, 0.4):
+        lam2, dlam2 = at(t)
+        assert 0.0 < lam2 < 0.15**2
+        fd = (at(t + h)[0] - at(t - h)[0]) / (2 * h)
+        assert dlam2 == pytest.approx(fd, rel=1e-5, abs=1e-12)
+
+
+def test_ddq_r_stays_exact_near_a_singularity():
+    """q''_r is the exact derivative of q'_r with the singularity damping active (λ varies with q)."""
+    robot = load_robot("two_link")
+    reg = Regressors(robot)
+    level = RobotLevel(reg, robot.sea.K, 4.0, np.full(2, 20.0), np.full(reg.p, 1e-3), 1e-3, 1e-3, 0.0, 10.0,
+                       singular_threshold=0.15, singular_damping=0.15)
+    kin = TaskKinematics(robot)
+
+    def at(t):
+        q = np.array([0.3 + 0.2 * t, 0.08 + 0.05 * np.sin(3 * t)])
+        dq = np.array([0.2, 0.15 * np.cos(3 * t)])
+        kin.update(q, dq)
+        xr = np.array([0.8 - 0.05 * t, 0.1 + 0.02 * t * t])
+        dxr, ddxr = np.array([-0.05, 0.04 * t]), np.array([0.0, 0.04])
+        w, dw = 0.6 + 0.3 * np.sin(t), 0.3 * np.cos(t)
+        dqr, ddqr = level.reference(q, dq, kin.x, kin.J, kin.dJ, xr, dxr, ddxr, w, dw)
+        return dqr.copy(), ddqr.copy(), level.lam2_s
+
+    h = 1e-6
+    for t in (0.2, 0.6):
+        _, ddqr, lam2_s = at(t)
+        assert lam2_s > 0.0
+        fd = (at(t + h)[0] - at(t - h)[0]) / (2 * h)
+        np.testing.assert_allclose(ddqr, fd, rtol=1e-5, atol=1e-6 * max(1.0, np.abs(fd).max()))

@@ -165,9 +165,7 @@ class ControllerConfig:
         if self.w_filter not in W_FILTERS:
             raise ConfigError(f"controller w_filter = {self.w_filter!r}; known: {W_FILTERS}")
         if self.adaptation_metric not in ADAPTATION_METRICS:
-            raise ConfigError(
-                f"controller adaptation_metric = {self.adaptation_metric!r}; known: {ADAPTATION_METRICS}"
-            )
+            raise ConfigError(f"controller adaptation_metric = {self.adaptation_metric!r}; known: {ADAPTATION_METRICS}")
         if self.theta_d_ddot not in DERIVATIVE_MODES:
             raise ConfigError(f"controller theta_d_ddot = {self.theta_d_ddot!r}; known: {DERIVATIVE_MODES}")
         positive("controller theta_d_ddot_bandwidth_rad_s", self.theta_d_ddot_bandwidth_rad_s)
@@ -210,7 +208,6 @@ class ControllerConfig:
             if not np.all(np.isfinite(qr)):
                 raise ConfigError(f"controller q_rest = {self.q_rest!r} is not finite")
             object.__setattr__(self, "q_rest", tuple(float(x) for x in qr))
-
 
     @classmethod
     def printed(cls, **changes: object) -> ControllerConfig:
@@ -314,7 +311,8 @@ class HRIController:
             self.psi_q0[friction] = 0.0
             L_q[friction] = 0.0
         if config.adaptation_metric == "relative":
-            L_q = L_q * parameter_scales(self.regressors, self.psi_q0, config.D_q_lower_bound) ** 2
+            floor = np.asarray(config.D_q_lower_bound, dtype=float)
+            L_q = L_q * parameter_scales(self.regressors, self.psi_q0, floor) ** 2
         #: Adaptation gain of each parameter of ψ^_q as used by (16).
         self.L_q = L_q
         self.robot_level = RobotLevel(
@@ -456,9 +454,7 @@ class HRIController:
         x_d, dx_d, ddx_d = self.trajectory.evaluate(self.t)
         np.dot(self.kin.J, dq, out=self.dx)
         if self.config.safe_reengagement:
-            self.offset.reset(
-                self.t, self.kin.x - x_d, self.dx - dx_d, w_raw < self._capture_w, (x_d, dx_d, ddx_d)
-            )
+            self.offset.reset(self.t, self.kin.x - x_d, self.dx - dx_d, w_raw < self._capture_w, (x_d, dx_d, ddx_d))
         else:
             self.offset.reset(self.t, self._zero_m, self._zero_m, human_present=False)
         np.add(self.tau_e, self.tau_o, out=self.tau_meas)

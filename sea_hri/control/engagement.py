@@ -172,17 +172,6 @@ class WeightShaper:
         return w_out, dw_out
 
 
-def quintic_coefficients(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, T: float) -> np.ndarray:
-    """Coefficients ``c`` (6, m) of ``p(τ) = Σ c_k τ^k`` from ``(p0, v0, a0)`` to ``(0, 0, 0)`` in ``T``."""
-    c = np.zeros((6, p0.size))
-    c[0], c[1], c[2] = p0, v0, 0.5 * a0
-    T2, T3 = T * T, T * T * T
-    c[3] = (-20.0 * p0 - 12.0 * v0 * T - 3.0 * a0 * T2) / (2.0 * T3)
-    c[4] = (30.0 * p0 + 16.0 * v0 * T + 3.0 * a0 * T2) / (2.0 * T3 * T)
-    c[5] = (-12.0 * p0 - 6.0 * v0 * T - a0 * T2) / (2.0 * T3 * T2)
-    return c
-
-
 class ReferenceOffset:
     """The re-planned reference offset ``o(t)`` (see the module docstring).
 

@@ -10,8 +10,8 @@ steps from quantisation alone, and more with noise.
 The spring torque ``τ_o = K(θ − q)`` is the force that accelerates the link, measured. With
 ``M^, g^`` the joint-space inertia and gravity of the controller's *initial estimate*
 ``ψ^_q(0)`` (never the true model), the link obeys
-``q'' = M^⁻¹(τ_o + τ_e − D^_q q' − C^ q' − g^) + d`` where ``d`` gathers the errors of the estimate. The observer (states ``q^, v^, d^``, triple pole at
-``−ω_o``) is
+``q'' = M^⁻¹(τ_o + τ_e − D^_q q' − C^ q' − g^) + d`` where ``d`` gathers the errors of the
+estimate. The observer (states ``q^, v^, d^``, triple pole at ``−ω_o``) is
 
 ``q^' = v^ + 3ω_o e``, ``v^' = M^⁻¹(τ_o + τ_e − D^_q v^ − C^(q, v^) v^ − g^(q)) + d^ + 3ω_o² e``,
 ``d^' = ω_o³ e``,
