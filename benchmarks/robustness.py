@@ -1,6 +1,7 @@
 """Robustness matrix of the HRI controller: wrong estimates, plant damping, stiffness error, sensor effects.
 
-Run: ``python benchmarks/robustness.py [--robot two_link|panda|all] [--workers N] [--quick] [--no-sensors]``.
+Run: ``python benchmarks/robustness.py [--robot two_link|panda|all] [--workers N] [--quick] [--no-sensors]
+[--json PATH]``.
 
 Runs the cases of :func:`sea_hri.app.robustness.two_link_matrix` (144 two-link cases, ~7-15 s each) and
 :func:`~sea_hri.app.robustness.panda_matrix` (4 Panda cases) in a process pool, and prints one row per
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import sys
 import time
@@ -42,6 +44,28 @@ def cases(robot: str, quick: bool, sensors: SensorEffects) -> list[RobustnessCas
     return out
 
 
+FIGURES = (
+    "diverged_at_s",
+    "saturated_steps",
+    "push_peak_Nm",
+    "push_step_Nm",
+    "yield_s",
+    "release_peak_Nm",
+    "release_step_Nm",
+    "back_s",
+    "max_e_o_rad",
+    "final_error_m",
+)
+
+
+def write_json(path: str, results: list[CaseResult]) -> None:
+    """``{label: {figure: value}}`` of the two-link cases (the file the matrix test bounds against)."""
+    out = {r.case.label: {k: getattr(r, k) for k in FIGURES} for r in results if r.case.robot == "two_link"}
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(out, f, indent=1, sort_keys=True, allow_nan=False)
+        f.write("\n")
+
+
 def _run(case: RobustnessCase) -> CaseResult:
     """One case in a worker, without its time series (they are not printed; keeps the results small)."""
     return dataclasses.replace(run_case(case), trace=None)
@@ -55,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--no-sensors", action="store_true", help="SensorEffects.off(): no latency, noise, quantisation"
     )
+    parser.add_argument("--json", metavar="PATH", help="also write every case's figures, by label, as JSON")
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error("--workers must be >= 1")
@@ -73,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - start
     ordered = [results[i] for i in range(len(todo))]
     print(format_table(ordered))
+    if args.json:
+        write_json(args.json, ordered)
     cpu = sum(r.wall_s for r in ordered)
     print(f"total wall time {wall:.1f} s ({cpu:.1f} s of simulation, {cpu / max(len(ordered), 1):.1f} s per case)")
     return 0

@@ -31,3 +31,17 @@ def any_robot(request):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+def pytest_addoption(parser):
+    parser.addoption("--matrix", action="store_true", help="run the whole robustness matrix (marker 'matrix')")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``matrix`` (the long tail of the robustness matrix) run only with ``--matrix``."""
+    if config.getoption("--matrix"):
+        return
+    skip = pytest.mark.skip(reason="the whole robustness matrix runs with --matrix (or benchmarks/robustness.py)")
+    for item in items:
+        if "matrix" in item.keywords:
+            item.add_marker(skip)

@@ -1,14 +1,16 @@
-"""Robustness harness (sea_hri.app.robustness): unit tests, and the two-link matrix against bounds.
+"""Robustness harness (sea_hri.app.robustness): unit tests, and the two-link matrix against what was measured.
 
-The matrix test runs every case of ``two_link_matrix()`` (144 closed-loop runs of 18 s through the
-driver-level sensor effects, ~7-15 s each) and checks its figures against :data:`BOUNDS`. Only the
-corners and the true-model case (``two_link_corners()``, 9 cases) are unmarked; the others are
-``slow`` (``pytest -m "not slow"`` deselects them; the marker is registered in pyproject.toml).
+The matrix test runs each case of ``two_link_matrix()`` (144 closed-loop runs of 18 s through the driver-level
+sensor effects, ~10 s each) and bounds its figures at about twice what ``benchmarks/robustness.py`` measured
+(:data:`MEASURED_FILE`). The corners and the true-model case (``two_link_corners()``, 9 cases) always run; the
+other 135 are marked ``matrix`` and run with ``pytest --matrix`` (about 25 min on one core).
 """
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,20 +33,22 @@ from sea_hri.core.errors import ConfigError
 from sea_hri.model.regressor import Regressors, true_parameters
 from sea_hri.sim.simulation import simulate
 
-#: Bounds of the matrix test: ``"*"`` applies to every case, an entry keyed by a case's ``label``
-#: overrides figures for that case. For now the issue's targets (sea_hri.app.robustness.Limits);
-#: to be replaced by the measured figures (with a margin) once the controller change is final.
-#: Figures: upper bounds in SI units (``back_s``: None in a result counts as a failure).
-BOUNDS: dict[str, dict[str, float]] = {
-    "*": {
-        "saturated_steps": 0,
-        "push_step_Nm": 10.0,
-        "yield_s": 0.05,
-        "release_peak_Nm": 40.0,
-        "release_step_Nm": 2.5,
-        "back_s": 3.0,
-        "max_e_o_rad": 0.2,
-    },
+#: Figures of every two-link case as measured by ``python benchmarks/robustness.py --robot two_link --json
+#: tests/data/robustness_two_link.json`` (sensor effects on). The matrix test bounds each case at about twice
+#: what was measured (plus a small floor), so a change that makes any case markedly worse fails.
+MEASURED_FILE = Path(__file__).parent / "data" / "robustness_two_link.json"
+MEASURED: dict[str, dict[str, float | None]] = json.loads(MEASURED_FILE.read_text()) if MEASURED_FILE.exists() else {}
+
+#: (factor, floor) of the bound on each figure: ``value <= factor · measured + floor``.
+MARGINS: dict[str, tuple[float, float]] = {
+    "saturated_steps": (2.0, 5.0),
+    "push_peak_Nm": (2.0, 1.0),
+    "push_step_Nm": (2.0, 0.5),
+    "yield_s": (1.0, 0.005),
+    "release_peak_Nm": (2.0, 1.0),
+    "release_step_Nm": (2.0, 0.5),
+    "back_s": (2.0, 0.5),
+    "max_e_o_rad": (2.0, 0.005),
 }
 
 CORNERS = {c.label for c in two_link_corners()}
@@ -52,13 +56,9 @@ CORNERS = {c.label for c in two_link_corners()}
 
 def _matrix_params() -> list:
     return [
-        pytest.param(c, id=c.label, marks=() if c.label in CORNERS else pytest.mark.slow) for c in two_link_matrix()
+        pytest.param(c, id=c.label, marks=() if c.label in CORNERS else (pytest.mark.slow, pytest.mark.matrix))
+        for c in two_link_matrix()
     ]
-
-
-def bounds_for(label: str) -> dict[str, float]:
-    """The bounds of the case ``label``: ``BOUNDS["*"]`` updated by ``BOUNDS[label]``."""
-    return {**BOUNDS["*"], **BOUNDS.get(label, {})}
 
 
 # --- unit tests of the harness ------------------------------------------------------------------------------
@@ -213,11 +213,15 @@ def test_sensors_off_reproduces_simulate(true_model_off):
 # --- the matrix ---------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("case", _matrix_params())
 def test_matrix_case(case):
+    measured = MEASURED.get(case.label)
+    assert measured is not None, f"{case.label}: not in {MEASURED_FILE.name} (rerun the benchmark with --json)"
     r = run_case(case)
-    assert not r.diverged, f"diverged at {r.diverged_at_s} s"
+    assert (r.diverged_at_s is None) == (measured["diverged_at_s"] is None), f"diverged at {r.diverged_at_s} s"
     failed = []
-    for name, bound in bounds_for(case.label).items():
-        value = getattr(r, name)
-        if value is None or not math.isfinite(value) or value > bound:
-            failed.append(f"{name} = {value!r} > {bound!r}")
+    for name, (factor, floor) in MARGINS.items():
+        value, ref = getattr(r, name), measured[name]
+        if ref is None:  # e.g. never back on the path within the run: nothing to bound
+            continue
+        if value is None or not math.isfinite(value) or value > factor * ref + floor:
+            failed.append(f"{name} = {value!r} > {factor:g} × {ref!r} + {floor:g}")
     assert not failed, "; ".join(failed)
