@@ -46,7 +46,7 @@ from ..model.loading import load_robot
 from ..model.regressor import Regressors, true_parameters
 from ..model.robot import SEARobot
 from ..sim.plant import ElasticJointPlant, PlantConfig
-from ..sim.simulation import DIVERGENCE_LIMITS
+from ..sim.simulation import beyond_limits
 
 ROBOTS = ("two_link", "panda")
 WRONG = ("all", "gravity", "friction")
@@ -554,12 +554,7 @@ def run_case(
                     raise RuntimeError(f"simulated driver returned no frame at cycle {k}")
                 reading = r
             q_true, dq_true = plant.q, plant.dq
-            if (
-                not np.all(np.isfinite(q_true))
-                or not np.all(np.isfinite(dq_true))
-                or np.max(np.abs(q_true)) > DIVERGENCE_LIMITS[0]
-                or np.max(np.abs(dq_true)) > DIVERGENCE_LIMITS[1]
-            ):
+            if beyond_limits(q_true, dq_true):
                 diverged = float(plant.t)
                 break
             kin.update(q_true, dq_true)

@@ -26,17 +26,23 @@ Two problems of the printed law (``docs/equations.md``, "Where sea-hri differs f
   motor torque peaks at kN·m. :class:`ReferenceOffset` re-plans the reference:
   ``x_ref = x_d + o`` with an offset ``o(t)`` that
 
-  - **captures** the arm while the human is present (raw ``w < 1``) or the robot is not yet
-    fully re-engaged (``w_s < return_start_w``): ``o`` tracks ``e = x − x_d`` through the
-    third-order filter ``o''' = ω_c³ (e − o) + 3 ω_c² (e' − o') − 3 ω_c o''`` (triple pole
-    at ``−ω_c``; ``e' = J q' − x_d'`` measured, fed forward, so a constant-velocity ``e`` is
-    tracked without lag and a constant acceleration with a lag ``3 e''/ω_c²``), so no error accumulates and, as ``w_s``
-    rises, the robot first only damps the arm's motion. ``o''`` is a state of the filter:
-    it is continuous when the capture starts, so ``q''_r`` and ``θ_d`` do not step;
-  - then **returns** to 0 along a quintic (minimum-jerk if it starts at rest) from the
-    current ``(o, o', o'')`` to ``(0, 0, 0)`` in ``T = max(T_min, 1.875 d / v_max,
-    √(5.77 d / a_max))``, ``d = ‖o‖``: the speed of the return relative to the path is
-    about ``v_max`` and its acceleration about ``a_max``;
+  - **captures** the arm while the human is in charge (raw ``w < capture_below_w``, 0.5) or
+    the robot is not yet fully re-engaged (``w_s < return_start_w``): ``o`` tracks
+    ``e = x − x_d`` through the third-order filter
+    ``o''' = ω_c³ (e − o) + 3 ω_c² (e' − o') − 3 ω_c o''`` (triple pole at ``−ω_c``;
+    ``e' = J q' − x_d'`` measured, fed forward, so a constant-velocity ``e`` is tracked without
+    lag and a constant acceleration with a lag ``3 e''/ω_c²``), so no error accumulates and, as
+    ``w_s`` rises, the robot first only damps the arm's motion. ``o''`` is a state of the
+    filter: it is continuous when the capture starts, so ``q''_r`` and ``θ_d`` do not step. A
+    light touch (raw ``w`` above ``capture_below_w``) does not capture: while capturing,
+    ``x_ref'' ≈ x''`` and the model term ``M^ q''_r`` feeds the arm's own acceleration back with
+    a gain ``w_r (M^/M)(K/K^)``, which must stay below 1;
+  - then **returns** to the path: ``x_ref = (1 − s) A + s x_d`` with the blend
+    ``s = 10τ³ − 15τ⁴ + 6τ⁵``, ``τ = (t − t0)/T``, ``T = max(T_min, 1.875 d / v_max,
+    √(5.77 d / a_max))``, ``d = ‖o‖``, and ``A`` the arm's captured state brought to rest by a
+    critically damped stop (``omega_stop_rad_s``): C² at both ends, and ``x_ref`` stays between
+    the anchor and the path (a decaying offset added to the moving path would carry the
+    reference along the path's motion, out of the workspace from an arm left near its edge);
   - is **0** once the return is over (plain tracking of ``x_d``).
 
   ``o, o', o''`` are known exactly, so ``x_ref' = x_d' + o'`` and ``x_ref'' = x_d'' + o''``

@@ -24,6 +24,13 @@ regressor and ``s_q = q'`` is the human's motion), ``c_p = 1`` with a force sens
 in robot-in-charge), optional leakage ``σ`` and a projection keeping the friction
 estimates ``≥ 0``. The update is skipped while the motor torque saturates.
 
+Normalised prediction-error term (``γ_p > 0``, beyond the paper): ``W_qᵀ e_p`` becomes
+``W_qᵀ N e_p`` with ``N = γ_p (W_q L_q W_qᵀ + ε I)⁻¹``, ``ε = 10⁻² tr(W_q L_q W_qᵀ)/n``, so that
+the prediction error alone decays at ``γ_p`` [1/s] whatever the robot and the scale of ``L_q``;
+``N`` is symmetric positive definite, so ``V'`` of (23) keeps ``−Δψᵀ W_qᵀ N W_q Δψ ≤ 0``.
+The pseudoinverse gains damping near a singularity (:func:`singular_damping`), with its time
+derivative in ``q''_r``.
+
 Null space (``n > m``): the posture term pulls the self-motion towards ``q_rest`` with rate
 ``k_n`` [1/s] while the robot is in charge (it is weighted by ``w`` like the rest of
 ``q'_r``, so the arm stays passive in every direction when the human is in charge); the

@@ -31,6 +31,17 @@ from ..model.kinematics import TaskKinematics
 #: ``(|q| [rad], |q'| [rad/s])`` beyond which a run counts as diverged.
 DIVERGENCE_LIMITS = (1e3, 1e4)
 
+
+def beyond_limits(q: np.ndarray, dq: np.ndarray) -> bool:
+    """Whether a state counts as diverged: non-finite, or beyond :data:`DIVERGENCE_LIMITS`."""
+    return bool(
+        not np.all(np.isfinite(q))
+        or not np.all(np.isfinite(dq))
+        or np.max(np.abs(q)) > DIVERGENCE_LIMITS[0]
+        or np.max(np.abs(dq)) > DIVERGENCE_LIMITS[1]
+    )
+
+
 #: Keys of :meth:`SimulationLog.save_npz` (and of the arrays of the log).
 NPZ_KEYS = ("t", "q", "dq", "theta", "dtheta", "theta_d", "tau", "e_o", "x", "x_d", "f_e", "w")
 
@@ -215,13 +226,7 @@ def _loop(
             diverged = float(plant.t)
             break
         f_applied = f
-        qn, dqn = plant.q, plant.dq
-        if (
-            not np.all(np.isfinite(qn))
-            or not np.all(np.isfinite(dqn))
-            or np.max(np.abs(qn)) > DIVERGENCE_LIMITS[0]
-            or np.max(np.abs(dqn)) > DIVERGENCE_LIMITS[1]
-        ):
+        if beyond_limits(plant.q, plant.dq):
             diverged = float(plant.t)
             break
     return k_done, diverged
