@@ -89,8 +89,8 @@ def test_panda_push_and_release_torques(panda_run):
     t = log.t
     for a, b in ((T1 - 0.05, T1 + 0.45), (T2 - 0.05, t[-1])):
         s = (t >= a) & (t < b)
-        assert np.abs(log.tau[s]).max() < 150.0
-        assert np.abs(np.diff(log.tau[s], axis=0)).max() < 10.0
+        assert np.abs(log.tau[s]).max() < 55.0  # measured 26.8 (push), 25.8 N·m (release)
+        assert np.abs(np.diff(log.tau[s], axis=0)).max() < 8.0  # measured 3.85, 3.05 N·m
 
 
 def test_panda_null_space_stays_bounded(panda_run):

@@ -87,7 +87,7 @@ def test_robot_in_charge_tracking(nominal):
 
 def test_observer_error_bound(nominal):
     log, _ = nominal
-    assert np.abs(log.e_o).max() < 0.2
+    assert np.abs(log.e_o).max() < 0.025  # measured 0.0125 rad (the paper's Fig. 6(d): < 0.2)
 
 
 def test_weight_leaves_and_comes_back(nominal):
@@ -107,7 +107,7 @@ def test_weight_leaves_and_comes_back(nominal):
 def test_release_is_smooth_with_safe_reengagement(nominal, printed):
     log, _ = nominal
     peak, step = torque_figures(log, T2 - 0.05, log.t[-1])
-    assert peak < 150.0 and step < 10.0
+    assert peak < 32.0 and step < 0.8  # measured 15.9 / 0.40 N·m
     # the printed law's re-engagement at the same release: it diverges or hits the limits
     log_p, _ = printed
     if not log_p.diverged:
@@ -120,7 +120,7 @@ def test_release_is_smooth_with_safe_reengagement(nominal, printed):
 def test_push_is_bounded_and_prompt(nominal):
     log, _ = nominal
     peak, step = torque_figures(log, T1 - 0.05, T1 + 0.5)
-    assert peak < 150.0 and step < 10.0
+    assert peak < 48.0 and step < 10.2  # measured 23.9 / 5.05 N·m
 
 
 def test_passivity_38(nominal):
@@ -196,8 +196,8 @@ def test_release_for_any_link_friction(D_q):
     log, _ = run_two_link(18.0, D_q=D_q)
     assert not log.diverged
     peak, step = torque_figures(log, T2 - 0.05, log.t[-1])
-    assert peak < 150.0 and step < 10.0
-    assert np.abs(log.e_o).max() < 0.2
+    assert peak < 33.0 and step < 1.7  # measured over D_q ∈ {0.5 … 10}: 14.2–16.1 / 0.11–0.85 N·m
+    assert np.abs(log.e_o).max() < 0.026  # measured 0.0119–0.0127 rad
     assert np.linalg.norm(log.x[-1] - log.x_d[-1]) < 2e-3
 
 
