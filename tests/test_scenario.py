@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sea_hri.control import ControllerConfig
 from sea_hri.core.errors import ConfigError
 from sea_hri.model.ik import solve_ik
 from sea_hri.model.kinematics import TaskKinematics
@@ -29,6 +30,7 @@ from sea_hri.scenario import (
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 REQUIRED = {
     "paper_fig6",
+    "paper_fig6_printed",
     "paper_fig7_very_small",
     "paper_fig7_small",
     "paper_fig7_well_tuned",
@@ -345,3 +347,15 @@ def test_hand_pushes_in_joint_units() -> None:
     assert "human.pushes[0].offset_m" in error_of(one)
     del one["human"]["pushes"][0]["offset_m"]
     assert parse_scenario(one).human.hand_stiffness == 10.0
+
+
+def test_printed_kind_builds_the_printed_law() -> None:
+    setup = build(load_scenario(SCENARIOS / "paper_fig6_printed.toml"))
+    cfg = setup.controller.config
+    printed = ControllerConfig.printed()
+    for name in ("w_filter", "safe_reengagement", "theta_d_ddot", "e_p_sign", "robust_adaptation", "projection",
+                 "friction_columns", "freeze_when_saturated", "adaptation_metric", "pinv_damping",
+                 "pinv_singular_threshold", "null_space_gain_per_s"):
+        assert getattr(cfg, name) == getattr(printed, name), name
+    assert cfg.gains.gamma_p == 0.0 and cfg.gains.K_q == 20.0  # the file's gains, without the normalised term
+    assert cfg.D_q_lower_bound == (2.5, 2.5)  # as for the proposed kind: the robot's D_q

@@ -146,7 +146,7 @@ def _cmd_check_gains(args: argparse.Namespace) -> int:
         f"{scenario.name}: robot {robot.name}, K = {list(map(float, robot.sea.K))} N·m/rad, "
         f"D_q lower bound = {bound} N·m·s/rad, controller {scenario.controller.kind}"
     )
-    if scenario.controller.kind != "proposed":
+    if scenario.controller.kind not in ("proposed", "printed"):
         print("  (the conditions are those of the proposed controller; the baselines do not use them all)")
     for c in report.conditions:
         print(f"  {c}")

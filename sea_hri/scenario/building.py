@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -228,6 +229,12 @@ def _controller_config(scenario: Scenario, gains: Gains, robot: SEARobot) -> Con
         "intent": c.intent,
         "saturate": c.saturate,
     }
+    if c.kind == "printed":  # the printed law's switches first; the table and the rest on top
+        preset = ControllerConfig.printed(gains=gains)
+        own = ("gains", "control_dt_s", "intent", "saturate", "D_q_lower_bound")
+        extra = {f.name: getattr(preset, f.name) for f in dataclasses.fields(preset) if f.name not in own} | extra
+        if "gamma_p" not in dict(c.gains):
+            extra["gains"] = gains.replace(gamma_p=0.0)
     if not t.has("D_q_lower_bound"):
         extra["D_q_lower_bound"] = tuple(float(v) for v in robot.sea.D_q)
     for reserved, where in _SET_ELSEWHERE.items():
@@ -242,7 +249,7 @@ def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Trajectory
     :mod:`sea_hri.control.baselines`)."""
     c = scenario.controller
     est = scenario.estimates
-    if c.kind == "proposed":
+    if c.kind in ("proposed", "printed"):
         config = _controller_config(scenario, gains, robot)
         psi_q0 = est.psi_q_fraction * true_parameters(robot)
         psi_theta0 = est.psi_theta_fraction * np.array(robot.sea.D_theta)
@@ -252,7 +259,7 @@ def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Trajectory
             raise _renamed(exc) from exc
     if c.config:
         raise ConfigError(
-            f"controller.config applies to the proposed controller only (controller.kind = {c.kind!r})",
+            f"controller.config applies to the proposed and printed controllers only (controller.kind = {c.kind!r})",
             key="controller.config",
         )
     alpha_theta = float(gains.alpha_theta)

@@ -39,7 +39,7 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
                                    # constant: x_m   (x_rad, offset_rad, ... for a joint task)
 
     [controller]
-    kind = "proposed"              # proposed | impedance_switch | hard_switch
+    kind = "proposed"              # proposed | printed (the paper's law as printed) | impedance_switch | hard_switch
     saturate = true                # clip τ at the robot's torque limits (every controller)
     derivative_filter_rad_s = 50   # baselines only: filter of dθ_d/dt
     [controller.gains]             # the paper's symbols (defaults: section V-A)
@@ -114,7 +114,7 @@ from ..sim.integrators import METHODS as INTEGRATORS
 from ..sim.noise import NoiseConfig
 from ..sim.plant import integer_substeps
 
-CONTROLLER_KINDS = ("proposed", "impedance_switch", "hard_switch")
+CONTROLLER_KINDS = ("proposed", "printed", "impedance_switch", "hard_switch")
 HUMAN_KINDS = ("none", "ramp_hold", "sinusoid", "pushes", "hand_pushes", "virtual_hand")
 TRAJECTORY_KINDS = ("circle", "sinusoid", "constant")
 
@@ -297,7 +297,8 @@ class ControllerSection:
     """``[controller]``: controller kind, gains, intent and baseline parameters.
 
     Attributes:
-        kind: ``proposed`` | ``impedance_switch`` | ``hard_switch``.
+        kind: ``proposed`` | ``printed`` (``ControllerConfig.printed()``: the paper's law as printed,
+            ``[controller.config]`` on top) | ``impedance_switch`` | ``hard_switch``.
         gains: ``Gains`` fields given in the file, as ``((field, value), ...)`` (others: defaults).
         intent: ``force`` | ``tau_o``.
         R: Region radius (9)/(65) [N or N·m], ≥ 0 (``inf`` allowed).
