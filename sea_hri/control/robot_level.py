@@ -90,7 +90,9 @@ def _det_adjugate(A: np.ndarray) -> tuple[float, np.ndarray] | None:
     return None
 
 
-def singular_damping(J: np.ndarray, dJ: np.ndarray, threshold: float, damping: float) -> tuple[float, float]:
+def singular_damping(
+    J: np.ndarray, dJ: np.ndarray, threshold: float, damping: float, A0: np.ndarray | None = None
+) -> tuple[float, float]:
     """Extra damping ``λ_s²`` of the pseudoinverse near a singularity and its time derivative.
 
     ``μ = det(JJᵀ) / (tr(JJᵀ)/(m − 1))^{m−1}`` (``= JJᵀ`` for ``m = 1``) is a smooth measure of
@@ -100,31 +102,40 @@ def singular_damping(J: np.ndarray, dJ: np.ndarray, threshold: float, damping: f
 
     Args:
         J, dJ: Task Jacobian and its time derivative (m, n). threshold: ``ε`` [task unit].
-        damping: ``λ_s,max`` [task unit].
+        damping: ``λ_s,max`` [task unit]. A0: ``JJᵀ`` if already computed.
 
     Returns:
         ``(λ_s², (λ_s²)')`` [task unit², task unit²/s]; ``(0, 0)`` for ``m > 3``.
     """
-    A0 = J @ J.T
+    A0 = J @ J.T if A0 is None else A0
     m = A0.shape[0]
-    da = _det_adjugate(A0)
-    if da is None:
+    if m > 3:
         return 0.0, 0.0
-    det, adj = da
+    eps2 = threshold * threshold
+    k = m - 1
+    # cheap test first (Python floats): away from a singularity there is nothing else to compute
+    if m == 1:
+        det, T = float(A0[0, 0]), 1.0
+    elif m == 2:
+        (a, b), (_, d) = A0.tolist()
+        det, T = a * d - b * b, a + d
+    else:
+        (a, b, c), (_, e, f), (_, _, i) = A0.tolist()
+        det, T = a * (e * i - f * f) + b * (c * f - b * i) + c * (b * f - c * e), (a + e + i) / 2.0
+    mu = det / T**k if m > 1 else det
+    if mu >= eps2:
+        return 0.0, 0.0
+    da = _det_adjugate(A0)
+    assert da is not None
+    _, adj = da
     A0_dot = dJ @ J.T
     A0_dot += A0_dot.T
     det_dot = float(np.sum(adj * A0_dot))
     if m == 1:
-        mu, mu_dot = det, det_dot
+        mu_dot = det_dot
     else:
-        k = m - 1
-        T = float(np.trace(A0)) / k
         T_dot = float(np.trace(A0_dot)) / k
-        mu = det / T**k
         mu_dot = det_dot / T**k - k * det * T_dot / T ** (k + 1)
-    eps2 = threshold * threshold
-    if mu >= eps2:
-        return 0.0, 0.0
     r = 1.0 - mu / eps2
     lam2 = damping * damping
     return lam2 * r * r, -2.0 * lam2 * r * mu_dot / eps2
@@ -203,6 +214,7 @@ class RobotLevel:
         self._normalised = self.composite and self.gamma_p > 0.0
         self._WL = np.zeros((n, p))
         self._G = np.zeros((n, n))
+        self._G_inv = np.zeros((n, n))
         self._Ne_p = np.zeros(n)
         self._count = 0
         self.filtered = FilteredRegressor(regressors, filter_lambda, dt * self.every)
@@ -323,7 +335,7 @@ class RobotLevel:
         A = _dot(J, J.T, self._A)
         lam2, dlam2 = self.lam2, 0.0
         if self._adaptive and w != 0.0:
-            lam2_s, dlam2 = singular_damping(J, dJ, self.singular_threshold, self.singular_damping)
+            lam2_s, dlam2 = singular_damping(J, dJ, self.singular_threshold, self.singular_damping, A)
             self.lam2_s = lam2_s
             lam2 += lam2_s
         A_inv = _inverse_spd_small(A, lam2, self._A_inv)
@@ -440,9 +452,13 @@ class RobotLevel:
             # N e_p = γ_p (W L Wᵀ + ε I)⁻¹ e_p: the prediction error then decays at γ_p [1/s]
             WL = _multiply(self.W, self.L_q, self._WL)
             G = _dot(WL, self.W.T, self._G)
-            G.flat[:: self.n + 1] += 1e-2 * float(np.trace(G)) / self.n + 1e-12
+            eps = 1e-2 * float(np.trace(G)) / self.n + 1e-12
             e_p = self._Ne_p
-            e_p[...] = np.linalg.solve(G, self.e_p)
+            if self.n <= 3:  # closed-form inverse of G + ε I (a LAPACK call costs ~10 µs here)
+                _dot(_inverse_spd_small(G, eps, self._G_inv), self.e_p, e_p)
+            else:
+                G.flat[:: self.n + 1] += eps
+                e_p[...] = np.linalg.solve(G, self.e_p)
             e_p *= self.gamma_p
         psi_dot = self._psi_dot
         ell = self._uniform_L
