@@ -136,12 +136,13 @@ def test_small_damped_inverse(m):
     np.testing.assert_allclose(_inverse_spd_small(A, 1e-4, out), np.linalg.inv(A + 1e-4 * np.eye(m)), rtol=1e-10)
 
 
-def test_tracking_term_of_16_has_the_sign_of_the_analysis():
+@pytest.mark.parametrize("uniform", [False, True], ids=["per-parameter L", "uniform L"])
+def test_tracking_term_of_16_has_the_sign_of_the_analysis(uniform):
     """One step of (16) with the composite term off: Δψ^ = −Δt L c_s Y_qᵀ s_q exactly (a flipped
-    or dropped ``Y_qᵀ s_q`` fails)."""
+    or dropped ``Y_qᵀ s_q`` fails), on both code paths (a uniform L folds into the product)."""
     robot = load_robot("two_link")
     reg = Regressors(robot)
-    L = np.linspace(0.5, 2.0, reg.p)
+    L = np.full(reg.p, 1.3) if uniform else np.linspace(0.5, 2.0, reg.p)
     level = RobotLevel(reg, robot.sea.K, 4.0, np.full(2, 20.0), L, 1e-3, 1e-3, 0.0, 10.0, composite=False,
                        project=False)
     at, kin = smooth_motion(robot)
