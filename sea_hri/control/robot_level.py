@@ -47,47 +47,40 @@ from ..model.regressor import FilteredRegressor, Regressors
 _dot, _add, _subtract, _multiply = np.dot, np.add, np.subtract, np.multiply
 
 
-def _inverse_spd_small(A: np.ndarray, lam2: float, out: np.ndarray) -> np.ndarray:
-    """``(A + λ² I)⁻¹`` for a symmetric ``A``: closed form (adjugate) for m ≤ 3, else LAPACK."""
+def _det_adjugate(A: np.ndarray, shift: float = 0.0) -> tuple[float, tuple[tuple[float, ...], ...]] | None:
+    """``(det B, adj B)`` of ``B = A + shift·I`` for a small symmetric ``A`` (m ≤ 3), in Python floats
+    (cheaper than numpy calls at this size); None for larger ones."""
     m = A.shape[0]
-    if m == 3:
-        (a, b, c), (_, e, f), (_, _, i) = A.tolist()
-        a += lam2
-        e += lam2
-        i += lam2
-        c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
-        det = a * c00 + b * c01 + c * c02
-        r = 1.0 / det
-        c11, c12, c22 = a * i - c * c, b * c - a * f, a * e - b * b
-        out[...] = ((c00 * r, c01 * r, c02 * r), (c01 * r, c11 * r, c12 * r), (c02 * r, c12 * r, c22 * r))
-        return out
+    if m == 1:
+        return float(A[0, 0]) + shift, ((1.0,),)
     if m == 2:
         (a, b), (_, d) = A.tolist()
-        a += lam2
-        d += lam2
-        r = 1.0 / (a * d - b * b)
-        out[...] = ((d * r, -b * r), (-b * r, a * r))
+        a += shift
+        d += shift
+        return a * d - b * b, ((d, -b), (-b, a))
+    if m == 3:
+        (a, b, c), (_, e, f), (_, _, i) = A.tolist()
+        a += shift
+        e += shift
+        i += shift
+        c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
+        c11, c12, c22 = a * i - c * c, b * c - a * f, a * e - b * b
+        return a * c00 + b * c01 + c * c02, ((c00, c01, c02), (c01, c11, c12), (c02, c12, c22))
+    return None
+
+
+def _inverse_spd_small(A: np.ndarray, lam2: float, out: np.ndarray) -> np.ndarray:
+    """``(A + λ² I)⁻¹`` for a symmetric ``A``: closed form (adjugate) for m = 2, 3, else LAPACK."""
+    m = A.shape[0]
+    if m in (2, 3):
+        det, adj = _det_adjugate(A, lam2)  # type: ignore[misc]  # not None for m ≤ 3
+        out[...] = adj
+        out *= 1.0 / det
         return out
     B = A.copy()
     B.flat[:: m + 1] += lam2
     out[...] = np.linalg.inv(B)
     return out
-
-
-def _det_adjugate(A: np.ndarray) -> tuple[float, np.ndarray] | None:
-    """``(det A, adj A)`` of a small symmetric matrix (m ≤ 3), or None for larger ones."""
-    m = A.shape[0]
-    if m == 1:
-        return float(A[0, 0]), np.ones((1, 1))
-    if m == 2:
-        (a, b), (_, d) = A.tolist()
-        return a * d - b * b, np.array(((d, -b), (-b, a)))
-    if m == 3:
-        (a, b, c), (_, e, f), (_, _, i) = A.tolist()
-        c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
-        c11, c12, c22 = a * i - c * c, b * c - a * f, a * e - b * b
-        return a * c00 + b * c01 + c * c02, np.array(((c00, c01, c02), (c01, c11, c12), (c02, c12, c22)))
-    return None
 
 
 def singular_damping(
@@ -113,24 +106,14 @@ def singular_damping(
         return 0.0, 0.0
     eps2 = threshold * threshold
     k = m - 1
-    # cheap test first (Python floats): away from a singularity there is nothing else to compute
-    if m == 1:
-        det, T = float(A0[0, 0]), 1.0
-    elif m == 2:
-        (a, b), (_, d) = A0.tolist()
-        det, T = a * d - b * b, a + d
-    else:
-        (a, b, c), (_, e, f), (_, _, i) = A0.tolist()
-        det, T = a * (e * i - f * f) + b * (c * f - b * i) + c * (b * f - c * e), (a + e + i) / 2.0
+    det, adj = _det_adjugate(A0)  # type: ignore[misc]  # not None for m ≤ 3
+    T = float(A0.trace()) / k if m > 1 else 1.0
     mu = det / T**k if m > 1 else det
-    if mu >= eps2:
+    if mu >= eps2:  # away from a singularity there is nothing else to compute
         return 0.0, 0.0
-    da = _det_adjugate(A0)
-    assert da is not None
-    _, adj = da
     A0_dot = dJ @ J.T
     A0_dot += A0_dot.T
-    det_dot = float(np.sum(adj * A0_dot))
+    det_dot = float(np.sum(np.asarray(adj) * A0_dot))
     if m == 1:
         mu_dot = det_dot
     else:
