@@ -17,36 +17,26 @@ is built without ``allow_unstable_gains``):
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from sea_hri import load_robot
-from sea_hri.control import ControllerConfig, Gains, HRIController, check_gains
-from sea_hri.interaction.human import RampHoldForce
+from sea_hri.app.robustness import PUSH_TIMES_S, panda_gains, panda_push, panda_trajectory
+from sea_hri.control import ControllerConfig, HRIController, check_gains
 from sea_hri.model.kinematics import TaskKinematics, damped_pinv
 from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 from sea_hri.model.regressor import true_parameters
 from sea_hri.sim.simulation import simulate
-from sea_hri.control.trajectory import Circle
 
-T1, T2 = 3.0, 3.5  # push (0, 6, 0) N with 4 ms ramps
-
-
-def panda_gains(robot) -> Gains:
-    M = pin.crba(robot.model, robot.model.createData(), robot.q0)
-    K_q = tuple(float(v) for v in np.round(25.0 * np.diag(M), 3))
-    return Gains(alpha_q=4.0, K_q=K_q, alpha_theta=100.0, K_theta=150.0, beta=500.0, K_e=1e4, R=5.0)
+T1, T2 = PUSH_TIMES_S["panda"]  # push (0, 6, 0) N with 4 ms ramps (3.0 s, 3.5 s)
 
 
 def run_panda(duration: float = 10.0, **config):
     robot = load_robot("panda")
     plant = ElasticJointPlant(robot, PlantConfig())
     m0 = plant.reset(robot.q0)
-    x0 = TaskKinematics(robot).position(robot.q0)
-    traj = Circle(center=x0 - np.array([0.0, 0.0, 0.1]), radius=0.1, omega=0.5, u=(0, 1, 0), v=(0, 0, 1))
     cfg = ControllerConfig(gains=panda_gains(robot), D_q_lower_bound=1.0, **config)
-    ctl = HRIController(robot, traj, cfg, psi_q0=true_parameters(robot))
-    log = simulate(plant, ctl, RampHoldForce(T1, T2, 0.004, (0.0, 6.0, 0.0)), duration, measurement=m0)
+    ctl = HRIController(robot, panda_trajectory(robot), cfg, psi_q0=true_parameters(robot))
+    log = simulate(plant, ctl, panda_push(), duration, measurement=m0)
     return robot, log
 
 

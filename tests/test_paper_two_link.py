@@ -13,6 +13,7 @@ import pinocchio as pin
 import pytest
 
 from sea_hri import load_robot
+from sea_hri.app.robustness import ik_two_link
 from sea_hri.control import ControllerConfig, Gains, HRIController
 from sea_hri.interaction.human import NoHuman, paper_push
 from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
@@ -23,14 +24,6 @@ from sea_hri.control.trajectory import paper_circle
 T1, T2 = 8.5, 11.6
 #: Adaptation gains that converge from 50 % estimates (the paper's L_q, L_θ barely move).
 ADAPTIVE_GAINS = Gains(L_q=0.2, L_theta=20.0)
-
-
-def ik_two_link(x: float, z: float, l1: float = 0.42, l2: float = 0.42) -> np.ndarray:
-    """Joint angles reaching (x, z), elbow q2 > 0 (elbow to the right of the base–hand line)."""
-    c2 = (x * x + z * z - l1 * l1 - l2 * l2) / (2 * l1 * l2)
-    q2 = np.arccos(c2)
-    q1 = np.arctan2(z, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    return np.array([q1, q2])
 
 
 def run_two_link(duration: float, *, D_q: float = 2.5, psi_scale: float = 1.0, human=None,

@@ -551,17 +551,18 @@ class HRIController:
         self.saturated = saturated
         # adaptation (16), (54); observer integration (49)-(50)
         tau_meas = np.add(self.tau_e, self.tau_o, self.tau_meas)
+        frozen = saturated and self._freeze
         rl.adapt(
             q,
             dq,
             tau_meas,
             w if self._robust else 1.0,
             1.0 if self._force else w,
-            enabled=not (saturated and self._freeze),
+            enabled=not frozen,
             same_sample=True,
             kinematics=self._kin_data,
         )
-        if not (saturated and self._freeze):
+        if not frozen:
             self.motor.adapt()
         self.theta_hat_used[...] = theta_hat
         self.dtheta_hat_used[...] = dtheta_hat

@@ -98,6 +98,7 @@ class LinkVelocityObserver:
         self.d = np.zeros(n)
         self.out = np.zeros(n)
         self._e = np.zeros(n)
+        self._tmp = np.zeros(n)
         self._identity_configuration = model.nq == n
 
     def _accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -118,9 +119,10 @@ class LinkVelocityObserver:
         """Take the sample ``q`` [rad]; return ``v^`` [rad/s] (owned array, valid until the next call)."""
         e = np.subtract(q, self.q, self._e)
         l1, l2, l3 = self._gains
-        self.q += l1 * e
-        self.v += l2 * e
-        self.d += l3 * e
+        tmp = self._tmp
+        self.q += np.multiply(e, l1, tmp)
+        self.v += np.multiply(e, l2, tmp)
+        self.d += np.multiply(e, l3, tmp)
         self.out[...] = self.v
         return self.out
 
@@ -128,5 +130,5 @@ class LinkVelocityObserver:
         """Advance one period with the link torque ``τ_o + τ_e`` [N·m] of this sample held."""
         acc = self._accel(q, self.v, tau_link)
         acc += self.d
-        self.q += self.dt * self.v
-        self.v += self.dt * acc
+        self.q += np.multiply(self.v, self.dt, self._tmp)
+        self.v += np.multiply(acc, self.dt, self._tmp)
