@@ -1,0 +1,142 @@
+"""Momentum observer of the external torque: bandwidth, no false torque along a motion, each term needed.
+
+The links are integrated alone (RK4 at 0.1 ms, Pinocchio's ABA): ``M q'' + C q' + D_q q' + g =
+τ_o + τ_ext`` with a smooth state-feedback ``τ_o`` (gravity compensation plus a PD to a fast
+sinusoid), sampled at 1 kHz like the controller.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from sea_hri import load_robot
+from sea_hri.control.momentum_observer import MomentumObserver
+from sea_hri.core.errors import ConfigError
+from sea_hri.model.regressor import Regressors, true_parameters
+
+DT = 1e-3
+SUB = 10
+
+
+def _tau_o(robot, data, q, dq, t):
+    q_d = np.array([0.4, 0.6])[: robot.n] + 0.8 * np.sin(2.0 * np.pi * 1.0 * t + np.arange(robot.n))
+    g = pin.computeGeneralizedGravity(robot.model, data, q)
+    return g + 60.0 * (q_d - q) - 4.0 * dq
+
+
+def _run(robot, tau_ext, duration_s, moving=True):
+    """Samples ``(q, dq, τ_o)`` at 1 kHz of the links driven by ``τ_o`` and a constant ``τ_ext``."""
+    model, data = robot.model, robot.model.createData()
+    D = np.asarray(robot.sea.D_q, dtype=float)
+    q = np.array([0.4, 0.6])[: robot.n].copy()
+    dq = np.zeros(robot.n)
+
+    def tau(q, dq, t):
+        if moving:
+            return _tau_o(robot, data, q, dq, t)
+        return pin.computeGeneralizedGravity(model, data, q).copy()
+
+    def f(q, dq, t):
+        return dq, pin.aba(model, data, q, dq, tau(q, dq, t) + tau_ext - D * dq).copy()
+
+    out = []
+    h = DT / SUB
+    for k in range(int(round(duration_s / DT)) + 1):
+        t = k * DT
+        out.append((q.copy(), dq.copy(), tau(q, dq, t).copy()))
+        for i in range(SUB):
+            s = t + i * h
+            k1 = f(q, dq, s)
+            k2 = f(q + 0.5 * h * k1[0], dq + 0.5 * h * k1[1], s + 0.5 * h)
+            k3 = f(q + 0.5 * h * k2[0], dq + 0.5 * h * k2[1], s + 0.5 * h)
+            k4 = f(q + h * k3[0], dq + h * k3[1], s + h)
+            q = q + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            dq = dq + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    return out
+
+
+def _observe(robot, samples, bandwidth, flip=None):
+    """Run the observer on the samples; ``flip``: ``"coriolis"`` (the ``−Cᵀq'`` part of ``Y_n``
+    with the wrong sign) or ``"momentum"`` (``−Y_p``)."""
+    reg = Regressors(robot)
+    psi = true_parameters(robot)
+    obs = MomentumObserver(robot.n, bandwidth, DT)
+    n = robot.n
+    f0 = reg.p_inertial
+    est = []
+    for k, (q, dq, tau_o) in enumerate(samples):
+        Yp, Yn = reg.momentum_and_rest(q, dq)
+        Yp, Yn = Yp.copy(), Yn.copy()
+        if flip == "coriolis":
+            # Y_n = −(Cᵀq' part) + D_q q' + g: rebuild it with +Cᵀq'
+            rest = reg.gravity(q).copy()
+            rest[np.arange(n), f0 + np.arange(n)] = dq
+            Yn = 2.0 * rest - Yn
+        elif flip == "momentum":
+            Yp = -Yp
+        if k == 0:
+            obs.reset(Yp, Yn, psi, tau_o)
+        else:
+            obs.update(Yp, Yn, psi, tau_o)
+        est.append(obs.tau_ext.copy())
+    return np.array(est)
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return load_robot("two_link")
+
+
+def test_constant_external_torque_with_the_stated_bandwidth(two_link):
+    """A constant τ_ext applied at t = 0 on a moving arm: reached as 1 − exp(−K_O t)."""
+    tau_ext = np.array([1.5, -0.8])
+    K_O = 40.0
+    est = _observe(two_link, _run(two_link, tau_ext, 0.3), K_O)
+    t = np.arange(len(est)) * DT
+    # final value
+    np.testing.assert_allclose(est[-1], tau_ext, atol=1e-4)  # measured 4e-5 N·m
+    # time constant: first time 63.2 % of the step is reached, per joint
+    for j in range(2):
+        frac = est[:, j] / tau_ext[j]
+        tau_meas = t[np.argmax(frac >= 1.0 - np.exp(-1.0))]
+        assert 0.5 / K_O < tau_meas < 2.0 / K_O
+        assert abs(tau_meas - 1.0 / K_O) < 1.5e-3  # measured 25 ms for 1/K_O = 25 ms
+    # whole response against the first-order law
+    expected = np.outer(1.0 - np.exp(-K_O * t), tau_ext)
+    assert np.abs(est - expected).max() < 1.2e-3  # measured 5.8e-4 N·m
+
+
+def test_no_false_torque_along_a_fast_motion(two_link):
+    """Nobody touching, arm moving fast under gravity: the estimate stays ~0 while τ_o is large."""
+    samples = _run(two_link, np.zeros(2), 2.0)
+    est = _observe(two_link, samples, 50.0)
+    tau_o = np.array([s[2] for s in samples])
+    dq = np.array([s[1] for s in samples])
+    assert np.abs(dq).max() > 4.0  # a fast motion: measured 8.3 rad/s
+    assert np.abs(tau_o).max() > 50.0  # measured 101  # the raw τ_o the torque intent used to take [N·m]
+    assert np.abs(est).max() < 1.5e-3  # measured 6.6e-4 N·m
+
+
+@pytest.mark.parametrize("flip", ["coriolis", "momentum"])
+def test_each_term_is_needed(two_link, flip):
+    """The same run with the Coriolis term's sign or the momentum's sign flipped: a large false torque."""
+    samples = _run(two_link, np.zeros(2), 2.0)
+    est = _observe(two_link, samples, 50.0, flip=flip)
+    assert np.abs(est).max() > {"coriolis": 9.0, "momentum": 90.0}[flip]  # measured 18 and 180 N·m
+
+
+def test_at_rest_holding_gravity_is_zero(two_link):
+    """Static arm, τ_o = g(q): r stays 0 (the raw τ_o is the gravity torque)."""
+    est = _observe(two_link, _run(two_link, np.zeros(2), 0.2, moving=False), 50.0)
+    assert np.abs(est).max() < 1e-12  # measured 3e-15 N·m
+
+
+def test_bad_arguments():
+    with pytest.raises(ConfigError, match="bandwidth"):
+        MomentumObserver(2, 0.0, DT)
+    with pytest.raises(ConfigError, match="dt"):
+        MomentumObserver(2, 10.0, -1.0)
+    with pytest.raises(ConfigError, match="reset"):
+        MomentumObserver(1, 10.0, DT).update(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1), np.zeros(1))
