@@ -3,10 +3,12 @@
 One control step (:meth:`HRIController.step`), for ``n`` joints and ``m`` task coordinates:
 
 1. task kinematics ``x, J, J'`` at the measured ``q, q'``;
-2. intent and weight (9)-(10) from ``f_e`` (intent ``"force"``) or ``τ_o = K(θ − q)``
-   (intent ``"tau_o"``, (65)); then time shaping into the feedback weight ``w`` (of
-   ``w K_q s_q``) and the reference weight ``w_ref`` (of ``q'_r``), with exact derivatives,
-   and the re-planned reference ``x_ref = x_d + o`` (:mod:`sea_hri.control.engagement`);
+2. intent and weight (9)-(10) from ``f_e`` (intent ``"force"``), ``τ_o = K(θ − q)``
+   (intent ``"tau_o"``, (65)) or the external torque ``τ^_ext`` estimated from ``τ_o`` by the
+   momentum observer (intent ``"tau_ext"``, :mod:`sea_hri.control.momentum_observer`); then
+   time shaping into the feedback weight ``w`` (of ``w K_q s_q``) and the reference weight
+   ``w_ref`` (of ``q'_r``), with exact derivatives, and the re-planned reference
+   ``x_ref = x_d + o`` (:mod:`sea_hri.control.engagement`);
 3. robot level (11)-(15): ``q'_r, q''_r, s_q, θ_d`` (:mod:`sea_hri.control.robot_level`);
 4. observer (49): ``θ^_d, θ^_d'``, and a well-posed ``θ^_d''`` (:mod:`sea_hri.control.observer`);
 5. motor level (51)-(53): ``τ`` (:mod:`sea_hri.control.motor_level`), saturated at the
@@ -52,6 +54,7 @@ from ..model.regressor import Regressors, parameter_scales, true_parameters
 from ..model.robot import SEARobot
 from .engagement import EngagementConfig, ReferenceOffset, WeightShaper
 from .gains import GainReport, Gains, check_gains
+from .momentum_observer import MomentumObserver
 from .motor_level import MotorLevel
 from .observer import DERIVATIVE_MODES, DesiredInputObserver, FilteredDerivative
 from .robot_level import RobotLevel
@@ -59,7 +62,7 @@ from .trajectory import Trajectory
 from .velocity_observer import LinkVelocityObserver, estimated_model
 from .weight import WeightFactor
 
-INTENTS = ("force", "tau_o")
+INTENTS = ("force", "tau_o", "tau_ext")
 W_FILTERS = ("second_order", "none")
 ADAPTATION_METRICS = ("relative", "uniform")
 LINK_VELOCITIES = ("measured", "observer")
@@ -73,7 +76,12 @@ class ControllerConfig:
     Attributes:
         gains: :class:`Gains` (default: paper V-A gains).
         control_dt_s: Control period [s] (1 kHz in the paper's simulation).
-        intent: ``"force"`` (``f_e`` from a force sensor) or ``"tau_o"`` (``τ_o = K(θ−q)``).
+        intent: ``"force"`` (``f_e`` from a force sensor), ``"tau_o"`` (the raw ``τ_o = K(θ−q)``
+            of (65): it carries gravity and dynamics, fit for the paper's one-joint V-B only) or
+            ``"tau_ext"`` (``τ^_ext`` of the momentum observer driven by ``τ_o``: no force
+            sensor, any arm; estimated with ``ψ^_q``, one control period late).
+        momentum_observer_bandwidth_rad_s: ``K_O`` of that observer [rad/s] (time constant
+            ``1/K_O``; intent ``"tau_ext"`` only).
         safe_reengagement: Re-planned reference and slow weight rise (see
             :mod:`~sea_hri.control.engagement`); False runs the printed law's reference.
         engagement: :class:`EngagementConfig`.
@@ -126,6 +134,7 @@ class ControllerConfig:
     gains: Gains = field(default_factory=Gains)
     control_dt_s: float = 1e-3
     intent: str = "force"
+    momentum_observer_bandwidth_rad_s: float = 50.0
     safe_reengagement: bool = True
     engagement: EngagementConfig = field(default_factory=EngagementConfig)
     w_filter: str = "second_order"
@@ -169,6 +178,7 @@ class ControllerConfig:
         if self.theta_d_ddot not in DERIVATIVE_MODES:
             raise ConfigError(f"controller theta_d_ddot = {self.theta_d_ddot!r}; known: {DERIVATIVE_MODES}")
         positive("controller theta_d_ddot_bandwidth_rad_s", self.theta_d_ddot_bandwidth_rad_s)
+        positive("controller momentum_observer_bandwidth_rad_s", self.momentum_observer_bandwidth_rad_s)
         positive("controller pinv_damping", self.pinv_damping, allow_zero=True)
         positive("controller pinv_singular_threshold", self.pinv_singular_threshold, allow_zero=True)
         positive("controller pinv_singular_damping", self.pinv_singular_damping, allow_zero=True)
@@ -353,6 +363,11 @@ class HRIController:
             self.B, g.alpha_theta, g.vector("K_theta", n), g.vector("L_theta", n), dt, project=config.projection
         )
         self.weight = WeightFactor(g.R, g.kappa)
+        self.momentum = (
+            MomentumObserver(n, config.momentum_observer_bandwidth_rad_s, dt) if config.intent == "tau_ext" else None
+        )
+        # Y_p, Y_n of this sample come from the filtered regressor when it runs every step
+        self._momentum_shared = self.robot_level.composite and self.robot_level.every == 1
         ec = config.engagement
         omega_up = ec.omega_up_rad_s if config.safe_reengagement else ec.omega_down_rad_s
         self.shaper = WeightShaper(ec.omega_down_rad_s, omega_up, dt)
@@ -437,7 +452,15 @@ class HRIController:
                 np.dot(f, self.kin.J, self.tau_e)  # Jᵀ f_e
             return self.weight(f)
         self.tau_e[:] = 0.0  # not measured
+        if self.momentum is not None:  # τ^_ext of the last sample (updated after adaptation)
+            return self.weight(self.momentum.tau_ext)
         return self.weight(tau_o)
+
+    def _momentum_regressors(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(Y_p, Y_n)`` at this sample: the filtered regressor's inputs, or computed here."""
+        if self._momentum_shared:
+            return self.robot_level.filtered.inputs
+        return self.regressors.momentum_and_rest(q, dq, None, self._kin_data)
 
     # -- Controller protocol -----------------------------------------------------------------
     def reset(self, measurement: Measurement) -> None:
@@ -446,6 +469,8 @@ class HRIController:
         q, dq = meas.q, meas.dq
         self.t = float(meas.t)
         self.kin.update(q, dq)
+        if self.momentum is not None:
+            self.momentum.tau_ext[:] = 0.0
         w_raw = self._intent(meas)
         self.w_raw = w_raw
         self.shaper.reset(w_raw)
@@ -462,6 +487,9 @@ class HRIController:
             self.velocity_observer.reset(q, dq, self.tau_meas)
         self.robot_level.reset(q, dq, self.tau_meas, self.psi_q0, self.q_rest)
         self.motor.reset(self.psi_theta0)
+        if self.momentum is not None:
+            Yp, Yn = self._momentum_regressors(q, dq)
+            self.momentum.reset(Yp, Yn, self.robot_level.psi, self.tau_o)
         # θ^_d(0) = θ_d(0) from (15)
         theta_d = self._theta_d(meas, w_raw, 0.0)
         self.observer.reset(theta_d, meas.dtheta)
@@ -564,6 +592,9 @@ class HRIController:
         )
         if not frozen:
             self.motor.adapt()
+        if self.momentum is not None:
+            Yp, Yn = self._momentum_regressors(q, dq)
+            self.momentum.update(Yp, Yn, rl.psi, self.tau_o)
         self.theta_hat_used[...] = theta_hat
         self.dtheta_hat_used[...] = dtheta_hat
         self.ddtheta_hat_used[...] = ddtheta_hat
@@ -617,6 +648,8 @@ class HRIController:
             "tau_e": self.tau_e.copy(),
             "saturated": float(self.saturated),
         }
+        if self.momentum is not None:
+            out["tau_ext_hat"] = self.momentum.tau_ext.copy()
         if self.psi_q_true is not None:
             out["psi_q_error_norm"] = float(np.linalg.norm(rl.psi - self.psi_q_true))
         return out

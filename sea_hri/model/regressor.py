@@ -390,8 +390,14 @@ class FilteredRegressor:
             ]
         )  # z_n' = a z_n + (1+a) b Y_n
         self._k = 0  # the buffer holding the current inputs
+        self._last = self._views[0]  # views of the inputs of the last reset/update
         self.W = self._bufs[1][0, :, :p]  # zero until the first update
         self._y_tau = self._bufs[1][0, :, p]
+
+    @property
+    def inputs(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(Y_p, Y_n)`` of the last :meth:`reset` or :meth:`update` sample, (n, p) views (read only)."""
+        return self._last.Yp, self._last.Yn
 
     @property
     def Ftau(self) -> np.ndarray:
@@ -402,7 +408,8 @@ class FilteredRegressor:
         """Start every filter in steady state at the given sample (``gravity``: see
         :meth:`Regressors.momentum_and_rest`)."""
         buf = self._bufs[self._k]
-        self.regressors._momentum_and_rest_into(self._views[self._k], q, dq, gravity)
+        self._last = self._views[self._k]
+        self.regressors._momentum_and_rest_into(self._last, q, dq, gravity)
         buf[4, :, self._p] = tau_meas
         # steady state: y = u  ⇒  z = (1 − b) u
         np.multiply(buf[3:5], 1.0 - self._b, out=buf[1:3])
@@ -419,7 +426,8 @@ class FilteredRegressor:
         overwritten by the next update but one). ``gravity``, ``kinematics``: see
         :meth:`Regressors.momentum_and_rest`."""
         k = self._k
-        self.regressors._momentum_and_rest_into(self._views[k], q, dq, gravity, kinematics)
+        self._last = self._views[k]
+        self.regressors._momentum_and_rest_into(self._last, q, dq, gravity, kinematics)
         self._tau_in[k][...] = tau_meas
         np.dot(self._M, self._inputs[k], self._outputs[1 - k])
         k = 1 - k

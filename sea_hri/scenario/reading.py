@@ -226,19 +226,33 @@ def read_gains(t: Table) -> tuple[tuple[str, float | tuple[float, ...]], ...]:
     return tuple(gains)
 
 
-def read_intent(t: Table, default_measure: str) -> tuple[str, float, float]:
+INTENT_MEASURES = ("force", "tau_o", "tau_ext")
+
+
+def intent_radius_key(measure: str, task_kind: str | None = None) -> str:
+    """Name of the radius key of an intent measure: ``R_N`` [N] for the force of a Cartesian task,
+    ``R_Nm`` [N·m] for a joint torque (``tau_o``, ``tau_ext``, or ``force`` on a ``joint`` task,
+    whose "force" is the joint torque ``f_e`` [N·m])."""
+    return "R_N" if measure == "force" and task_kind != "joint" else "R_Nm"
+
+
+def read_intent(t: Table, default_measure: str, task_kind: str | None = None) -> tuple[str, float, float]:
     """The ``intent`` table of ``t``: ``(measure, R, kappa)`` of the weight factor (9)-(10), (65).
 
-    ``measure`` is ``"force"`` (radius ``R_N`` [N]) or ``"tau_o"`` (radius ``R_Nm`` [N·m]); the
-    radius key of the other measure is an error. Defaults: ``R = 2.0``, ``kappa = 0.7``.
+    ``measure`` is ``"force"`` (``f_e``: radius ``R_N`` [N], or ``R_Nm`` [N·m] on a ``joint``
+    task), ``"tau_o"`` (the raw SEA torque of (65), radius ``R_Nm`` [N·m]) or ``"tau_ext"``
+    (the external torque estimated from ``τ_o`` by the momentum observer, radius ``R_Nm``
+    [N·m]); the radius key of the other unit is an error. Defaults: ``R = 2.0``, ``kappa = 0.7``.
     """
     intent_t = t.table("intent")
-    measure = intent_t.string("measure", default_measure, choices=("force", "tau_o"))
-    right, wrong = ("R_N", "R_Nm") if measure == "force" else ("R_Nm", "R_N")
+    measure = intent_t.string("measure", default_measure, choices=INTENT_MEASURES)
+    right = intent_radius_key(measure, task_kind)
+    wrong = "R_Nm" if right == "R_N" else "R_N"
     if intent_t.has(wrong):
+        task = " on a joint task" if task_kind == "joint" and measure == "force" else ""
         raise ConfigError(
-            f"{intent_t.key(wrong)}: the measure {measure!r} has its radius in "
-            f"{'N' if measure == 'force' else 'N·m'}: use {intent_t.key(right)}",
+            f"{intent_t.key(wrong)}: the measure {measure!r}{task} has its radius in "
+            f"{'N' if right == 'R_N' else 'N·m'}: use {intent_t.key(right)}",
             key=intent_t.key(wrong),
         )
     R = intent_t.number(right, 2.0, minimum=0.0, allow_inf=True)
@@ -250,7 +264,7 @@ def read_intent(t: Table, default_measure: str) -> tuple[str, float, float]:
 def _parse_controller(t: Table, kind: str) -> ControllerSection:
     ctrl = t.string("kind", "proposed", choices=CONTROLLER_KINDS)
     gains = read_gains(t)
-    measure, R, kappa = read_intent(t, default_measure="force")
+    measure, R, kappa = read_intent(t, default_measure="force", task_kind=kind)
     config_t = t.table("config")
     config = tuple((k, freeze(v)) for k, v in sorted(config_t.doc.items()))
     config_t.used.update(config_t.doc)
@@ -281,6 +295,7 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
         intent=measure,
         R=R,
         kappa=kappa,
+        R_key=intent_radius_key(measure, kind),
         config=config,
         impedance=impedance,
         hard=hard,

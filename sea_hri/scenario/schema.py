@@ -46,7 +46,8 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
     alpha_q_per_s, K_q_Nms_per_rad, L_q, alpha_theta_per_s, K_theta_Nms_per_rad, L_theta,
     beta_per_s, K_e_Nm_per_rad, L_o
     [controller.intent]
-    measure = "force"              # force (R_N) | tau_o (R_Nm, SEA output torque, eq. 65)
+    measure = "force"              # force (R_N; R_Nm on a joint task) | tau_o (R_Nm, raw SEA torque, eq. 65)
+                                   # | tau_ext (R_Nm, external torque from a momentum observer on tau_o)
     R_N = 2.0                      # radius of the region (9); inf: always robot-in-charge
     kappa = 0.7                    # (10)
     [controller.config]            # optional: other fields of ControllerConfig, by name (nested
@@ -300,8 +301,10 @@ class ControllerSection:
         kind: ``proposed`` | ``printed`` (``ControllerConfig.printed()``: the paper's law as printed,
             ``[controller.config]`` on top) | ``impedance_switch`` | ``hard_switch``.
         gains: ``Gains`` fields given in the file, as ``((field, value), ...)`` (others: defaults).
-        intent: ``force`` | ``tau_o``.
+        intent: ``force`` | ``tau_o`` | ``tau_ext``.
         R: Region radius (9)/(65) [N or N·m], ≥ 0 (``inf`` allowed).
+        R_key: The file key of ``R`` (``R_N`` or ``R_Nm``, from the measure and the task kind;
+            empty: from the measure alone).
         kappa: ``κ`` of (10), in (0, 1).
         config: Other ``ControllerConfig`` fields, ``((field, value), ...)``.
         impedance: Fig. 9 baseline parameters (``impedance_switch`` only).
@@ -316,6 +319,7 @@ class ControllerSection:
     intent: str = "force"
     R: float = 2.0
     kappa: float = 0.7
+    R_key: str = ""
     config: tuple[tuple[str, Any], ...] = ()
     impedance: ImpedanceSwitchConfig | None = None
     hard: HardSwitchConfig | None = None
@@ -327,14 +331,14 @@ class ControllerSection:
             raise ConfigError(
                 f"controller.kind = {self.kind!r} is unknown; known: {list(CONTROLLER_KINDS)}", key="controller.kind"
             )
-        if self.intent not in ("force", "tau_o"):
+        if self.intent not in ("force", "tau_o", "tau_ext"):
             raise ConfigError(
-                f"controller.intent.measure = {self.intent!r} is unknown; known: ['force', 'tau_o']",
+                f"controller.intent.measure = {self.intent!r} is unknown; known: ['force', 'tau_o', 'tau_ext']",
                 key="controller.intent.measure",
             )
-        unit = "N" if self.intent == "force" else "Nm"
-        key = f"controller.intent.R_{unit}"
-        positive(key, self.R, unit, allow_zero=True, allow_inf=True, key=key)
+        name = self.R_key or ("R_N" if self.intent == "force" else "R_Nm")
+        key = f"controller.intent.{name}"
+        positive(key, self.R, name[2:], allow_zero=True, allow_inf=True, key=key)
         if not (0.0 < self.kappa < 1.0):
             raise ConfigError(
                 f"controller.intent.kappa must satisfy 0 < kappa < 1, got {self.kappa!r}", key="controller.intent.kappa"
