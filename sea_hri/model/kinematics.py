@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .robot import TASK_KINDS, SEARobot
+from ..core.errors import RobotModelError
+from .robot import TASK_KINDS, SEARobot, resolve_frame
 
 _LWA = pin.LOCAL_WORLD_ALIGNED
 
@@ -40,7 +41,7 @@ class TaskKinematics:
             self.J[:] = np.eye(n)
             self.frame_id = -1
         else:
-            self.frame_id = robot.model.getFrameId(robot.task.frame)
+            self.frame_id = resolve_frame(robot.model, robot.task.frame)
         self._rows = None if self.rows is None else _as_slice(self.rows)
         self._continuous = robot.has_continuous_joints
 
@@ -68,6 +69,34 @@ class TaskKinematics:
         """Task Jacobian ``J(q)`` (2) (a copy)."""
         self.update(q, np.zeros(self.robot.n))
         return self.J.copy()
+
+
+def task_rank(robot: SEARobot, q: np.ndarray, tol: float = 1e-9) -> int:
+    """Rank of the task Jacobian ``J(q)`` (2): singular values above ``tol·max(1, σ_max)``."""
+    J = TaskKinematics(robot).jacobian(q)
+    sv = np.linalg.svd(J, compute_uv=False)
+    return int(np.sum(sv > tol * max(1.0, float(sv.max(initial=0.0)))))
+
+
+def check_task_rank(robot: SEARobot, q: np.ndarray, where: str) -> None:
+    """Raise if the task Jacobian at ``q`` [rad] has rank below ``m`` (the task frame cannot move
+    along every task coordinate there); a ``joint`` task always passes.
+
+    Raises:
+        RobotModelError: naming ``where``, the frame, the task, the rank and ``q``.
+    """
+    if robot.task.kind == "joint":
+        return
+    r = task_rank(robot, q)
+    if r < robot.m:
+        q_text = np.array2string(np.asarray(q, dtype=float), precision=4, separator=", ")
+        raise RobotModelError(
+            f"{where}: the task Jacobian of frame {robot.task.frame!r} ({robot.task.kind}, {robot.m} coordinates) "
+            f"has rank {r} at q = {q_text} rad: the frame cannot move along every task coordinate there; "
+            "choose another task frame (task_frame), a point off its joint axes (task_offset_m), a task of fewer "
+            "coordinates, or another q0",
+            path=str(robot.urdf_path),
+        )
 
 
 def _as_slice(rows: tuple[int, ...]) -> slice | list[int]:

@@ -43,8 +43,23 @@ Precedence, per key and joint: sidecar ``[joints.NAME]`` > sidecar
 ``[defaults]`` > URDF ``<sea>`` > built-in default (only ``D_q`` and the torque
 limit have one). A robot description ``.toml`` is a sidecar with a ``[robot]``
 table naming the URDF (``urdf``, relative to the file) or the
-``example_robot_data`` name, plus ``locked_joints``, ``task_frame``, ``task``
-and ``q0_rad``.
+``example_robot_data`` name, plus ``locked_joints``, ``task_frame``, ``task``,
+``task_offset_m`` and ``q0_rad``.
+
+Frames and tasks:
+
+* ``locked_joints``: a list of joint names, each held at 0 (its nearest limit if 0 is outside
+  them), or a table ``{name = value}`` holding each at its value [rad] (m for a prismatic
+  joint), e.g. ``locked_joints = {panda_finger_joint1 = 0.04, panda_finger_joint2 = 0.04}``.
+* A frame name that both a URDF link and a fixed joint carry (z1's ``gripperStator``) means
+  the link's BODY frame: the fixed joint's frame is renamed ``NAME_joint`` in the model, so the
+  name is unique for every consumer (plant, viewer, kinematics).
+* ``task_offset_m = [x, y, z]``: the task point is offset from the task frame's origin by that
+  vector in the frame's own axes [m]; the loader adds an operational frame
+  ``FRAME_task_point`` on the same joint and makes it the task frame.
+* A Cartesian task whose Jacobian has rank below its dimension at ``q0`` and at every one of a
+  few random configurations (e.g. a frame on the joint axis, as the last frame of
+  example-robot-data's ``double_pendulum``) is refused with an error naming the frame.
 """
 
 from __future__ import annotations
@@ -62,7 +77,8 @@ from example_robot_data.robots_loader import ROBOTS
 from lxml import etree
 
 from ..core.errors import RobotModelError, SEAParameterError
-from .robot import OPTIONAL_DEFAULTS, SEA_KEYS, SEAParameters, SEARobot, TaskSpec, check_joint_values
+from .kinematics import check_task_rank, task_rank
+from .robot import OPTIONAL_DEFAULTS, SEA_KEYS, SEAParameters, SEARobot, TaskSpec, check_joint_values, resolve_frame
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -70,7 +86,9 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 
-_ROBOT_KEYS = {"urdf", "example_robot_data", "locked_joints", "task_frame", "task", "q0_rad", "name"}
+_ROBOT_KEYS = {"urdf", "example_robot_data", "locked_joints", "task_frame", "task", "task_offset_m", "q0_rad", "name"}
+#: Random configurations tried before a rank-deficient task is called structural.
+_RANK_SAMPLES = 5
 
 
 def shipped_robots_dir() -> Path:
@@ -205,10 +223,11 @@ def load_robot(
     *,
     sea_file: str | Path | None = None,
     sea_overrides: Mapping[str, Mapping[str, float]] | None = None,
-    locked_joints: Sequence[str] | None = None,
+    locked_joints: Sequence[str] | Mapping[str, float | None] | None = None,
     task_frame: str | None = None,
     task: str | None = None,
     q0: Sequence[float] | None = None,
+    task_offset_m: Sequence[float] | None = None,
 ) -> SEARobot:
     """Load an SEA robot.
 
@@ -216,31 +235,40 @@ def load_robot(
         source: Shipped robot name, example-robot-data name, URDF path or robot ``.toml`` path.
         sea_file: A TOML sidecar with SEA parameters (wins over the URDF and the description).
         sea_overrides: ``{"defaults" | joint_name: {toml_key: value}}``, applied last.
-        locked_joints: Joint names to lock at their ``q0`` value (e.g. a gripper).
+        locked_joints: Joints to lock (e.g. a gripper): names (held at 0, or the nearest limit)
+            or ``{name: value}`` [rad] (m for prismatic joints), see the module docstring.
         task_frame: Name of the task frame (default: description's, else the last frame).
         task: Task kind (``position``, ``xy``, ``xz``, ``yz``, ``joint``).
         q0: Initial joint coordinates of the *unlocked* joints [rad].
+        task_offset_m: Task point in the task frame's axes [m] (3,) (default: description's,
+            else the frame origin).
 
     Raises:
-        RobotModelError: unknown robot, malformed URDF or TOML, missing frame or joint.
+        RobotModelError: unknown robot, malformed URDF or TOML, missing or ambiguous frame,
+            unknown joint, a locked value outside the joint's limits, a Cartesian task whose
+            Jacobian is rank-deficient at ``q0`` and at random configurations.
         SEAParameterError: a joint without SEA parameters, non-physical values, unknown joints.
     """
     located = _locate(source, sea_file)
     robot_doc = located.description.get("robot", {})
     urdf_path = located.urdf_path
     urdf, urdf_sea = _parse_urdf(urdf_path)
-    locked = list(locked_joints if locked_joints is not None else robot_doc.get("locked_joints", []))
+    locked = _locked_values(locked_joints if locked_joints is not None else robot_doc.get("locked_joints", []), located)
     model, collision_model, visual_model = _build_models(urdf_path, located.package_dirs, locked)
+    _rename_fixed_joint_frames(model)
     joint_names = tuple(model.names[1:])
     layers = _sea_layers(located, sea_overrides, joint_names)
     sea = _sea_parameters(joint_names, urdf_path, urdf_sea, layers)
 
     kind = task or robot_doc.get("task", "position")
     frame = task_frame or robot_doc.get("task_frame") or model.frames[len(model.frames) - 1].name
+    offset = task_offset_m if task_offset_m is not None else robot_doc.get("task_offset_m")
+    if offset is not None and kind != "joint":
+        frame = _add_task_point(model, frame, offset, urdf_path)
     q_init = q0 if q0 is not None else robot_doc.get("q0_rad")
     if q_init is None:
         q_init = np.zeros(model.nv)
-    return SEARobot(
+    robot = SEARobot(
         name=located.name,
         model=model,
         visual_model=visual_model,
@@ -251,6 +279,84 @@ def load_robot(
         urdf_path=urdf_path,
         package_dirs=located.package_dirs,
     )
+    _check_structural_rank(robot)
+    return robot
+
+
+def _locked_values(spec: Any, located: _Located) -> dict[str, float | None]:
+    """``{joint: value or None}`` from a list of names or a ``{name: value}`` table."""
+    where = located.description_path or located.urdf_path
+    if isinstance(spec, Mapping):
+        out: dict[str, float | None] = {}
+        for joint, value in spec.items():
+            if value is None:
+                out[str(joint)] = None
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+                raise RobotModelError(
+                    f"{where}: locked joint {joint!r}: value {value!r} must be a finite number [rad or m]",
+                    path=str(where),
+                    joint=str(joint),
+                )
+            out[str(joint)] = float(value)
+        return out
+    if isinstance(spec, (str, bytes)) or not isinstance(spec, Sequence) or not all(isinstance(j, str) for j in spec):
+        raise RobotModelError(
+            f"{where}: locked_joints must be a list of joint names or a table {{name = value}}, got {spec!r}",
+            path=str(where),
+        )
+    return {j: None for j in spec}
+
+
+def _rename_fixed_joint_frames(model: pin.Model) -> None:
+    """Where a BODY frame and FIXED_JOINT frames share a name, rename the latter ``NAME_joint``
+    (``NAME_joint_2``, ... if taken): the name then means the link everywhere."""
+    by_name: dict[str, list[int]] = {}
+    for i, f in enumerate(model.frames):
+        by_name.setdefault(f.name, []).append(i)
+    taken = set(by_name)
+    for name, ids in by_name.items():
+        if len(ids) < 2:
+            continue
+        types = [model.frames[i].type for i in ids]
+        if types.count(pin.FrameType.BODY) != 1:
+            continue
+        fixed = [i for i, t in zip(ids, types) if t == pin.FrameType.FIXED_JOINT]
+        if len(fixed) != len(ids) - 1:
+            continue  # other kinds share the name too: resolve_frame reports it if it is used
+        for i in fixed:
+            new, k = f"{name}_joint", 2
+            while new in taken:
+                new, k = f"{name}_joint_{k}", k + 1
+            taken.add(new)
+            model.frames[i].name = new
+
+
+def _add_task_point(model: pin.Model, frame: str, offset: Any, urdf_path: Path) -> str:
+    """Add the operational frame ``FRAME_task_point`` at ``offset`` [m] in ``frame``'s axes; its name."""
+    arr = np.asarray(offset, dtype=float).reshape(-1) if isinstance(offset, (list, tuple, np.ndarray)) else None
+    if arr is None or arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise RobotModelError(
+            f"{urdf_path}: task_offset_m = {offset!r} must be 3 finite numbers [m]", path=str(urdf_path)
+        )
+    parent_id = resolve_frame(model, frame, f"{urdf_path}: task frame")
+    parent = model.frames[parent_id]
+    name = f"{frame}_task_point"
+    if model.existFrame(name):
+        raise RobotModelError(f"{urdf_path}: frame {name!r} exists already", path=str(urdf_path))
+    placement = parent.placement * pin.SE3(np.eye(3), arr)
+    model.addFrame(pin.Frame(name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME))
+    return name
+
+
+def _check_structural_rank(robot: SEARobot) -> None:
+    """Refuse a Cartesian task that is rank-deficient at ``q0`` and at random configurations."""
+    if robot.task.kind == "joint" or task_rank(robot, robot.q0) >= robot.m:
+        return
+    rng = np.random.default_rng(0)
+    if any(task_rank(robot, robot.random_coordinates(rng)) >= robot.m for _ in range(_RANK_SAMPLES)):
+        return  # q0 is a singular configuration; the scenario's start is checked where it is chosen
+    check_task_rank(robot, robot.q0, f"{robot.urdf_path}: at q0 and at {_RANK_SAMPLES} random configurations")
 
 
 @dataclass(frozen=True)
@@ -316,10 +422,10 @@ def _locate(source: str | Path, sea_file: str | Path | None) -> _Located:
 
 
 def _build_models(
-    urdf_path: Path, package_dirs: tuple[str, ...], locked: Sequence[str]
+    urdf_path: Path, package_dirs: tuple[str, ...], locked: Mapping[str, float | None]
 ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
     """Pinocchio's ``(model, collision model, visual model)``, the ``locked`` joints (gripper
-    fingers, mimic joints) locked at their neutral value."""
+    fingers, mimic joints) held at their value (``None``: 0, or the nearest limit)."""
     try:
         model, collision_model, visual_model = pin.buildModelsFromUrdf(str(urdf_path), list(package_dirs))
     except Exception as exc:
@@ -334,10 +440,43 @@ def _build_models(
     if locked:
         lock_ids = [model.getJointId(j) for j in locked]
         q_ref = pin.neutral(model)
+        for joint, jid in zip(locked, lock_ids):
+            _set_locked_value(model, q_ref, joint, jid, locked[joint], urdf_path)
         model, (visual_model, collision_model) = pin.buildReducedModel(
             model, [visual_model, collision_model], lock_ids, q_ref
         )
     return model, collision_model, visual_model
+
+
+def _set_locked_value(
+    model: pin.Model, q_ref: np.ndarray, joint: str, jid: int, value: float | None, urdf_path: Path
+) -> None:
+    """Write the held value of one locked joint into the Pinocchio configuration ``q_ref``."""
+    j = model.joints[jid]
+    iq = j.idx_q
+    if j.nq == 2 and j.nv == 1:  # continuous: (cos, sin)
+        angle = 0.0 if value is None else value
+        q_ref[iq : iq + 2] = (np.cos(angle), np.sin(angle))
+        return
+    if j.nq != 1:
+        if value is not None:
+            raise RobotModelError(
+                f"{urdf_path}: locked joint {joint!r} has {j.nq} coordinates: it takes no value",
+                path=str(urdf_path),
+                joint=joint,
+            )
+        return  # held at its neutral configuration
+    lo, hi = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+    if value is None:
+        q_ref[iq] = min(max(0.0, lo), hi) if lo <= hi else 0.0
+        return
+    if not (lo - 1e-12 <= value <= hi + 1e-12):
+        raise RobotModelError(
+            f"{urdf_path}: locked joint {joint!r}: value {value!r} is outside its limits [{lo}, {hi}]",
+            path=str(urdf_path),
+            joint=joint,
+        )
+    q_ref[iq] = value
 
 
 _Layer = tuple[str, dict[str, float], dict[str, dict[str, float]]]

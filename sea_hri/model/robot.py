@@ -100,6 +100,35 @@ class SEAParameters:
         return SEAParameters(self.joint_names, **values)
 
 
+def frame_matches(model: pin.Model, name: str) -> list[int]:
+    """Indices of the frames of ``model`` called ``name``."""
+    return [i for i, f in enumerate(model.frames) if f.name == name]
+
+
+def resolve_frame(model: pin.Model, name: str, where: str = "") -> int:
+    """Index of the frame ``name``: the only frame of that name, else the only BODY frame of that
+    name (a URDF link whose name a fixed joint shares, e.g. z1's ``gripperStator``).
+
+    Raises:
+        RobotModelError: no frame of that name, or several and not exactly one of them a body
+            (the message names each match with its type and parent joint).
+    """
+    prefix = f"{where}: " if where else ""
+    ids = frame_matches(model, name)
+    if not ids:
+        raise RobotModelError(f"{prefix}frame {name!r} does not exist; frames: {[f.name for f in model.frames]}")
+    if len(ids) == 1:
+        return ids[0]
+    bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+    if len(bodies) == 1:
+        return bodies[0]
+    described = ", ".join(
+        f"#{i} {str(model.frames[i].type).rsplit('.', 1)[-1]} on joint {model.names[model.frames[i].parentJoint]!r}"
+        for i in ids
+    )
+    raise RobotModelError(f"{prefix}frame name {name!r} is ambiguous: {len(ids)} frames match ({described})")
+
+
 def check_joint_values(joint: str, values: Mapping[str, float], where: str) -> None:
     rules = {
         "K": ("stiffness", lambda v: v > 0, "must be > 0"),
@@ -184,12 +213,11 @@ class SEARobot:
         self.q0 = _readonly(np.asarray(self.q0, dtype=float).reshape(-1))
         if self.q0.shape != (self.n,):
             raise RobotModelError(f"{self.name}: q0 has shape {self.q0.shape}, expected ({self.n},)")
-        if self.task.kind != "joint" and not self.model.existFrame(self.task.frame):
-            frames = [f.name for f in self.model.frames]
-            raise RobotModelError(
-                f"{self.urdf_path}: task frame {self.task.frame!r} does not exist; frames: {frames}",
-                path=str(self.urdf_path),
-            )
+        if self.task.kind != "joint":
+            try:
+                resolve_frame(self.model, self.task.frame, f"{self.urdf_path}: task frame")
+            except RobotModelError as exc:
+                raise RobotModelError(str(exc), path=str(self.urdf_path)) from exc
 
     # -- sizes ---------------------------------------------------------------------------------
     @property

@@ -18,13 +18,14 @@ from ..control.baselines import (
 from ..control.controller import ControllerConfig, HRIController
 from ..control.gains import Gains
 from ..control.trajectory import Trajectory
-from ..core.errors import ConfigError, SeaHriError
+from ..core.errors import ConfigError, RobotModelError, SeaHriError
 from ..core.protocols import Controller
 from ..core.tables import Table
 from ..interaction.human import HumanModel, NoHuman, PiecewiseForce, RampHoldForce, SinusoidForce
 from ..interaction.obstacles import Obstacle, task_point
 from ..interaction.virtual_hand import HandPushes, VirtualHand
 from ..model.ik import solve_ik
+from ..model.kinematics import check_task_rank
 from ..model.loading import load_robot
 from ..model.regressor import Regressors, true_parameters
 from ..model.robot import SEARobot
@@ -75,9 +76,10 @@ def build_robot(scenario: Scenario) -> SEARobot:
             r.source,
             sea_file=r.sea_file,
             sea_overrides=r.sea_overrides(),
-            locked_joints=list(r.locked_joints) if r.locked_joints is not None else None,
+            locked_joints=dict(r.locked_joints) if r.locked_joints is not None else None,
             task_frame=r.task_frame,
             task=r.task,
+            task_offset_m=r.task_offset_m,
         )
     except SeaHriError as exc:
         if isinstance(exc, ConfigError):
@@ -299,6 +301,14 @@ def build_plant(scenario: Scenario, robot: SEARobot) -> ElasticJointPlant:
     return ElasticJointPlant(robot, config)
 
 
+def _check_start_rank(robot: SEARobot, q0: np.ndarray) -> None:
+    """A task Jacobian rank-deficient at the start is an error naming the frame (key ``initial``)."""
+    try:
+        check_task_rank(robot, q0, "initial configuration")
+    except RobotModelError as exc:
+        raise ConfigError(str(exc), key="initial") from exc
+
+
 def build(scenario: Scenario, robot: SEARobot | None = None) -> Setup:
     """Build everything a run needs.
 
@@ -319,6 +329,7 @@ def build(scenario: Scenario, robot: SEARobot | None = None) -> Setup:
             key="trajectory",
         )
     q0 = initial_configuration(scenario, robot)
+    _check_start_rank(robot, q0)
     gains = build_gains(scenario, robot)
     human, hand = build_human(scenario, robot, trajectory)
     controller = build_controller(scenario, robot, trajectory, gains)

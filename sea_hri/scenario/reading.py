@@ -84,10 +84,28 @@ def _parse_robot(t: Table, base_dir: Path) -> RobotSection:
     task = t.string("task", choices=sorted(TASK_KINDS))
     frame = t.string("task_frame")
     locked = t.raw("locked_joints")
-    if locked is not None and (not isinstance(locked, list) or not all(isinstance(j, str) for j in locked)):
-        raise ConfigError(
-            f"robot.locked_joints must be a list of joint names, got {locked!r}", key="robot.locked_joints"
-        )
+    locked_values: tuple[tuple[str, float | None], ...] | None = None
+    if isinstance(locked, dict):
+        bad = {j: v for j, v in locked.items() if isinstance(v, bool) or not isinstance(v, (int, float))}
+        if bad:
+            raise ConfigError(
+                f"robot.locked_joints: values must be numbers [rad or m], got {bad!r}", key="robot.locked_joints"
+            )
+        locked_values = tuple((str(j), float(v)) for j, v in locked.items())
+    elif locked is not None:
+        if not isinstance(locked, list) or not all(isinstance(j, str) for j in locked):
+            raise ConfigError(
+                f"robot.locked_joints must be a list of joint names or a table {{name = value}}, got {locked!r}",
+                key="robot.locked_joints",
+            )
+        locked_values = tuple((j, None) for j in locked)
+    offset = t.raw("task_offset_m")
+    if offset is not None and (
+        not isinstance(offset, list)
+        or len(offset) != 3
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in offset)
+    ):
+        raise ConfigError(f"robot.task_offset_m must be 3 numbers [m], got {offset!r}", key="robot.task_offset_m")
     sea = t.table("sea")
     defaults = sea.table("defaults")
     defaults_values = tuple(
@@ -121,7 +139,8 @@ def _parse_robot(t: Table, base_dir: Path) -> RobotSection:
         sea_joints=tuple(joint_values),
         task=task,
         task_frame=frame,
-        locked_joints=None if locked is None else tuple(locked),
+        locked_joints=locked_values,
+        task_offset_m=None if offset is None else (float(offset[0]), float(offset[1]), float(offset[2])),
         task_kind=_task_kind_of(source, base_dir, task),
     )
 

@@ -22,7 +22,8 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
     sea_file = "x.sea.toml"        # optional SEA sidecar (paths relative to the scenario file)
     task = "xz"                    # optional: position | xy | xz | yz | joint
     task_frame = "end_effector"    # optional
-    locked_joints = ["..."]        # optional
+    locked_joints = ["..."]        # optional; held at 0, or {name = value_rad, ...} to hold each at a value
+    task_offset_m = [0, 0, 0.1]    # optional: the task point in the task frame's axes [m]
     [robot.sea.defaults]           # optional SEA overrides, keys of sea_hri.model.robot (with units)
     link_damping_Nms_per_rad = 2.5
     [robot.sea.joints.joint1]      # optional, per joint
@@ -171,7 +172,9 @@ class RobotSection:
         sea_joints: ``[robot.sea.joints.NAME]`` overrides as ``((joint, ((key, value), ...)), ...)``.
         task: Task kind override (``None``: the robot description's).
         task_frame: Task frame override.
-        locked_joints: Joints to lock (``None``: the description's).
+        locked_joints: Joints to lock as ``((name, value or None), ...)`` [rad or m] (``None``:
+            the description's; a value ``None``: held at 0, or its nearest limit).
+        task_offset_m: Task point in the task frame's axes [m] (``None``: the description's).
         task_kind: The task kind in effect (resolved without loading the robot).
     """
 
@@ -181,7 +184,8 @@ class RobotSection:
     sea_joints: tuple[tuple[str, tuple[tuple[str, float], ...]], ...] = ()
     task: str | None = None
     task_frame: str | None = None
-    locked_joints: tuple[str, ...] | None = None
+    locked_joints: tuple[tuple[str, float | None], ...] | None = None
+    task_offset_m: tuple[float, float, float] | None = None
     task_kind: str = "position"
 
     def __post_init__(self) -> None:
