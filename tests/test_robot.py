@@ -83,7 +83,7 @@ def test_erd_robots(panda, ur5):
 
 def test_urdf_sea_extension_and_sidecar_precedence(tmp_path):
     urdf = write_urdf(tmp_path, sea_transmission("j1", **FULL, link_damping=0.2) + sea_transmission("j2", **FULL))
-    robot = load_robot(urdf, task_frame="tip")
+    robot = load_robot(urdf, task_frame="tip", task="xy")
     np.testing.assert_allclose(robot.sea.K, [100, 100])
     np.testing.assert_allclose(robot.sea.D_q, [0.2, 0.0])
     assert np.all(np.isinf(robot.sea.tau_max))
@@ -97,16 +97,16 @@ def test_urdf_sea_extension_and_sidecar_precedence(tmp_path):
         torque_limit_Nm = 5.0
         """)
     )
-    robot = load_robot(urdf, task_frame="tip")
+    robot = load_robot(urdf, task_frame="tip", task="xy")
     np.testing.assert_allclose(robot.sea.K, [300, 400])
     np.testing.assert_allclose(robot.sea.tau_max, [np.inf, 5.0])
-    robot = load_robot(urdf, task_frame="tip", sea_overrides={"j1": {"rotor_inertia_kgm2": 0.7}})
+    robot = load_robot(urdf, task_frame="tip", task="xy", sea_overrides={"j1": {"rotor_inertia_kgm2": 0.7}})
     np.testing.assert_allclose(robot.sea.B, [0.7, 0.1])
 
 
 def test_continuous_joint(tmp_path):
     urdf = write_urdf(tmp_path, sea_transmission("j1", **FULL) + sea_transmission("j2", **FULL), j2type="continuous")
-    robot = load_robot(urdf, task_frame="tip")
+    robot = load_robot(urdf, task_frame="tip", task="xy")
     assert robot.model.nq == 3 and robot.n == 2 and robot.has_continuous_joints
     q = np.array([0.3, 2.5])
     qp = robot.configuration(q)
@@ -115,10 +115,132 @@ def test_continuous_joint(tmp_path):
     assert np.isinf(robot.lower_limits[1]) and robot.lower_limits[0] == -2
 
 
+def _tip(robot, q):
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.configuration(np.asarray(q, dtype=float)))
+    return data.oMf[robot.model.getFrameId("tip")].translation.copy()
+
+
 def test_locked_joints(tmp_path):
+    """A locked joint sits at its configured value (list: 0, or its nearest limit)."""
     urdf = write_urdf(tmp_path, sea_transmission("j1", **FULL))
-    robot = load_robot(urdf, task_frame="tip", locked_joints=["j2"])
+    robot = load_robot(urdf, task_frame="tip", task="joint", locked_joints=["j2"])
     assert robot.joint_names == ("j1",)
+    np.testing.assert_allclose(_tip(robot, [0.0]), [0.4, 0.0, 0.0], atol=1e-12)
+    robot = load_robot(urdf, task_frame="tip", task="joint", locked_joints={"j2": 0.5})
+    np.testing.assert_allclose(_tip(robot, [0.0]), [0.2 + 0.2 * np.cos(0.5), 0.2 * np.sin(0.5), 0.0], atol=1e-12)
+    with pytest.raises(RobotModelError, match=r"locked joint 'j2': value 2.5 is outside its limits \[-2.0, 2.0\]"):
+        load_robot(urdf, task_frame="tip", task="joint", locked_joints={"j2": 2.5})
+    with pytest.raises(RobotModelError, match=r"locked joint 'j2': value 'a'"):
+        load_robot(urdf, task_frame="tip", task="joint", locked_joints={"j2": "a"})
+
+
+def test_list_locked_joint_outside_zero_sits_at_its_nearest_limit(tmp_path):
+    urdf = write_urdf(tmp_path, sea_transmission("j1", **FULL))
+    text = urdf.read_text().replace(
+        '<origin xyz="0.2 0 0"/><axis xyz="0 0 1"/><limit lower="-2" upper="2"',
+        '<origin xyz="0.2 0 0"/><axis xyz="0 0 1"/><limit lower="0.3" upper="2"',
+    )
+    urdf.write_text(text)
+    robot = load_robot(urdf, task_frame="tip", task="joint", locked_joints=["j2"])
+    np.testing.assert_allclose(_tip(robot, [0.0]), [0.2 + 0.2 * np.cos(0.3), 0.2 * np.sin(0.3), 0.0], atol=1e-12)
+
+
+def test_panda_fingers_locked_at_a_value(panda):
+    """The description's list keeps the fingers at 0; a table holds them open at 0.03 m."""
+    opened = load_robot("panda", locked_joints={"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.03})
+    full = pin.buildModelFromUrdf(str(panda.urdf_path))
+    q = pin.neutral(full)
+    q[: panda.n] = panda.q0
+    for fingers, robot in ((0.0, panda), (0.03, opened)):
+        q[panda.n :] = fingers
+        data = full.createData()
+        pin.framesForwardKinematics(full, data, q)
+        expected = data.oMf[full.getFrameId("panda_leftfinger", pin.BODY)].translation
+        d = robot.model.createData()
+        pin.framesForwardKinematics(robot.model, d, robot.q0)
+        np.testing.assert_allclose(
+            d.oMf[robot.model.getFrameId("panda_leftfinger", pin.BODY)].translation, expected, atol=1e-12
+        )
+
+
+SEA_2000 = {"defaults": {"stiffness_Nm_per_rad": 2000.0, "rotor_inertia_kgm2": 0.5, "rotor_damping_Nms_per_rad": 2.0}}
+
+
+def test_link_name_shared_by_a_fixed_joint_is_the_body():
+    """z1: link and fixed joint are both called gripperStator; the task frame is the link's BODY frame."""
+    import example_robot_data as erd
+
+    robot = load_robot("z1", sea_overrides=SEA_2000, task_frame="gripperStator")
+    model = robot.model
+    fid = model.getFrameId("gripperStator")  # unique now: no "Several frames match"
+    assert model.frames[fid].type == pin.FrameType.BODY
+    assert model.frames[model.getFrameId("gripperStator_joint")].type == pin.FrameType.FIXED_JOINT
+    from sea_hri import TaskKinematics
+
+    kin = TaskKinematics(robot)
+    assert kin.frame_id == fid
+    raw = erd.load("z1").model
+    data = raw.createData()
+    q = pin.neutral(raw)
+    q[: robot.n] = robot.q0
+    pin.framesForwardKinematics(raw, data, q)
+    kin.update(robot.q0, np.zeros(robot.n))
+    np.testing.assert_allclose(kin.x, data.oMf[raw.getFrameId("gripperStator", pin.BODY)].translation, atol=1e-12)
+
+
+def test_ambiguous_frame_name_is_an_error_naming_both(two_link):
+    from sea_hri.model.robot import resolve_frame
+
+    model = two_link.model.copy()
+    parent = model.getFrameId("end_effector")
+    for kind in (pin.OP_FRAME, pin.SENSOR):  # two frames of one name, neither a body
+        model.addFrame(pin.Frame("twin", model.frames[parent].parentJoint, parent, pin.SE3.Identity(), kind))
+    with pytest.raises(
+        RobotModelError, match=r"frame name 'twin' is ambiguous: 2 frames match \(#\d+ OP_FRAME on joint 'joint2', #\d+ SENSOR"
+    ):
+        resolve_frame(model, "twin")
+    with pytest.raises(RobotModelError, match=r"frame 'nope' does not exist"):
+        resolve_frame(model, "nope")
+
+
+def test_structurally_rank_deficient_task_is_an_error_naming_the_frame():
+    """double_pendulum's last frame sits on joint2's axis: a yz task has rank 1 everywhere."""
+    with pytest.raises(RobotModelError, match=r"task Jacobian of frame 'link2' \(yz, 2 coordinates\) has rank 1"):
+        load_robot("double_pendulum", sea_overrides=SEA_2000, task="yz")
+    with pytest.raises(RobotModelError, match=r"frame 'link2' \(position, 3 coordinates\) has rank 1"):
+        load_robot("double_pendulum", sea_overrides=SEA_2000)  # 3 coordinates, 2 joints
+    robot = load_robot("double_pendulum", sea_overrides=SEA_2000, task="yz", task_offset_m=[0.0, 0.0, 0.2])
+    assert robot.task.frame == "link2_task_point" and robot.m == 2
+
+
+def test_singular_q0_alone_is_not_refused_at_load(two_link):
+    """two_link's q0 = 0 is the stretched singularity: the robot loads (the start is checked by the scenario)."""
+    from sea_hri.model.kinematics import task_rank
+
+    assert task_rank(two_link, two_link.q0) == 1 and task_rank(two_link, np.array([0.3, 1.0])) == 2
+
+
+def test_task_offset_is_a_point_in_the_frame(panda, rng):
+    """x = p + R offset, and J is its Jacobian (finite differences)."""
+    from sea_hri import TaskKinematics
+
+    offset = np.array([0.0, 0.05, 0.1])
+    robot = load_robot("panda", task_offset_m=offset.tolist())
+    assert robot.task.frame == "panda_hand_tcp_task_point"
+    kin, base = TaskKinematics(robot), TaskKinematics(panda)
+    q = robot.random_coordinates(rng)
+    kin.update(q, np.zeros(robot.n))
+    data = panda.model.createData()
+    pin.framesForwardKinematics(panda.model, data, q)
+    placement = data.oMf[panda.model.getFrameId("panda_hand_tcp")]
+    np.testing.assert_allclose(kin.x, placement.translation + placement.rotation @ offset, atol=1e-12)
+    h = 1e-6
+    J_fd = np.column_stack([(kin.position(q + h * e) - kin.position(q - h * e)) / (2 * h) for e in np.eye(robot.n)])
+    np.testing.assert_allclose(kin.jacobian(q), J_fd, atol=1e-7)
+    assert not np.allclose(kin.jacobian(q), base.jacobian(q))
+    with pytest.raises(RobotModelError, match=r"task_offset_m = \[0.1\] must be 3 finite numbers"):
+        load_robot("panda", task_offset_m=[0.1])
 
 
 @pytest.mark.parametrize(

@@ -42,6 +42,7 @@ REQUIRED = {
     "paper_exp3",
     "paper_fig14",
     "panda_obstacle",
+    "panda_no_sensor",
     "ur5_obstacle",
 }
 
@@ -353,9 +354,90 @@ def test_printed_kind_builds_the_printed_law() -> None:
     setup = build(load_scenario(SCENARIOS / "paper_fig6_printed.toml"))
     cfg = setup.controller.config
     printed = ControllerConfig.printed()
-    for name in ("w_filter", "safe_reengagement", "theta_d_ddot", "e_p_sign", "robust_adaptation", "projection",
-                 "friction_columns", "freeze_when_saturated", "adaptation_metric", "pinv_damping",
-                 "pinv_singular_threshold", "null_space_gain_per_s"):
+    for name in (
+        "w_filter",
+        "safe_reengagement",
+        "theta_d_ddot",
+        "e_p_sign",
+        "robust_adaptation",
+        "projection",
+        "friction_columns",
+        "freeze_when_saturated",
+        "adaptation_metric",
+        "pinv_damping",
+        "pinv_singular_threshold",
+        "null_space_gain_per_s",
+    ):
         assert getattr(cfg, name) == getattr(printed, name), name
     assert cfg.gains.gamma_p == 0.0 and cfg.gains.K_q == 20.0  # the file's gains, without the normalised term
     assert cfg.D_q_lower_bound == (2.5, 2.5)  # as for the proposed kind: the robot's D_q
+
+
+SEA_2000 = {"stiffness_Nm_per_rad": 2000.0, "rotor_inertia_kgm2": 0.5, "rotor_damping_Nms_per_rad": 2.0}
+
+
+def test_intent_radius_in_the_unit_of_the_task() -> None:
+    """force on a Cartesian task: R_N [N]; force on a joint task, tau_o, tau_ext: R_Nm [N·m]."""
+    joint = {"robot.source": "one_joint", "trajectory": {"kind": "constant", "x_rad": [0.0]}}
+    sc = parse_scenario(doc(**joint, **{"controller.intent": {"measure": "force", "R_Nm": 1.5}}))
+    assert (sc.controller.intent, sc.controller.R, sc.controller.R_key) == ("force", 1.5, "R_Nm")
+    with pytest.raises(ConfigError, match=r"'force' on a joint task has its radius in N·m: use controller.intent.R_Nm"):
+        parse_scenario(doc(**joint, **{"controller.intent": {"measure": "force", "R_N": 1.5}}))
+    with pytest.raises(ConfigError, match=r"controller.intent.R_Nm: the measure 'force' has its radius in N: use"):
+        parse_scenario(doc(**{"controller.intent": {"measure": "force", "R_Nm": 1.5}}))
+    sc = parse_scenario(doc(**{"controller.intent": {"measure": "tau_ext", "R_Nm": 2.0}}))
+    assert (sc.controller.intent, sc.controller.R_key) == ("tau_ext", "R_Nm")
+    with pytest.raises(ConfigError, match=r"'tau_ext' has its radius in N·m: use controller.intent.R_Nm"):
+        parse_scenario(doc(**{"controller.intent": {"measure": "tau_ext", "R_N": 2.0}}))
+    with pytest.raises(ConfigError, match=r"controller.intent.R_Nm"):
+        parse_scenario(doc(**joint, **{"controller.intent": {"measure": "force", "R_Nm": -1.0}}))
+
+
+def test_tau_ext_intent_builds_the_momentum_observer() -> None:
+    sc = parse_scenario(
+        doc(
+            **{
+                "controller.intent": {"measure": "tau_ext", "R_Nm": 2.0},
+                "controller.config": {"momentum_observer_bandwidth_rad_s": 30.0},
+                "initial.q0_rad": [0.5, 1.0],
+            }
+        )
+    )
+    ctl = build(sc).controller
+    assert ctl.config.intent == "tau_ext" and ctl.momentum is not None and ctl.momentum.bandwidth == 30.0
+
+
+def test_start_with_a_rank_deficient_task_is_an_error_naming_the_frame() -> None:
+    """two_link stretched out (q = 0): the xz task Jacobian has rank 1."""
+    with pytest.raises(ConfigError, match=r"initial configuration: the task Jacobian of frame 'end_effector' \(xz"):
+        build(parse_scenario(doc(**{"initial.q0_rad": [0.0, 0.0]})))
+    assert build(parse_scenario(doc(**{"initial.q0_rad": [0.5, 1.0]}))).q0.tolist() == [0.5, 1.0]
+
+
+def test_robot_frame_keys(tmp_path: Path) -> None:
+    """robot.task_offset_m and robot.locked_joints = {name = value} reach the loader."""
+    base = {
+        "robot": {"source": "panda", "task_offset_m": [0.0, 0.0, 0.05]},
+        "trajectory": {"kind": "constant", "x_m": [0.3, 0.0, 0.5]},
+        "simulation": {"duration_s": 1.0},
+    }
+    sc = parse_scenario(base)
+    assert sc.robot.task_offset_m == (0.0, 0.0, 0.05)
+    robot = build_robot(sc)
+    assert robot.task.frame == "panda_hand_tcp_task_point"
+    locked = {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
+    sc = parse_scenario({**base, "robot": {"source": "panda", "locked_joints": locked}})
+    assert dict(sc.robot.locked_joints) == locked
+    assert build_robot(sc).n == 7
+    bad = {**base, "robot": {"source": "panda", "locked_joints": {"panda_finger_joint1": 0.5}}}
+    with pytest.raises(ConfigError, match=r"robot.source = 'panda': .*locked joint 'panda_finger_joint1': value 0.5"):
+        build_robot(parse_scenario(bad))
+    with pytest.raises(ConfigError, match=r"robot.task_offset_m must be 3 numbers"):
+        parse_scenario({**base, "robot": {"source": "panda", "task_offset_m": [0.1]}})
+    with pytest.raises(ConfigError, match=r"robot.locked_joints: values must be numbers"):
+        parse_scenario({**base, "robot": {"source": "panda", "locked_joints": {"panda_finger_joint1": "open"}}})
+    dp = {"robot": {"source": "double_pendulum", "task": "yz", "sea": {"defaults": SEA_2000}}}
+    with pytest.raises(
+        ConfigError, match=r"robot.source = 'double_pendulum': .*frame 'link2' \(yz, 2 coordinates\) has rank 1"
+    ):
+        build_robot(parse_scenario({**base, **dp, "trajectory": {"kind": "constant", "x_m": [0.0, 0.2]}}))

@@ -72,8 +72,16 @@ class TaskKinematics:
 
 
 def task_rank(robot: SEARobot, q: np.ndarray, tol: float = 1e-9) -> int:
-    """Rank of the task Jacobian ``J(q)`` (2): singular values above ``tol·max(1, σ_max)``."""
-    J = TaskKinematics(robot).jacobian(q)
+    """Rank of the task Jacobian ``J(q)`` (2) at ``q`` [rad]: singular values above ``tol·max(1, σ_max)``
+    (any ``n``; a ``joint`` task has rank ``n``)."""
+    rows = TASK_KINDS[robot.task.kind]
+    if rows is None:
+        return robot.n
+    model = robot.model
+    data = model.createData()
+    frame = resolve_frame(model, robot.task.frame)
+    pin.computeJointJacobians(model, data, robot.configuration(np.asarray(q, dtype=float)))
+    J = np.asarray(pin.getFrameJacobian(model, data, frame, _LWA)).reshape(6, model.nv)[list(rows)]
     sv = np.linalg.svd(J, compute_uv=False)
     return int(np.sum(sv > tol * max(1.0, float(sv.max(initial=0.0)))))
 

@@ -339,7 +339,7 @@ def _add_task_point(model: pin.Model, frame: str, offset: Any, urdf_path: Path) 
         raise RobotModelError(
             f"{urdf_path}: task_offset_m = {offset!r} must be 3 finite numbers [m]", path=str(urdf_path)
         )
-    parent_id = resolve_frame(model, frame, f"{urdf_path}: task frame")
+    parent_id = resolve_frame(model, frame, str(urdf_path), "task frame")
     parent = model.frames[parent_id]
     name = f"{frame}_task_point"
     if model.existFrame(name):

@@ -105,7 +105,7 @@ def frame_matches(model: pin.Model, name: str) -> list[int]:
     return [i for i, f in enumerate(model.frames) if f.name == name]
 
 
-def resolve_frame(model: pin.Model, name: str, where: str = "") -> int:
+def resolve_frame(model: pin.Model, name: str, where: str = "", what: str = "frame") -> int:
     """Index of the frame ``name``: the only frame of that name, else the only BODY frame of that
     name (a URDF link whose name a fixed joint shares, e.g. z1's ``gripperStator``).
 
@@ -116,7 +116,7 @@ def resolve_frame(model: pin.Model, name: str, where: str = "") -> int:
     prefix = f"{where}: " if where else ""
     ids = frame_matches(model, name)
     if not ids:
-        raise RobotModelError(f"{prefix}frame {name!r} does not exist; frames: {[f.name for f in model.frames]}")
+        raise RobotModelError(f"{prefix}{what} {name!r} does not exist; frames: {[f.name for f in model.frames]}")
     if len(ids) == 1:
         return ids[0]
     bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
@@ -126,7 +126,7 @@ def resolve_frame(model: pin.Model, name: str, where: str = "") -> int:
         f"#{i} {str(model.frames[i].type).rsplit('.', 1)[-1]} on joint {model.names[model.frames[i].parentJoint]!r}"
         for i in ids
     )
-    raise RobotModelError(f"{prefix}frame name {name!r} is ambiguous: {len(ids)} frames match ({described})")
+    raise RobotModelError(f"{prefix}{what} name {name!r} is ambiguous: {len(ids)} frames match ({described})")
 
 
 def check_joint_values(joint: str, values: Mapping[str, float], where: str) -> None:
@@ -215,7 +215,7 @@ class SEARobot:
             raise RobotModelError(f"{self.name}: q0 has shape {self.q0.shape}, expected ({self.n},)")
         if self.task.kind != "joint":
             try:
-                resolve_frame(self.model, self.task.frame, f"{self.urdf_path}: task frame")
+                resolve_frame(self.model, self.task.frame, str(self.urdf_path), "task frame")
             except RobotModelError as exc:
                 raise RobotModelError(str(exc), path=str(self.urdf_path)) from exc
 

@@ -329,11 +329,11 @@ def build(scenario: Scenario, robot: SEARobot | None = None) -> Setup:
             key="trajectory",
         )
     q0 = initial_configuration(scenario, robot)
-    _check_start_rank(robot, q0)
     gains = build_gains(scenario, robot)
     human, hand = build_human(scenario, robot, trajectory)
     controller = build_controller(scenario, robot, trajectory, gains)
     plant = build_plant(scenario, robot)
+    _check_start_rank(robot, q0)
     return Setup(
         scenario=scenario,
         robot=robot,
