@@ -7,6 +7,8 @@ sinusoid), sampled at 1 kHz like the controller.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -140,3 +142,75 @@ def test_bad_arguments():
         MomentumObserver(2, 10.0, -1.0)
     with pytest.raises(ConfigError, match="reset"):
         MomentumObserver(1, 10.0, DT).update(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1), np.zeros(1))
+
+
+# -- in the controller (intent "tau_ext") ------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "extra, bound",
+    [
+        ({}, 0.036),  # Y_p, Y_n shared with the filtered regressor: measured 0.018 N·m
+        ({"composite_adaptation": False}, 0.01),  # computed by the hook itself: measured 0.005 N·m
+        ({"composite_every": 2}, 0.036),  # filtered regressor not every step: measured 0.018 N·m
+    ],
+)
+def test_controller_estimate_follows_the_push(two_link, extra, bound):
+    """Two-link circle, a constant 2.2 N push from t = 0.5 s: τ^_ext follows Jᵀ f_e (0.2 s after
+    the push) and stays ~0 before it, on each code path of the hook."""
+    from sea_hri.control import ControllerConfig, HRIController
+    from sea_hri.control.gains import Gains
+    from sea_hri.control.trajectory import paper_circle
+    from sea_hri.interaction.human import RampHoldForce
+    from sea_hri.model.kinematics import TaskKinematics
+    from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+    from sea_hri.sim.simulation import simulate
+
+    plant = ElasticJointPlant(two_link, PlantConfig())
+    m0 = plant.reset(np.array([0.777096, 1.057314]))
+    cfg = ControllerConfig(gains=Gains(R=0.5), intent="tau_ext", **extra)
+    ctl = HRIController(two_link, paper_circle(), cfg, psi_q0=true_parameters(two_link))
+    rec = []
+    push = RampHoldForce(t1=0.5, t2=10.0, ramp_s=0.004, magnitude=(2.0, -1.0))
+    log = simulate(plant, ctl, push, 1.5, measurement=m0, callback=lambda k, m, tau, s: rec.append(s["tau_ext_hat"]))
+    est, t = np.array(rec), log.t
+    kin = TaskKinematics(two_link)
+    err = []
+    for k in np.flatnonzero(t > 0.7):
+        kin.update(log.q[k], log.dq[k])
+        err.append(est[k] - kin.J.T @ log.f_e[k])
+    assert np.abs(est[t < 0.5]).max() < 1e-4  # measured 4e-5 N·m
+    assert np.abs(err).max() < bound
+    assert np.linalg.norm(kin.J.T @ log.f_e[-1]) > 1.5  # the torque followed [N·m]
+    assert log.w[t > 0.6].max() < 0.01  # > R = 0.5 N·m: human in charge
+
+
+@pytest.mark.slow
+def test_panda_without_force_sensor():
+    """scenarios/panda_no_sensor.toml: nobody touching, w = 1 along the circle; a 10 N push at the
+    hand takes w below 0.01 within 100 ms; back within 1 cm of the path after the release. The raw
+    τ_o of the same arm holds ~36 N·m of gravity: as the intent it gives w = 0 from the start."""
+    from sea_hri.scenario import build, load_scenario
+    from sea_hri.sim.simulation import simulate
+
+    sc = load_scenario("panda_no_sensor")
+    setup = build(sc)
+    log = simulate(
+        setup.plant, setup.controller, setup.human, sc.simulation.duration_s, measurement=setup.plant.reset(setup.q0)
+    )
+    t, w = log.t, log.w
+    t1, t2 = 4.0, 6.0  # the push (sc.human)
+    assert (sc.human.pushes[0].t1_s, sc.human.pushes[0].t2_s) == (t1, t2)
+    assert w[t < t1].min() == 1.0  # measured 1.0 (max |τ^_ext| 2.4e-4 N·m)
+    t_yield = t[np.argmax((t >= t1) & (w < 0.01))] - t1
+    assert 0.0 < t_yield < 0.1  # measured 58 ms (20 ms ramp, 20 ms observer, the w shaping)
+    e = np.linalg.norm(log.x - log.x_d, axis=1)
+    assert np.sqrt(np.mean(e[(t > 1.0) & (t < t1)] ** 2)) < 0.0035  # measured 1.7 mm rms
+    assert e[(t > t1 + 0.5) & (t < t2)].min() > 0.1  # the hand had taken it far off the path [m]
+    last_off = t[np.flatnonzero(e >= 0.01)[-1]]
+    assert t2 < last_off < t2 + 5.8  # measured 5.06 s after the release (pushed 0.64 m away)
+    assert e[-1] < 0.005  # measured 1.6 mm
+    # the raw τ_o as the intent, same radius: w falls with nobody touching
+    raw = build(dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, intent="tau_o")))
+    log_raw = simulate(raw.plant, raw.controller, raw.human, 0.5, measurement=raw.plant.reset(raw.q0))
+    assert log_raw.w.min() < 0.01
