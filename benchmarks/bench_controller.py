@@ -16,7 +16,9 @@ states:
   ``getJointVelocityDerivatives`` per joint — the regressor module's own numpy work is inside
   the ``W`` figure, not inside ``raw``.
 
-Run: ``python benchmarks/bench_controller.py [--steps 3000] [--robots two_link ur5 panda]``.
+Run: ``python benchmarks/bench_controller.py [--steps 3000] [--robots two_link ur5 panda]
+[--intents force tau_ext]`` (``tau_ext``: the torque intent from the momentum observer, whose
+``Y_p``, ``Y_n`` are those of the filtered regressor when it runs every step).
 Prints median, mean and 90th percentile [µs] (best of 5 blocks: the machine is shared), the
 share of steps whose torque saturated (the ψ^_q and D^_θ updates are skipped on those steps),
 and the ratios step / (sea_hri kinematics + regressor calls) and step / (bare Pinocchio calls).
@@ -83,7 +85,7 @@ def _timeit_inner(fn, reps: int, blocks: int = 5) -> np.ndarray:
     return best / 1e3  # µs
 
 
-def bench(name: str, steps: int, composite_every: int = 1) -> dict[str, float]:
+def bench(name: str, steps: int, composite_every: int = 1, intent: str = "force") -> dict[str, float]:
     robot = load_robot(name)
     n, m = robot.n, robot.m
     kin = TaskKinematics(robot)
@@ -96,7 +98,7 @@ def bench(name: str, steps: int, composite_every: int = 1) -> dict[str, float]:
     gains = Gains() if name == "two_link" else arm_gains(robot, q0)
     dq_lb = 2.5 if name == "two_link" else 1.0
     cfg = ControllerConfig(gains=gains, D_q_lower_bound=dq_lb, validate_measurements=False,
-                           composite_every=composite_every)
+                           composite_every=composite_every, intent=intent)
     meas = closed_loop_stream(robot, traj, cfg, q0, steps)
     ctl = HRIController(robot, traj, cfg, psi_q0=true_parameters(robot))
     rng = np.random.default_rng(0)
@@ -167,18 +169,19 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--robots", nargs="+", default=["two_link", "ur5", "panda"])
     parser.add_argument("--composite-every", type=int, nargs="+", default=[1, 4])
+    parser.add_argument("--intents", nargs="+", default=["force"], choices=["force", "tau_o", "tau_ext"])
     args = parser.parse_args()
     print("step: one HRIController.step (median, mean, p90); sat = share of steps with saturated torque.\n"
           "  Beside it, same run, same states: kin/Y_SL/W = sea_hri calls (TaskKinematics.update,\n"
           "  Regressors.slotine_li averaged over the 3-call and 2-call steps, momentum_and_rest as the\n"
           "  step calls it), raw = the bare Pinocchio calls the step makes (W's share divided by every).\n"
           "  ratio_mod = step / (kin + Y_SL + W/every), ratio_raw = step / raw.  [µs]")
-    print(f"{'robot':9s} {'every':>5s} {'n':>2s} {'p':>3s} {'step':>6s} {'mean':>6s} {'p90':>6s} {'sat':>4s} "
+    print(f"{'robot':9s} {'intent':>7s} {'every':>5s} {'n':>2s} {'p':>3s} {'step':>6s} {'mean':>6s} {'p90':>6s} {'sat':>4s} "
           f"{'kin':>5s} {'Y_SL':>5s} {'W':>5s} {'raw':>5s} {'ratio_mod':>9s} {'ratio_raw':>9s}")
-    for every in args.composite_every:
+    for every, intent in [(e, i) for e in args.composite_every for i in args.intents]:
         for name in args.robots:
-            r = bench(name, args.steps, every)
-            print(f"{name:9s} {every:5d} {r['n']:2d} {r['p']:3d} {r['step']:6.1f} {r['step_mean']:6.1f} "
+            r = bench(name, args.steps, every, intent)
+            print(f"{name:9s} {intent:>7s} {every:5d} {r['n']:2d} {r['p']:3d} {r['step']:6.1f} {r['step_mean']:6.1f} "
                   f"{r['step_p90']:6.1f} {100 * r['saturated']:3.0f}% {r['kin']:5.1f} {r['slotine_li']:5.1f} "
                   f"{r['momentum_and_rest']:5.1f} {r['pin_raw']:5.1f} {r['step'] / r['pinocchio']:9.2f} "
                   f"{r['step'] / r['pin_raw']:9.2f}")
