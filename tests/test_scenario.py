@@ -441,3 +441,35 @@ def test_robot_frame_keys(tmp_path: Path) -> None:
         ConfigError, match=r"robot.source = 'double_pendulum': .*frame 'link2' \(yz, 2 coordinates\) has rank 1"
     ):
         build_robot(parse_scenario({**base, **dp, "trajectory": {"kind": "constant", "x_m": [0.0, 0.2]}}))
+
+
+def test_z1_task_frame_shared_by_a_link_and_a_fixed_joint_runs() -> None:
+    """z1's gripperStator: `run` crashed with "Several frames match the filter" (exit 3) in the plant."""
+    from sea_hri.sim.simulation import simulate
+
+    sc = parse_scenario(
+        {
+            "robot": {
+                "source": "z1",
+                "task_frame": "gripperStator",
+                "locked_joints": ["jointGripper"],
+                "sea": {"defaults": {**SEA_2000, "stiffness_Nm_per_rad": 500.0, "link_damping_Nms_per_rad": 10.0}},
+            },
+            "trajectory": {"kind": "constant", "x_m": [0.3, 0.0, 0.3]},
+            "initial": {"x0_m": [0.3, 0.0, 0.3], "ik_seed_q_rad": [0.0, 1.0, -1.0, 0.0, 0.0, 0.0]},
+            "controller": {
+                "gains": {
+                    "alpha_q_per_s": 2.0,
+                    "K_q_Nms_per_rad": 5.0,
+                    "alpha_theta_per_s": 12.0,
+                    "K_theta_Nms_per_rad": 100.0,
+                    "K_e_Nm_per_rad": 2000.0,
+                }
+            },
+            "simulation": {"duration_s": 0.05},
+        }
+    )
+    setup = build(sc)
+    log = simulate(setup.plant, setup.controller, setup.human, 0.05, measurement=setup.plant.reset(setup.q0))
+    assert log.diverged_at_s is None
+    np.testing.assert_allclose(log.x[0], [0.3, 0.0, 0.3], atol=1e-6)
