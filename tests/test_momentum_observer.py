@@ -214,3 +214,12 @@ def test_panda_without_force_sensor():
     raw = build(dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, intent="tau_o")))
     log_raw = simulate(raw.plant, raw.controller, raw.human, 0.5, measurement=raw.plant.reset(raw.q0))
     assert log_raw.w.min() < 0.01
+
+
+def test_controller_config_names_the_bandwidth():
+    from sea_hri.control import ControllerConfig
+
+    with pytest.raises(ConfigError, match="momentum_observer_bandwidth_rad_s"):
+        ControllerConfig(intent="tau_ext", momentum_observer_bandwidth_rad_s=0.0)
+    with pytest.raises(ConfigError, match=r"intent = 'tau_x'; known: \('force', 'tau_o', 'tau_ext'\)"):
+        ControllerConfig(intent="tau_x")
