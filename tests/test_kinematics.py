@@ -15,9 +15,9 @@ def test_jacobian_is_derivative_of_task_map(any_robot, rng):
         q = any_robot.random_coordinates(rng)
         J = kin.jacobian(q)
         eps = 1e-6
-        J_fd = np.column_stack([
-            (kin.position(q + eps * e) - kin.position(q - eps * e)) / (2 * eps) for e in np.eye(any_robot.n)
-        ])
+        J_fd = np.column_stack(
+            [(kin.position(q + eps * e) - kin.position(q - eps * e)) / (2 * eps) for e in np.eye(any_robot.n)]
+        )
         np.testing.assert_allclose(J, J_fd, atol=1e-8)
 
 
@@ -69,3 +69,20 @@ def test_damped_pinv_derivative_against_finite_differences(rng, lam):
     got = damped_pinv_dot_times(J, dJ, damped_pinv(J, lam), lam, u)
     fd = (damped_pinv(J_of(t + h), lam) - damped_pinv(J_of(t - h), lam)) @ u / (2 * h)
     np.testing.assert_allclose(got, fd, atol=1e-7)
+
+
+def test_task_rank_and_the_error_naming_the_frame(two_link):
+    """Stretched two-link arm (q = 0): rank 1 of 2, an error naming the frame; elbow bent: rank 2."""
+    from sea_hri.core.errors import RobotModelError
+    from sea_hri.model.kinematics import check_task_rank, task_rank
+
+    assert task_rank(two_link, np.zeros(2)) == 1
+    assert task_rank(two_link, np.array([0.3, 1.0])) == 2
+    check_task_rank(two_link, np.array([0.3, 1.0]), "start")
+    with pytest.raises(
+        RobotModelError, match=r"start: the task Jacobian of frame 'end_effector' \(xz, 2 coordinates\) has rank 1"
+    ):
+        check_task_rank(two_link, np.zeros(2), "start")
+    joint = load_robot("one_joint")
+    assert task_rank(joint, np.zeros(1)) == 1
+    check_task_rank(joint, np.zeros(1), "start")  # a joint task always passes

@@ -44,9 +44,10 @@ Example::
     q, dq = np.array([0.3, 0.5]), np.zeros(2)
     Yp, Yn = reg.momentum_and_rest(q, dq)
     psi = true_parameters(robot)
-    obs.reset(Yp, Yn, psi, tau_o=Yn @ psi)     # at rest, holding gravity: r = 0
-    obs.update(Yp, Yn, psi, tau_o=Yn @ psi + 1.0)  # 1 N·m more than gravity, still at rest
-    print(obs.tau_ext)                          # (1 − exp(−0.05)) · 1 N·m ≈ 0.049 per joint
+    obs.reset(Yp, Yn, psi, tau_o=Yn @ psi)  # at rest, the springs holding gravity: r = 0
+    for _ in range(100):  # 0.1 s of 1 N·m more than gravity, and still at rest: held by −1 N·m
+        obs.update(Yp, Yn, psi, tau_o=Yn @ psi + 1.0)
+    print(obs.tau_ext)  # ≈ −(1 − exp(−50 · 0.1)) N·m = [−0.99, −0.99]
 """
 
 from __future__ import annotations
