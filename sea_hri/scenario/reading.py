@@ -84,10 +84,28 @@ def _parse_robot(t: Table, base_dir: Path) -> RobotSection:
     task = t.string("task", choices=sorted(TASK_KINDS))
     frame = t.string("task_frame")
     locked = t.raw("locked_joints")
-    if locked is not None and (not isinstance(locked, list) or not all(isinstance(j, str) for j in locked)):
-        raise ConfigError(
-            f"robot.locked_joints must be a list of joint names, got {locked!r}", key="robot.locked_joints"
-        )
+    locked_values: tuple[tuple[str, float | None], ...] | None = None
+    if isinstance(locked, dict):
+        bad = {j: v for j, v in locked.items() if isinstance(v, bool) or not isinstance(v, (int, float))}
+        if bad:
+            raise ConfigError(
+                f"robot.locked_joints: values must be numbers [rad or m], got {bad!r}", key="robot.locked_joints"
+            )
+        locked_values = tuple((str(j), float(v)) for j, v in locked.items())
+    elif locked is not None:
+        if not isinstance(locked, list) or not all(isinstance(j, str) for j in locked):
+            raise ConfigError(
+                f"robot.locked_joints must be a list of joint names or a table {{name = value}}, got {locked!r}",
+                key="robot.locked_joints",
+            )
+        locked_values = tuple((j, None) for j in locked)
+    offset = t.raw("task_offset_m")
+    if offset is not None and (
+        not isinstance(offset, list)
+        or len(offset) != 3
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in offset)
+    ):
+        raise ConfigError(f"robot.task_offset_m must be 3 numbers [m], got {offset!r}", key="robot.task_offset_m")
     sea = t.table("sea")
     defaults = sea.table("defaults")
     defaults_values = tuple(
@@ -121,7 +139,8 @@ def _parse_robot(t: Table, base_dir: Path) -> RobotSection:
         sea_joints=tuple(joint_values),
         task=task,
         task_frame=frame,
-        locked_joints=None if locked is None else tuple(locked),
+        locked_joints=locked_values,
+        task_offset_m=None if offset is None else (float(offset[0]), float(offset[1]), float(offset[2])),
         task_kind=_task_kind_of(source, base_dir, task),
     )
 
@@ -226,19 +245,33 @@ def read_gains(t: Table) -> tuple[tuple[str, float | tuple[float, ...]], ...]:
     return tuple(gains)
 
 
-def read_intent(t: Table, default_measure: str) -> tuple[str, float, float]:
+INTENT_MEASURES = ("force", "tau_o", "tau_ext")
+
+
+def intent_radius_key(measure: str, task_kind: str | None = None) -> str:
+    """Name of the radius key of an intent measure: ``R_N`` [N] for the force of a Cartesian task,
+    ``R_Nm`` [N·m] for a joint torque (``tau_o``, ``tau_ext``, or ``force`` on a ``joint`` task,
+    whose "force" is the joint torque ``f_e`` [N·m])."""
+    return "R_N" if measure == "force" and task_kind != "joint" else "R_Nm"
+
+
+def read_intent(t: Table, default_measure: str, task_kind: str | None = None) -> tuple[str, float, float]:
     """The ``intent`` table of ``t``: ``(measure, R, kappa)`` of the weight factor (9)-(10), (65).
 
-    ``measure`` is ``"force"`` (radius ``R_N`` [N]) or ``"tau_o"`` (radius ``R_Nm`` [N·m]); the
-    radius key of the other measure is an error. Defaults: ``R = 2.0``, ``kappa = 0.7``.
+    ``measure`` is ``"force"`` (``f_e``: radius ``R_N`` [N], or ``R_Nm`` [N·m] on a ``joint``
+    task), ``"tau_o"`` (the raw SEA torque of (65), radius ``R_Nm`` [N·m]) or ``"tau_ext"``
+    (the external torque estimated from ``τ_o`` by the momentum observer, radius ``R_Nm``
+    [N·m]); the radius key of the other unit is an error. Defaults: ``R = 2.0``, ``kappa = 0.7``.
     """
     intent_t = t.table("intent")
-    measure = intent_t.string("measure", default_measure, choices=("force", "tau_o"))
-    right, wrong = ("R_N", "R_Nm") if measure == "force" else ("R_Nm", "R_N")
+    measure = intent_t.string("measure", default_measure, choices=INTENT_MEASURES)
+    right = intent_radius_key(measure, task_kind)
+    wrong = "R_Nm" if right == "R_N" else "R_N"
     if intent_t.has(wrong):
+        task = " on a joint task" if task_kind == "joint" and measure == "force" else ""
         raise ConfigError(
-            f"{intent_t.key(wrong)}: the measure {measure!r} has its radius in "
-            f"{'N' if measure == 'force' else 'N·m'}: use {intent_t.key(right)}",
+            f"{intent_t.key(wrong)}: the measure {measure!r}{task} has its radius in "
+            f"{'N' if right == 'R_N' else 'N·m'}: use {intent_t.key(right)}",
             key=intent_t.key(wrong),
         )
     R = intent_t.number(right, 2.0, minimum=0.0, allow_inf=True)
@@ -250,7 +283,7 @@ def read_intent(t: Table, default_measure: str) -> tuple[str, float, float]:
 def _parse_controller(t: Table, kind: str) -> ControllerSection:
     ctrl = t.string("kind", "proposed", choices=CONTROLLER_KINDS)
     gains = read_gains(t)
-    measure, R, kappa = read_intent(t, default_measure="force")
+    measure, R, kappa = read_intent(t, default_measure="force", task_kind=kind)
     config_t = t.table("config")
     config = tuple((k, freeze(v)) for k, v in sorted(config_t.doc.items()))
     config_t.used.update(config_t.doc)
@@ -281,6 +314,7 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
         intent=measure,
         R=R,
         kappa=kappa,
+        R_key=intent_radius_key(measure, kind),
         config=config,
         impedance=impedance,
         hard=hard,
