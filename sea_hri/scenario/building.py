@@ -18,6 +18,7 @@ from ..control.baselines import (
 from ..control.controller import ControllerConfig, HRIController
 from ..control.gains import Gains
 from ..control.trajectory import Trajectory
+from ..control.tuning import tuned_gains
 from ..core.errors import ConfigError, SeaHriError
 from ..core.protocols import Controller
 from ..core.tables import Table
@@ -28,7 +29,7 @@ from ..model.ik import solve_ik
 from ..model.loading import load_robot
 from ..model.regressor import Regressors, true_parameters
 from ..model.robot import SEARobot
-from ..sim.plant import ElasticJointPlant, PlantConfig
+from ..sim.plant import ElasticJointPlant, PlantConfig, check_plant_step, stable_plant_step
 from .reading import dataclass_from_table
 from .schema import GAIN_KEYS, Scenario, thaw
 
@@ -136,9 +137,19 @@ def build_gains(scenario: Scenario, robot: SEARobot | None = None) -> Gains:
         robot: If given, per-joint gains must have 1 or ``n`` entries (``L_q``: 1 or ``p``, the
             number of parameters of ``ψ_q``).
 
+    With ``[controller] gains = "auto"`` the gains are designed for ``robot`` (required then) and
+    the control rate by :func:`sea_hri.control.tuning.tuned_gains` (cached per robot, SEA and rate).
+
     Raises:
         ConfigError: invalid gain; the message names the ``controller.gains`` key.
     """
+    if scenario.controller.auto_gains:
+        if robot is None:
+            raise ConfigError(
+                'controller.gains = "auto" needs the robot to design the gains for', key="controller.gains"
+            )
+        base = Gains(R=scenario.controller.R, kappa=scenario.controller.kappa)
+        return tuned_gains(robot, scenario.control_dt_s, base=base).gains
     if robot is not None:
         inverse = {fld: key for key, fld in GAIN_KEYS.items()}
         for fld, value in scenario.controller.gains:
@@ -287,9 +298,17 @@ def build_plant(scenario: Scenario, robot: SEARobot) -> ElasticJointPlant:
     s, nz = scenario.simulation, scenario.noise
     noise = None if nz.is_zero else nz
     try:
+        if s.plant_dt_s is None:
+            dt_s = stable_plant_step(robot, s.control_dt_s, s.integrator).dt_s
+        else:
+            check_plant_step(robot, s.control_dt_s, s.plant_dt_s, s.integrator)
+            dt_s = s.plant_dt_s
+    except ConfigError as exc:
+        raise ConfigError(f"simulation.plant_dt_s: {exc}", key="simulation.plant_dt_s") from exc
+    try:
         config = PlantConfig(
             control_dt_s=s.control_dt_s,
-            dt_s=s.plant_dt_s,
+            dt_s=dt_s,
             integrator=s.integrator,
             noise=noise,
             saturate_torque=s.saturate_torque,

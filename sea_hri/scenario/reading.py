@@ -249,7 +249,12 @@ def read_intent(t: Table, default_measure: str) -> tuple[str, float, float]:
 
 def _parse_controller(t: Table, kind: str) -> ControllerSection:
     ctrl = t.string("kind", "proposed", choices=CONTROLLER_KINDS)
-    gains = read_gains(t)
+    auto_gains = isinstance(t.raw("gains"), str)  # gains = "auto": designed by sea_hri.control.tuning
+    if auto_gains:
+        t.string("gains", "auto", choices=("auto",))
+        gains: tuple[tuple[str, float | tuple[float, ...]], ...] = ()
+    else:
+        gains = read_gains(t)
     measure, R, kappa = read_intent(t, default_measure="force")
     config_t = t.table("config")
     config = tuple((k, freeze(v)) for k, v in sorted(config_t.doc.items()))
@@ -278,6 +283,7 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
     return ControllerSection(
         kind=ctrl,
         gains=gains,
+        auto_gains=auto_gains,
         intent=measure,
         R=R,
         kappa=kappa,
@@ -473,7 +479,7 @@ def parse_scenario(
     simulation = SimulationSection(
         duration_s=sim_t.number("duration_s", required=True, minimum=0.0, strict_min=True),
         control_rate_hz=sim_t.number("control_rate_hz", 1000.0, minimum=0.0, strict_min=True),
-        plant_dt_s=sim_t.number("plant_dt_s", 1e-4, minimum=0.0, strict_min=True),
+        plant_dt_s=sim_t.number("plant_dt_s", None, minimum=0.0, strict_min=True),  # None: stable_plant_step
         integrator=sim_t.string("integrator", "rk4", choices=INTEGRATORS),
         saturate_torque=sim_t.boolean("saturate_torque", False),
     )

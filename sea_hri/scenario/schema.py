@@ -42,6 +42,8 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
     kind = "proposed"              # proposed | printed (the paper's law as printed) | impedance_switch | hard_switch
     saturate = true                # clip τ at the robot's torque limits (every controller)
     derivative_filter_rad_s = 50   # baselines only: filter of dθ_d/dt
+    gains = "auto"                 # optional, instead of [controller.gains]: designed for the robot,
+                                   # its SEAs and the control rate (sea_hri.control.tuning, as `sea-hri tune`)
     [controller.gains]             # the paper's symbols (defaults: section V-A)
     alpha_q_per_s, K_q_Nms_per_rad, L_q, alpha_theta_per_s, K_theta_Nms_per_rad, L_theta,
     beta_per_s, K_e_Nm_per_rad, L_o
@@ -79,7 +81,8 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
     [simulation]
     duration_s = 20.0
     control_rate_hz = 1000.0       # the controller's rate (plant's zero-order-hold period)
-    plant_dt_s = 1e-4              # integration step (1/control_rate_hz must be a multiple)
+    plant_dt_s = 1e-4              # optional integration step (1/control_rate_hz must be a multiple);
+                                   # default: from the stiffest mode (sea_hri.sim.plant.stable_plant_step)
     integrator = "rk4"             # rk4 | heun | symplectic_euler
     saturate_torque = false        # clip τ at the SEA torque limits
 
@@ -300,6 +303,8 @@ class ControllerSection:
         kind: ``proposed`` | ``printed`` (``ControllerConfig.printed()``: the paper's law as printed,
             ``[controller.config]`` on top) | ``impedance_switch`` | ``hard_switch``.
         gains: ``Gains`` fields given in the file, as ``((field, value), ...)`` (others: defaults).
+        auto_gains: ``gains = "auto"``: the gains are designed for the robot
+            (:func:`sea_hri.control.tuning.design_gains`) when the scenario is built.
         intent: ``force`` | ``tau_o``.
         R: Region radius (9)/(65) [N or N·m], ≥ 0 (``inf`` allowed).
         kappa: ``κ`` of (10), in (0, 1).
@@ -313,6 +318,7 @@ class ControllerSection:
 
     kind: str = "proposed"
     gains: tuple[tuple[str, Any], ...] = ()
+    auto_gains: bool = False
     intent: str = "force"
     R: float = 2.0
     kappa: float = 0.7
@@ -440,21 +446,23 @@ class SimulationSection:
     Attributes:
         duration_s: Simulated time [s], > 0.
         control_rate_hz: Control rate [Hz], > 0 (period ``1/control_rate_hz``).
-        plant_dt_s: Plant integration step [s], > 0, dividing the control period.
+        plant_dt_s: Plant integration step [s], > 0, dividing the control period; ``None``: the
+            largest stable one (:func:`sea_hri.sim.plant.stable_plant_step`, chosen at build time).
         integrator: ``rk4`` | ``heun`` | ``symplectic_euler``.
         saturate_torque: Clip ``τ`` at the SEA torque limits in the plant.
     """
 
     duration_s: float = 10.0
     control_rate_hz: float = 1000.0
-    plant_dt_s: float = 1e-4
+    plant_dt_s: float | None = None
     integrator: str = "rk4"
     saturate_torque: bool = False
 
     def __post_init__(self) -> None:
         for key, unit in (("duration_s", "s"), ("control_rate_hz", "Hz"), ("plant_dt_s", "s")):
-            positive(f"simulation.{key}", getattr(self, key), unit, key=f"simulation.{key}")
-        if integer_substeps(self.control_dt_s, self.plant_dt_s) is None:
+            if getattr(self, key) is not None:
+                positive(f"simulation.{key}", getattr(self, key), unit, key=f"simulation.{key}")
+        if self.plant_dt_s is not None and integer_substeps(self.control_dt_s, self.plant_dt_s) is None:
             raise ConfigError(
                 f"simulation.plant_dt_s = {self.plant_dt_s!r} s must divide the control period "
                 f"1/simulation.control_rate_hz = {self.control_dt_s!r} s "

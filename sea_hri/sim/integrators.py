@@ -54,7 +54,18 @@ import numpy as np
 
 from ..core.errors import ConfigError
 
-__all__ = ["ButcherTableau", "HEUN", "Layout", "METHODS", "RK4", "StepMaps", "compile_step", "substep"]
+__all__ = [
+    "ButcherTableau",
+    "HEUN",
+    "Layout",
+    "METHODS",
+    "RK4",
+    "StepMaps",
+    "compile_step",
+    "largest_stable_step",
+    "linear_step_matrix",
+    "substep",
+]
 
 
 @dataclass(frozen=True)
@@ -272,3 +283,53 @@ def substep(maps: StepMaps, Z: np.ndarray, accel: LinkAcceleration) -> None:
         w = P @ Z
         Z[L.accel(i)] = accel(i, w[:n], w[n : 2 * n], w[2 * n :])
     Z[L.state] = maps.final @ Z
+
+
+def linear_step_matrix(method: str, h: float, A: np.ndarray) -> np.ndarray:
+    """The one-step map ``y⁺ = Φ y`` of ``method`` with step ``h`` [s] on the linear system ``y' = A y``.
+
+    ``y = (p, v)`` with ``p`` the first half of ``y`` (positions) and ``v`` the second (their
+    velocities), as the symplectic Euler split needs; the Runge-Kutta methods do not use the split.
+    For an explicit Runge-Kutta method ``Φ = R(hA)`` with ``R`` its stability polynomial.
+    """
+    if method not in METHODS:
+        raise ConfigError(f"integrator {method!r} is unknown; known: {sorted(METHODS)}")
+    size = A.shape[0]
+    eye = np.eye(size)
+    if method == "symplectic_euler":
+        half = size // 2
+        P, V = slice(0, half), slice(half, size)
+        Phi_v = eye[V] + h * A[V]  # v⁺ = v + h (A_vp p + A_vv v)
+        Phi_p = eye[P] + h * Phi_v  # p⁺ = p + h v⁺
+        return np.vstack([Phi_p, Phi_v])
+    tab = _TABLEAUS[method]
+    ks: list[np.ndarray] = []
+    for i in range(tab.stages):
+        Yi = eye.copy()
+        for j, aij in enumerate(tab.a[i]):
+            if aij:
+                Yi = Yi + h * aij * ks[j]
+        ks.append(A @ Yi)
+    Phi = eye.copy()
+    for bj, kj in zip(tab.b, ks):
+        Phi = Phi + h * bj * kj
+    return Phi
+
+
+def largest_stable_step(method: str, A: np.ndarray, upper_s: float, tol: float = 1e-9) -> float:
+    """The largest ``h ≤ upper_s`` [s] (to 0.1 %) whose step map on ``y' = A y`` has spectral radius ≤ ``1 + tol``.
+
+    Assumes (true for the methods here on a damped mechanical system) that the steps below a
+    stable one are stable.
+    """
+
+    def stable(h: float) -> bool:
+        return bool(np.max(np.abs(np.linalg.eigvals(linear_step_matrix(method, h, A)))) <= 1.0 + tol)
+
+    if stable(upper_s):
+        return float(upper_s)
+    lo, hi = 0.0, float(upper_s)
+    while hi - lo > 1e-3 * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo

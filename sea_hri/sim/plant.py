@@ -78,10 +78,23 @@ from ..core.errors import ConfigError, MeasurementError
 from ..core.measurement import Measurement
 from ..core.validation import positive
 from ..model.robot import TASK_KINDS, SEARobot
-from .integrators import METHODS, StepMaps, compile_step
+from .integrators import METHODS, StepMaps, compile_step, largest_stable_step
 from .noise import NoiseConfig
 
-__all__ = ["ElasticJointPlant", "EnergyTerms", "NoiseConfig", "PlantConfig", "integer_substeps"]
+__all__ = [
+    "ElasticJointPlant",
+    "EnergyTerms",
+    "NoiseConfig",
+    "PlantConfig",
+    "PlantStep",
+    "check_plant_step",
+    "integer_substeps",
+    "stable_plant_step",
+]
+
+#: The default step is this fraction of the largest stable one (the linear bound ignores
+#: Coriolis terms and the configurations not sampled).
+STEP_SAFETY = 0.5
 
 
 def integer_substeps(control_dt_s: float, dt_s: float) -> int | None:
@@ -89,6 +102,113 @@ def integer_substeps(control_dt_s: float, dt_s: float) -> int | None:
     ratio = control_dt_s / dt_s
     k = round(ratio)
     return k if k >= 1 and abs(ratio - k) <= 1e-9 * ratio else None
+
+
+def _elastic_matrix(robot: SEARobot, q: np.ndarray) -> np.ndarray:
+    """``A`` of the elastic model (3)-(4) at rest at ``q``, no gravity, no input, state ``(q, θ, q', θ')``."""
+    n = robot.n
+    data = robot.model.createData()
+    M = pin.crba(robot.model, data, robot.configuration(q))
+    M = np.triu(M) + np.triu(M, 1).T
+    light = [robot.joint_names[i] for i in np.flatnonzero(np.diag(M) <= 1e-12 * max(1.0, float(np.max(np.diag(M)))))]
+    if light:
+        raise ConfigError(
+            f"{robot.name}: M(q) is singular, joint(s) {light} move no inertia (lock them, e.g. a gripper's fingers)"
+        )
+    sea = robot.sea
+    K, Bi = np.diag(sea.K), np.diag(1.0 / np.asarray(sea.B))
+    Mi = np.linalg.inv(M)
+    Z, eye = np.zeros((n, n)), np.eye(n)
+    return np.block(
+        [
+            [Z, Z, eye, Z],
+            [Z, Z, Z, eye],
+            [-Mi @ K, Mi @ K, -Mi @ np.diag(sea.D_q), Z],
+            [Bi @ K, -Bi @ K, Z, -Bi @ np.diag(sea.D_theta)],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class PlantStep:
+    """A plant step and the mode that limits it (:func:`stable_plant_step`).
+
+    Attributes:
+        dt_s: The step [s]: ``control_dt_s / k`` for the smallest integer ``k`` with
+            ``dt_s ≤ STEP_SAFETY · limit_s``.
+        limit_s: The largest stable step of the integrator on the linearised elastic model [s].
+        mode: The limiting mode, in words (eigenvalue, joint, link or motor side).
+        integrator: The integrator.
+    """
+
+    dt_s: float
+    limit_s: float
+    mode: str
+    integrator: str
+
+
+def _describe(robot: SEARobot, A: np.ndarray) -> str:
+    """The stiffest mode of ``A`` (largest ``|λ|``) in words."""
+    lam, vec = np.linalg.eig(A)
+    i = int(np.argmax(np.abs(lam)))
+    n = robot.n
+    v = np.abs(vec[: 2 * n, i])
+    j = int(np.argmax(v))
+    side, joint = ("link", j) if j < n else ("motor", j - n)
+    name = robot.joint_names[joint]
+    if abs(lam[i].imag) < 1e-9 * abs(lam[i]):
+        return f"the real mode lambda = {lam[i].real:.4g} 1/s (link damping over inertia; mostly the {side} of {name})"
+    return (
+        f"the {abs(lam[i]) / (2 * math.pi):.4g} Hz mode lambda = {lam[i].real:.4g} {lam[i].imag:+.4g}j 1/s "
+        f"(spring and inertia; mostly the {side} of {name})"
+    )
+
+
+def stable_plant_step(
+    robot: SEARobot,
+    control_dt_s: float,
+    integrator: str = "rk4",
+    configurations: list[np.ndarray] | None = None,
+) -> PlantStep:
+    """The default plant step: from the stiffest mode of the elastic model, a divisor of ``control_dt_s`` [s].
+
+    The linearised elastic model (3)-(4) at rest, without gravity (springs ``K``, rotor inertias
+    ``B``, dampings ``D_q``, ``D_θ`` and ``M(q)`` at ``q0`` and 8 random configurations, seed 0)
+    gives the largest step ``h*`` for which the integrator's step map has spectral radius ≤ 1
+    (:func:`sea_hri.sim.integrators.largest_stable_step`); the step is the largest
+    ``control_dt_s / k`` (integer ``k``) not above :data:`STEP_SAFETY` ``· h*``.
+    """
+    positive("control_dt_s", control_dt_s, "s")
+    if integrator not in METHODS:
+        raise ConfigError(f"integrator {integrator!r} is unknown; known: {sorted(METHODS)}")
+    if configurations is None:
+        rng = np.random.default_rng(0)
+        configurations = [np.asarray(robot.q0, dtype=float)] + [robot.random_coordinates(rng) for _ in range(8)]
+    limit, worst = math.inf, None
+    for q in configurations:
+        A = _elastic_matrix(robot, q)
+        h = largest_stable_step(integrator, A, min(limit, control_dt_s / STEP_SAFETY))
+        if h < limit or worst is None:
+            limit, worst = h, A
+    assert worst is not None
+    k = max(1, math.ceil(control_dt_s / (STEP_SAFETY * limit) - 1e-9))
+    return PlantStep(dt_s=control_dt_s / k, limit_s=limit, mode=_describe(robot, worst), integrator=integrator)
+
+
+def check_plant_step(robot: SEARobot, control_dt_s: float, dt_s: float, integrator: str = "rk4") -> PlantStep:
+    """:func:`stable_plant_step`, and refuse ``dt_s`` [s] if it is above the stable limit.
+
+    Raises:
+        ConfigError: ``dt_s`` is unstable; the message names the limiting mode and a step that works.
+    """
+    choice = stable_plant_step(robot, control_dt_s, integrator)
+    if dt_s > choice.limit_s:
+        raise ConfigError(
+            f"plant step dt_s = {dt_s:g} s is unstable with {integrator} on {robot.name}: {choice.mode} "
+            f"needs dt_s <= {choice.limit_s:.3g} s; use dt_s = {choice.dt_s:g} s "
+            f"(control_dt_s / {round(control_dt_s / choice.dt_s)})"
+        )
+    return choice
 
 
 @dataclass(frozen=True)
