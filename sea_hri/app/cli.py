@@ -23,11 +23,12 @@ from ..scenario import (
     build,
     build_gains,
     build_robot,
+    initial_configuration,
     list_shipped_scenarios,
     load_scenario,
     shipped_scenarios_dir,
 )
-from . import drive
+from . import drive, tune
 from .run import default_out_dir, run_scenario
 from .summary import format_summary, json_safe
 
@@ -156,6 +157,20 @@ def _cmd_check_gains(args: argparse.Namespace) -> int:
         if report.ok
         else f"  gains VIOLATE: {', '.join(c.name for c in report.failed)}"
     )
+    if scenario.controller.kind in ("proposed", "printed") and not args.no_modes:
+        from ..control.tuning import DAMPING_RATIO_MIN, closed_loop_modes, sample_configurations
+
+        q0 = initial_configuration(scenario, robot)
+        qs = sample_configurations(robot, center=q0)
+        modes = closed_loop_modes(robot, gains, scenario.control_dt_s, qs)
+        print(
+            f"  closed-loop modes (sampled at {scenario.simulation.control_rate_hz:g} Hz, {len(qs)} configurations, "
+            f"w = 1, adaptation frozen; bound of sea-hri tune: damping ratio >= {DAMPING_RATIO_MIN:g}):"
+        )
+        for m in modes[:3]:
+            print(f"    least damped: {m}")
+        for m in sorted(modes, key=lambda m: -m.time_constant_s)[:2]:
+            print(f"    slowest:      {m}")
     return EXIT_OK if report.ok else EXIT_FAILED
 
 
@@ -267,6 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
         "D_q_lower_bound, default the robot's D_q). Exit 1 if (34)/(62) fail.",
     )
     check.add_argument("scenario", metavar="SCENARIO")
+    check.add_argument("--no-modes", action="store_true", help="skip the closed-loop modes (the conditions only)")
     check.set_defaults(func=_cmd_check_gains)
 
     scen = sub.add_parser("scenarios", help="list the shipped scenarios")
@@ -288,6 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     # the subparsers make _Parser objects, which are ArgumentParsers (the type parameter is invariant)
     drive.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
+    tune.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     return parser
 
 

@@ -149,12 +149,16 @@ class Condition:
         name: E.g. ``"(34)"``, ``"(62b)"``.
         lhs, rhs: Both sides (SI).
         required: Whether :attr:`GainReport.ok` depends on it.
+        lhs_terms, rhs_terms: The gains and parameters of each side, in words (e.g.
+            ``"alpha_theta² min(K_theta D_q)"``); empty: not named.
     """
 
     name: str
     lhs: float
     rhs: float
     required: bool = True
+    lhs_terms: str = ""
+    rhs_terms: str = ""
 
     @property
     def holds(self) -> bool:
@@ -174,6 +178,11 @@ class Condition:
     def __str__(self) -> str:
         state = "holds" if self.holds else "FAILS"
         tag = "" if self.required else " (advisory)"
+        if self.lhs_terms or self.rhs_terms:
+            return (
+                f"{self.name}{tag}: {self.lhs_terms} = {self.lhs:.6g} > {self.rhs_terms} = {self.rhs:.6g} "
+                f"{state} (margin {self.margin:.4g}, ratio {self.ratio:.3g})"
+            )
         return f"{self.name}{tag}: {self.lhs:.6g} > {self.rhs:.6g} {state} (margin {self.margin:.4g})"
 
 
@@ -294,13 +303,21 @@ def check_gains(
     P33, P61 = p_matrices(gains, K_arr, D_arr, w=0.0)
     l33 = float(np.linalg.eigvalsh(P33)[0])
     l61 = float(np.linalg.eigvalsh(P61)[0])
+    s34 = ("alpha_theta² min(K_theta D_q)", "max(K²)/4")
     conditions = (
-        Condition("(34)", a1, b1),
-        Condition("(39) P(33)", 2.0 * l33 - 1.0, 0.0, required=False),
-        Condition("(39) P(61)", 2.0 * l61 - 1.0, 0.0, required=False),
-        Condition("(62a)", a1, b1),
-        Condition("(62b)", a2, b2),
+        Condition("(34)", a1, b1, True, *s34),
+        Condition("(39) P(33)", 2.0 * l33 - 1.0, 0.0, False, "2 lambda_min P(33) - 1", "0"),
+        Condition("(39) P(61)", 2.0 * l61 - 1.0, 0.0, False, "2 lambda_min P(61) - 1", "0"),
+        Condition("(62a)", a1, b1, True, *s34),
+        Condition("(62b)", a2, b2, True, "beta min(K_theta)", "max(K_e)/4"),
         # the product is only meaningful when both factors are positive
-        Condition("(62c)", lhs3 if (a1 > b1 and a2 > b2) else -math.inf, rhs3),
+        Condition(
+            "(62c)",
+            lhs3 if (a1 > b1 and a2 > b2) else -math.inf,
+            rhs3,
+            True,
+            "min(K_e) [(62b) lhs - rhs] [(34) lhs - rhs]",
+            "alpha_theta² max(K_theta² K²)/4",
+        ),
     )
     return GainReport(conditions=conditions, lambda_min_P33=l33, lambda_min_P61=l61, D_q_lower_bound=D_arr)

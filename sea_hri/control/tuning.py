@@ -212,17 +212,19 @@ def modes_of(Phi: np.ndarray, control_dt_s: float, configuration: int = 0) -> li
     return sorted(out, key=lambda m: m.damping_ratio)
 
 
-def sample_configurations(robot: SEARobot, count: int = 6, seed: int = 0) -> list[np.ndarray]:
-    """``q0`` and ``count − 1`` configurations spread over the joint range [rad].
+def sample_configurations(
+    robot: SEARobot, count: int = 6, seed: int = 0, center: np.ndarray | None = None
+) -> list[np.ndarray]:
+    """``center`` (default ``q0``) and ``count − 1`` configurations spread over the joint range [rad].
 
-    Halfway between ``q0`` and a uniform draw within the joint limits (±π for unlimited
-    joints): a spread over the workspace that stays away from the limits.
+    Halfway between ``center`` and a uniform draw within the joint limits (±π for unlimited
+    joints; seeded): a spread over the workspace that stays away from the limits.
     """
     rng = np.random.default_rng(seed)
     lo, hi = robot.lower_limits, robot.upper_limits
     lo = np.where(np.isfinite(lo), lo, -np.pi)
     hi = np.where(np.isfinite(hi), hi, np.pi)
-    q0 = np.clip(np.asarray(robot.q0, dtype=float), lo, hi)
+    q0 = np.clip(np.asarray(robot.q0 if center is None else center, dtype=float), lo, hi)
     out = [q0]
     for _ in range(count - 1):
         out.append(0.5 * (q0 + rng.uniform(lo, hi)))
@@ -313,7 +315,7 @@ def gains_from_bandwidths(
     Dq = np.maximum(np.asarray(sea.D_q), 1e-9)
     K_theta = B * omega_theta
     b1 = 0.25 * float(np.max(K**2))
-    alpha_theta = math.sqrt(margin * b1 / float(np.min(K_theta * Dq)))
+    alpha_theta = math.sqrt(margin * (1.0 + 1e-9) * b1 / float(np.min(K_theta * Dq)))
     a1 = alpha_theta**2 * float(np.min(K_theta * Dq))
     rhs3 = 0.25 * alpha_theta**2 * float(np.max(K_theta**2 * K**2))
     a2 = beta * float(np.min(K_theta))

@@ -1,0 +1,85 @@
+"""The ``tune`` subcommand: gains designed for a robot, its SEAs and the control rate.
+
+``sea-hri tune ROBOT [--sea FILE] [--rate HZ] [--lock JOINT ...] [--out FILE]`` runs
+:func:`sea_hri.control.tuning.design_gains` and writes a ``[controller.gains]`` TOML table (to
+``--out``, else to standard output) that meets (34)/(62) with the margin
+:data:`~sea_hri.control.tuning.CONDITION_MARGIN` and whose sampled closed loop has no mode with
+a damping ratio below :data:`~sea_hri.control.tuning.DAMPING_RATIO_MIN`; it prints the conditions,
+the least-damped and the slowest modes to standard error. Exit 1 if no gains of the search reach
+the damping bound (the best found are still written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..control.gains import Gains
+from ..control.tuning import TuningResult, design_gains
+from ..core.errors import ConfigError
+from ..model.loading import load_robot
+from ..scenario.schema import GAIN_KEYS
+
+
+def _value(v: float | tuple[float, ...]) -> str:
+    if isinstance(v, tuple):
+        return "[" + ", ".join(f"{x:.6g}" for x in v) + "]"
+    return f"{v:.6g}"
+
+
+def gains_toml(gains: Gains, header: str = "") -> str:
+    """A ``[controller.gains]`` table of ``gains`` (scenario keys, units in the names)."""
+    lines = [f"# {line}" for line in header.splitlines()]
+    lines.append("[controller.gains]")
+    for key, fld in GAIN_KEYS.items():
+        lines.append(f"{key} = {_value(getattr(gains, fld))}")
+    return "\n".join(lines) + "\n"
+
+
+def describe(result: TuningResult) -> str:
+    """The lines ``tune`` prints: conditions, bound, least-damped and slowest modes."""
+    out = [
+        f"(34)/(62) with margin {result.margin:g} (lhs >= {result.margin:g} rhs): "
+        + ", ".join(f"{c.name} ratio {c.ratio:.3g}" for c in result.report.conditions if c.required),
+        f"damping bound {result.damping_ratio_min:g}: {'met' if result.ok else 'NOT MET'} "
+        f"over {len(result.configurations)} configurations, {result.evaluated} candidates",
+        f"least-damped mode: {result.least_damped}",
+        f"slowest mode:      {result.slowest}",
+    ]
+    return "\n".join(out)
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    if not args.rate > 0:
+        raise ConfigError(f"--rate must be > 0 Hz, got {args.rate}", key="--rate")
+    robot = load_robot(args.robot, sea_file=args.sea, locked_joints=args.lock or None)
+    result = design_gains(robot, 1.0 / args.rate)
+    header = (
+        f"sea-hri tune {args.robot}{' --sea ' + args.sea if args.sea else ''} --rate {args.rate:g}\n"
+        f"{describe(result)}"
+    )
+    text = gains_toml(result.gains, header)
+    print(describe(result), file=sys.stderr, flush=True)
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"wrote {args.out}", file=sys.stderr)
+    else:
+        print(text, end="")
+    return 0 if result.ok else 1
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> argparse.ArgumentParser:
+    """Add the ``tune`` subcommand to an argparse ``subparsers`` object; returns its parser."""
+    p = subparsers.add_parser(
+        "tune",
+        help="design gains for a robot, its SEAs and the control rate; write [controller.gains]",
+        description=__doc__.split("\n\n")[1] if __doc__ else None,
+    )
+    p.add_argument("robot", metavar="ROBOT", help="shipped name, example-robot-data name, URDF or robot .toml path")
+    p.add_argument("--sea", metavar="FILE", default=None, help="SEA sidecar TOML ([defaults], [joints.NAME])")
+    p.add_argument("--rate", metavar="HZ", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    p.add_argument("--lock", metavar="JOINT", action="append", help="lock a joint at q0 (repeatable; e.g. a gripper)")
+    p.add_argument("--out", metavar="FILE", default=None, help="write the table here (default: standard output)")
+    p.set_defaults(func=_cmd_tune)
+    return p

@@ -1,0 +1,138 @@
+"""Tests of sea_hri.control.tuning: the sampled closed loop, its modes, the gain search.
+
+Measured (``python -m pytest tests/test_tuning.py``):
+
+* the linear prediction ``Φ^k X_0`` against the nonlinear closed loop (the real plant at RK4
+  1e-4 s and the real controller) from a 1e-5 rad perturbation, 200 steps, two_link with the
+  paper gains: largest state difference / largest response 1.4e-5 (1.4e-4 from 1e-4 rad: the
+  nonlinearity); asserted < 3e-5 (a wrong plant map, sign or state mapping gives order 1);
+* the paper gains on two_link at the V-A start have the lightly damped ~16.4 Hz mode of the
+  issue (damping ratio 0.006); asserted 15-18 Hz, |ζ| < 0.02;
+* design_gains on two_link with SEA K = 2000, B = 0.5, D_θ = 2, D_q = 1: (34) ratio 2.0, (62c) 2.001,
+  least damping ratio 0.716 (46.5 Hz), slowest time constant 4.0 s; the paper gains there fail (34).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sea_hri import load_robot
+from sea_hri.control import ControllerConfig, Gains, HRIController
+from sea_hri.control.gains import check_gains
+from sea_hri.control.trajectory import Constant
+from sea_hri.control.tuning import (
+    CONDITION_MARGIN,
+    DAMPING_RATIO_MIN,
+    closed_loop_matrix,
+    closed_loop_modes,
+    design_gains,
+    gains_from_bandwidths,
+    link_inertias,
+    modes_of,
+    sample_configurations,
+    tuned_gains,
+)
+from sea_hri.core.errors import ConfigError
+from sea_hri.core.measurement import Measurement
+from sea_hri.model.kinematics import TaskKinematics
+from sea_hri.sim import ElasticJointPlant, PlantConfig
+
+Q_FIG6 = np.array([0.777096, 1.057314])
+
+
+def _stiff(robot):
+    return robot.with_sea(robot.sea.replace(K=2000.0, B=0.5, D_theta=2.0, D_q=1.0))
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return load_robot("two_link")
+
+
+def test_linear_prediction_matches_the_nonlinear_closed_loop(two_link):
+    robot = two_link
+    n, T = robot.n, 1e-3
+    gains = Gains()
+    Phi = closed_loop_matrix(robot, gains, T, Q_FIG6)
+    # the real loop from the same equilibrium, adaptation frozen, q perturbed by 1e-4 rad
+    kin = TaskKinematics(robot)
+    kin.update(Q_FIG6, np.zeros(n))
+    cfg = ControllerConfig(
+        gains=gains.replace(L_q=0.0, L_theta=0.0, L_o=0.0), q_rest=tuple(Q_FIG6), saturate=False, D_q_lower_bound=2.5
+    )
+    ctl = HRIController(robot, Constant(kin.x.copy()), cfg)
+    plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T, dt_s=1e-4))
+    m0 = plant.reset(Q_FIG6)
+    ctl.reset(m0)
+    c0 = np.concatenate([ctl.observer.theta_hat, ctl.observer.eta, ctl.ddtheta._zeta])
+    y0 = np.concatenate([plant.q, plant.dq, plant.theta, plant.dtheta])
+    dq0 = np.array([1e-5, -1e-5])
+    meas = plant.reset(Q_FIG6 + dq0, theta=y0[2 * n : 3 * n])
+    X = np.zeros(7 * n)
+    X[:n] = dq0
+    errors, responses = [], []
+    for _ in range(200):
+        tau = ctl.step(Measurement(t=0.0, q=meas.q, dq=meas.dq, theta=meas.theta, dtheta=meas.dtheta, f_e=np.zeros(2)))
+        meas = plant.step(tau)
+        y = np.concatenate([plant.q, plant.dq, plant.theta, plant.dtheta]) - y0
+        c = np.concatenate([ctl.observer.theta_hat, ctl.observer.eta, ctl.ddtheta._zeta]) - c0
+        X = Phi @ X
+        responses.append(np.abs(np.concatenate([y, c])))
+        errors.append(np.abs(np.concatenate([y, c]) - X))
+    # measured 1.4e-5 (second order in the perturbation: 1.4e-4 at 1e-4 rad)
+    assert np.max(errors) / np.max(responses) < 3e-5
+
+
+def test_paper_gains_show_the_lightly_damped_mode(two_link):
+    modes = closed_loop_modes(two_link, Gains(), 1e-3, [Q_FIG6])
+    least = modes[0]
+    assert 15.0 < least.frequency_hz < 18.0
+    assert abs(least.damping_ratio) < 0.02
+    assert modes == sorted(modes, key=lambda m: m.damping_ratio)
+
+
+def test_modes_of_a_known_discrete_pair():
+    T = 1e-3
+    s = -2.0 + 30.0j  # ζ = 2/√904, |s| = √904 rad/s
+    z = np.exp(s * T)
+    Phi = np.array([[z.real, -z.imag], [z.imag, z.real]])
+    (mode,) = modes_of(Phi, T)
+    assert mode.frequency_hz == pytest.approx(abs(s) / (2 * np.pi), rel=1e-9)
+    assert mode.damping_ratio == pytest.approx(2.0 / abs(s), rel=1e-9)
+    assert mode.time_constant_s == pytest.approx(0.5, rel=1e-9)
+
+
+def test_bandwidth_gains_meet_the_conditions_with_the_margin(two_link):
+    robot = _stiff(two_link)
+    qs = sample_configurations(robot, center=Q_FIG6)
+    g = gains_from_bandwidths(robot, 40.0, 1300.0, 5.0, link_inertias(robot, qs))
+    report = check_gains(g, robot.sea.K, robot.sea.D_q)
+    assert report.ok
+    assert report["(34)"].ratio == pytest.approx(CONDITION_MARGIN, rel=1e-6)
+    assert report["(34)"].ratio >= CONDITION_MARGIN
+    assert report["(62b)"].ratio >= CONDITION_MARGIN
+    assert CONDITION_MARGIN <= report["(62c)"].ratio < 1.05 * CONDITION_MARGIN  # the smallest K_e that meets it
+    with pytest.raises(ConfigError, match=r"\(62\) cannot hold"):
+        gains_from_bandwidths(robot, 40.0, 1e-3, 5.0, link_inertias(robot, qs))
+
+
+def test_design_gains_for_stiff_seas(two_link):
+    robot = _stiff(load_robot("two_link", q0=Q_FIG6))
+    assert not check_gains(Gains(), robot.sea.K, robot.sea.D_q).ok  # the paper gains fail (34) here
+    result = design_gains(robot, 1e-3)
+    assert result.ok
+    assert result.report.ok
+    assert all(c.ratio >= CONDITION_MARGIN for c in result.report.conditions if c.required)
+    assert result.least_damped.damping_ratio >= DAMPING_RATIO_MIN
+    assert result.least_damped.damping_ratio > 0.35  # measured 0.716 (46.5 Hz)
+    assert all(abs(m.z) < 1.0 for m in result.modes)
+    assert result.slowest.time_constant_s < 8.0  # measured 4.0 s
+    assert tuned_gains(robot, 1e-3) is tuned_gains(robot, 1e-3)  # cached
+
+
+def test_design_gains_refuses_bad_arguments(two_link):
+    with pytest.raises(ConfigError, match="control_dt_s"):
+        design_gains(two_link, 0.0)
+    with pytest.raises(ConfigError, match="margin"):
+        design_gains(two_link, 1e-3, margin=1.0)
