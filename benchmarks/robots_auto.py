@@ -61,7 +61,8 @@ ARMS = (
         (0.0, 0.5, 1.5, 0.0, 0.5, 0.0),
         locked=("bravo_finger1_joint", "bravo_finger2_joint"),
     ),
-    Arm("double_pendulum", "planar 2-link chain", (0.4, 0.8), task="xz"),
+    Arm("ur3", "6 revolute, small", (0.0, -1.571, 1.571, -1.571, -1.571, 0.0)),
+    Arm("two_link", "planar 2-link chain (shipped)", (0.777096, 1.057314), task="xz"),
 )
 
 

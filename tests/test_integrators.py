@@ -130,3 +130,29 @@ def test_maps_shapes_and_readonly():
 def test_bad_arguments(method, h):
     with pytest.raises(ConfigError):
         compile_step(method, h, np.ones(1), np.ones(1), np.zeros(1), np.zeros(1))
+
+
+# -- linear stability of the step maps (sea_hri.sim.integrators.linear_step_matrix) ---------------
+def test_linear_step_matrix_is_the_stability_polynomial():
+    from sea_hri.sim.integrators import linear_step_matrix
+
+    A = np.array([[-3.0]])
+    z = -3.0 * 0.1
+    assert linear_step_matrix("rk4", 0.1, A)[0, 0] == pytest.approx(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+    assert linear_step_matrix("heun", 0.1, A)[0, 0] == pytest.approx(1 + z + z**2 / 2)
+    # symplectic Euler on an oscillator q'' = -w² q: [q⁺, v⁺] = [[1 - h²w², h], [-h w², 1]] [q, v]
+    w, h = 5.0, 0.1
+    Phi = linear_step_matrix("symplectic_euler", h, np.array([[0.0, 1.0], [-(w**2), 0.0]]))
+    assert Phi == pytest.approx(np.array([[1 - h * h * w * w, h], [-h * w * w, 1.0]]))
+
+
+def test_largest_stable_step_known_limits():
+    from sea_hri.sim.integrators import largest_stable_step
+
+    # real axis: RK4 |R(z)| <= 1 for z >= -2.7853, Heun for z >= -2; symplectic Euler on an oscillator: h <= 2/w
+    assert largest_stable_step("rk4", np.array([[-1.0]]), 10.0) == pytest.approx(2.7853, rel=2e-3)
+    assert largest_stable_step("heun", np.array([[-1.0]]), 10.0) == pytest.approx(2.0, rel=2e-3)
+    w = 5.0
+    osc = np.array([[0.0, 1.0], [-(w**2), -1e-3]])
+    assert largest_stable_step("symplectic_euler", osc, 10.0) == pytest.approx(2.0 / w, rel=2e-3)
+    assert largest_stable_step("rk4", np.array([[-1.0]]), 1.0) == 1.0  # stable at the cap

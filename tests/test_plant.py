@@ -479,3 +479,57 @@ def test_module_docstring_examples_run():
                 break
             lines.append(line[4:])
         exec(compile("\n".join(lines), module.__name__, "exec"), {})
+
+
+# -- the default plant step and the refusal of an unstable one ---------------------------------------
+def _stiff_robot(name, **kw):
+    sea = {"defaults": {"stiffness_Nm_per_rad": 2000.0, "rotor_inertia_kgm2": 0.5,
+                        "rotor_damping_Nms_per_rad": 2.0, "link_damping_Nms_per_rad": 1.0}}
+    return load_robot(name, sea_overrides=sea, **kw)
+
+
+def test_stable_plant_step_divides_the_period_and_names_the_mode():
+    from sea_hri.sim.plant import STEP_SAFETY, stable_plant_step
+
+    robot = _stiff_robot("xarm7")
+    choice = stable_plant_step(robot, 1e-3)
+    # measured: limit 7.35e-4 s (the 613 Hz spring mode of the wrist, joint7), step 1e-3/3
+    assert 6e-4 < choice.limit_s < 9e-4
+    assert choice.dt_s == pytest.approx(1e-3 / 3)
+    assert choice.dt_s <= STEP_SAFETY * choice.limit_s < 1e-3 / 2
+    assert "joint7" in choice.mode and "Hz" in choice.mode
+    # the shipped two_link (K = 50) is limited by nothing faster than the control period
+    assert stable_plant_step(load_robot("two_link"), 1e-3).dt_s == 1e-3
+
+
+def test_plant_diverges_above_the_limit_and_not_at_the_default():
+    from sea_hri.sim.plant import check_plant_step, stable_plant_step
+
+    robot = _stiff_robot("xarm7")
+    choice = stable_plant_step(robot, 1e-3)
+    with pytest.raises(ConfigError, match=r"unstable with rk4 on xarm7: .*joint7.* use dt_s = 0.000333333"):
+        check_plant_step(robot, 1e-3, 1e-3)
+    check_plant_step(robot, 1e-3, choice.dt_s)  # accepted
+
+    def final_speed(dt_s):
+        plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=1e-3, dt_s=dt_s))
+        plant.reset(robot.q0, dq=np.full(robot.n, 0.01))
+        hold = robot.gravity(plant.q)
+        try:
+            for _ in range(100):
+                plant.step(hold)
+        except (MeasurementError, FloatingPointError):
+            return math.inf
+        return float(np.max(np.abs(plant.dq)))
+
+    assert final_speed(choice.dt_s) < 1.0
+    assert not final_speed(1e-3) < 1e3  # 1 ms (above the 0.735 ms limit) blows up
+
+
+def test_singular_mass_matrix_names_the_joints():
+    from sea_hri.sim.plant import stable_plant_step
+
+    with pytest.raises(ConfigError, match="bravo_finger1_joint"):
+        stable_plant_step(_stiff_robot("bravo7_gripper"), 1e-3)
+    locked = _stiff_robot("bravo7_gripper", locked_joints=["bravo_finger1_joint", "bravo_finger2_joint"])
+    assert stable_plant_step(locked, 1e-3).dt_s > 0

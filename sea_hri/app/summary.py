@@ -130,7 +130,8 @@ def _run_figures(setup: Setup, log: SimulationLog, t: np.ndarray, wall_time_s: f
         "simulated_s": float(t[-1] + dt) if N else 0.0,
         "steps": int(N),
         "control_rate_hz": sc.simulation.control_rate_hz,
-        "plant_dt_s": sc.simulation.plant_dt_s,
+        "plant_dt_s": float(setup.plant.config.dt_s),
+        "plant_dt_source": "scenario" if sc.simulation.plant_dt_s is not None else "default (stiffest elastic mode)",
         "integrator": sc.simulation.integrator,
         "noise": not sc.noise.is_zero,
         "wall_time_s": round(float(wall_time_s), 3),
@@ -290,7 +291,8 @@ def format_summary(summary: Mapping[str, Any]) -> str:
         f"{s['scenario']}: {s['robot']} ({s['n_joints']} joints, task {s['task']}), "
         f"controller {s['controller']}, {s['simulated_s']:.3f} of {s['duration_s']:g} s simulated "
         f"in {s['wall_time_s']:.1f} s wall ({s['steps']} steps at {s['control_rate_hz']:g} Hz, "
-        f"{s['integrator']} {s['plant_dt_s']:g} s)"
+        f"{s['integrator']} {s['plant_dt_s']:g} s"
+        + (f", {s['plant_dt_source']})" if s.get("plant_dt_source", "scenario") != "scenario" else ")")
     ]
     if s["diverged"]:
         lines.append(f"  DIVERGED at t = {s['diverged_at_s']} s")

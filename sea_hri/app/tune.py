@@ -56,8 +56,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot, sea_file=args.sea, locked_joints=args.lock or None)
     result = design_gains(robot, 1.0 / args.rate)
     header = (
-        f"sea-hri tune {args.robot}{' --sea ' + args.sea if args.sea else ''} --rate {args.rate:g}\n"
-        f"{describe(result)}"
+        f"sea-hri tune {args.robot}{' --sea ' + args.sea if args.sea else ''} --rate {args.rate:g}\n{describe(result)}"
     )
     text = gains_toml(result.gains, header)
     print(describe(result), file=sys.stderr, flush=True)

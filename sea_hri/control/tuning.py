@@ -16,12 +16,14 @@ measured plant state and in its own states ``θ^_d, η`` (observer) and ``ζ`` (
 An eigenvalue ``z`` of ``Φ`` is a mode ``s = ln(z)/T`` of frequency ``|s|/2π`` [Hz] and
 damping ratio ``ζ = −Re(s)/|s|``; ``|z| < 1`` for every ``z`` is stability of the sampled loop.
 
-**Gain search** (:func:`design_gains`). The gains follow from four bandwidths [rad/s]:
-motor level ``K_θ = B ω_θ``; (34) with margin ``μ`` fixes ``α_θ = √(μ max K² / (4 min K_θ D_q))``;
-the observer ``K_e = B ω_o²``, ``β = 2 ζ_o ω_o`` with ``ζ_o = 0.7`` (raised until (62b)-(62c)
-hold with margin ``μ``); robot level ``K_q,i = ω_q min_q M_ii(q)``, ``α_q = ω_q / 4``. A coarse
-search over ``(ω_θ, ω_o, ω_q)`` keeps the candidate whose least-damped mode over the sampled
-configurations is best damped (ties: the faster ``α_q``); the result must reach the damping bound.
+**Gain search** (:func:`design_gains`). The gains follow from three rates [rad/s]: motor level
+``K_θ = B ω_θ``; (34) with margin ``μ`` fixes ``α_θ = √(μ max K² / (4 min K_θ D_q))``; the observer
+rate ``β``, with ``K_e`` the smallest that meets (62c) with margin ``μ`` ((62b) then holds too, or
+the candidate is dropped); robot level ``K_q,i = ω_q min_q M_ii(q)``. A coarse grid over
+``(ω_θ, β)`` in fractions of the Nyquist rate ``π/T`` (at a fixed ``ω_q``) keeps the candidate
+whose least-damped mode over the sampled configurations is best damped; then the largest ``ω_q``,
+and the largest ``α_q`` of 16, 8 1/s (else ``base``'s), that keep the damping bound
+:data:`DAMPING_RATIO_MIN`. :attr:`TuningResult.ok` says whether the bound was reached.
 """
 
 from __future__ import annotations
@@ -388,6 +390,17 @@ def design_gains(
         faster = cand[0] >= damping_ratio_min and cand[1][2] > best[1][2]
         if faster or (best[0] < damping_ratio_min and cand[0] > best[0]):
             best = cand
+    # last the task position gain α_q: the largest of 16, 8 1/s that keeps the bound (else base's)
+    if best[0] >= damping_ratio_min:
+        for alpha_q in (16.0, 8.0):
+            if alpha_q <= best[2].alpha_q:
+                break
+            evaluated += 1
+            g = best[2].replace(alpha_q=alpha_q)
+            ms = closed_loop_modes(robot, g, control_dt_s, qs)
+            if ms[0].damping_ratio >= damping_ratio_min:
+                best = (ms[0].damping_ratio, best[1], g, ms)
+                break
     _, omegas, g, ms = best
     report = check_gains(g, robot.sea.K, robot.sea.D_q)
     return TuningResult(
