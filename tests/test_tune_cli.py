@@ -1,0 +1,86 @@
+"""Tests of ``sea-hri tune`` (sea_hri.app.tune) and of the README's "Your own robot" walkthrough.
+
+Measured: ``sea-hri tune two_link`` with the stiff SEA sidecar below writes gains whose (34) ratio
+is 2.0 and least damping ratio 0.72; the README walkthrough (ur5, K = 2000) tracks the circle
+within 0.34 mm rms before the push, does not diverge and exits 0.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from sea_hri.app.cli import main
+from sea_hri.control import Gains
+from sea_hri.control.gains import check_gains
+from sea_hri.control.tuning import CONDITION_MARGIN
+from sea_hri.scenario.schema import GAIN_KEYS
+
+ROOT = Path(__file__).resolve().parents[1]
+SEA = """[defaults]
+stiffness_Nm_per_rad = 2000.0
+rotor_inertia_kgm2 = 0.5
+rotor_damping_Nms_per_rad = 2.0
+link_damping_Nms_per_rad = 1.0
+"""
+
+
+def test_tune_writes_a_gains_table_that_meets_the_conditions(tmp_path, capsys):
+    sea = tmp_path / "stiff.sea.toml"
+    sea.write_text(SEA)
+    out = tmp_path / "gains.toml"
+    assert main(["tune", "two_link", "--sea", str(sea), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "least-damped mode:" in err and "slowest mode:" in err and "damping bound 0.1: met" in err
+    doc = tomllib.loads(out.read_text())
+    table = doc["controller"]["gains"]
+    assert set(table) == set(GAIN_KEYS)
+    gains = Gains(**{GAIN_KEYS[k]: (tuple(v) if isinstance(v, list) else v) for k, v in table.items()})
+    report = check_gains(gains, 2000.0, 1.0)
+    assert report.ok
+    # written with 6 significant digits: the margin holds to that precision
+    assert all(c.ratio > CONDITION_MARGIN * (1 - 1e-5) for c in report.conditions if c.required)
+    assert not check_gains(Gains(), 2000.0, 1.0).ok  # what the table replaces would fail
+
+
+def test_tune_bad_input_exits_2(tmp_path, capsys):
+    assert main(["tune", "two_link", "--rate", "0"]) == 2
+    assert "--rate" in capsys.readouterr().err
+    assert main(["tune", "no_such_robot_xyz"]) == 2
+
+
+def _walkthrough() -> str:
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Your own robot", 1)[1].split("\n## ", 1)[0]
+    (block,) = re.findall(r"```bash\n(.*?)```", section, flags=re.S)
+    return block
+
+
+@pytest.mark.slow
+def test_readme_walkthrough_runs_verbatim(tmp_path):
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    shim = bindir / "sea-hri"
+    shim.write_text(f'#!/bin/sh\nexec "{sys.executable}" -m sea_hri "$@"\n')
+    shim.chmod(0o755)
+    env = dict(os.environ, PATH=f"{bindir}{os.pathsep}{os.environ['PATH']}", PYTHONPATH=str(ROOT))
+    work = tmp_path / "work"
+    work.mkdir()
+    done = subprocess.run(
+        ["bash", "-e", "-c", _walkthrough()], cwd=work, env=env, capture_output=True, text=True, timeout=900
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    import json
+
+    summary = json.loads((work / "runs" / "my_arm" / "summary.json").read_text())
+    assert not summary["diverged"]
+    assert summary["plant_dt_source"].startswith("default")
+    assert summary["tracking_error"]["phases"]["before_push"]["rms"] < 1e-3
+    assert summary["tracking_error"]["back_on_path_after_s"] is not None
+    assert summary["tracking_error"]["back_on_path_after_s"] < 3.0
