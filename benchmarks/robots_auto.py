@@ -8,8 +8,9 @@ Every robot: K = 2000 N·m/rad, B = 0.5 kg·m², D_θ = 2, D_q = 1 N·m·s/rad o
 around the task point at ``q0``, and a hand push with the force intent (a virtual hand,
 ``hand_pushes``: a bounded spring-damper pulling the task point 5 cm off the path from 4 s to 5 s,
 at most 15 N; ``R = 3 N``). Prints one row per robot: gains found, least-damped mode, plant step,
-tracking before the push, peak and per-step torque, yield time (push start to ``w < 0.1``) and
-return time (release to back within 5 mm of the path).
+tracking before the push, peak and per-step torque, yield time (push start to ``w < 0.1``), the
+largest distance from the path during the push, and the return time (from the hand letting go at
+5 s until the task point stays within 5 mm of the path).
 """
 
 from __future__ import annotations
@@ -134,6 +135,7 @@ def measure(arm: Arm, duration_s: float = 9.0) -> dict[str, Any]:
     i_push = int(np.searchsorted(t, 4.0))
     below = np.flatnonzero(w[i_push:] < 0.1)
     te = s["tracking_error"]
+    err = np.linalg.norm(np.asarray(log.x) - np.asarray(log.x_d), axis=1)
     g = setup.gains
     return {
         "robot": arm.source,
@@ -148,13 +150,35 @@ def measure(arm: Arm, duration_s: float = 9.0) -> dict[str, Any]:
         "rms_before_mm": 1e3 * te["phases"]["before_push"]["rms"] if te["phases"]["before_push"] else float("nan"),
         "peak_tau_Nm": s["torque"]["peak_abs_Nm"],
         "peak_step_Nm": s["torque"]["peak_step_Nm"],
-        "tau_max_Nm": float(np.min(setup.robot.sea.tau_max)),
+        "effort_ratio": _effort_ratio(setup.robot, np.abs(np.asarray(log.tau)).max(axis=0)),
         "yield_s": float(t[i_push + below[0]] - t[i_push]) if below.size else None,
-        "return_s": te["back_on_path_after_s"],
+        "deviation_mm": 1e3 * float(np.max(err[i_push:])),
+        "return_s": _back_after(t, err, PUSH_END_S, sc.report.path_tolerance),
         "min_w": s["human"]["min_w"],
         "build_s": t_build,
         "wall_s": s["wall_time_s"],
     }
+
+
+def _effort_ratio(robot: Any, peak: np.ndarray) -> float:
+    """Largest peak |τ_i| over the URDF's effort limit of joint i (joints without a limit skipped)."""
+    limits = np.array([robot.model.effortLimit[robot.model.joints[j].idx_v] for j in range(1, robot.model.njoints)])
+    ok = np.isfinite(limits) & (limits > 0)
+    return float(np.max(peak[ok] / limits[ok])) if ok.any() else float("nan")
+
+
+#: The hand starts letting go at t2_s = 5 s (its force ramps down over 0.2 s).
+PUSH_END_S = 5.0
+
+
+def _back_after(t: np.ndarray, err: np.ndarray, t_release: float, tol: float) -> float | None:
+    """Time from ``t_release`` [s] until ``err`` stays below ``tol`` to the end (``None``: never)."""
+    i0 = int(np.searchsorted(t, t_release))
+    above = np.flatnonzero(err[i0:] >= tol)
+    if above.size == 0:
+        return 0.0
+    k = i0 + int(above[-1]) + 1
+    return None if k >= len(t) else float(t[k] - t_release)
 
 
 def _g(v: Any) -> str:
@@ -184,7 +208,9 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"| {r['robot']} | {r['structure']} | {r['plant_dt_s']:.3g} "
             f"| {ld.frequency_hz:.1f} Hz, zeta {ld.damping_ratio:.3f} "
-            f"| {r['rms_before_mm']:.3f} | {r['peak_tau_Nm']:.1f} | {r['peak_step_Nm']:.2f} | {yl} | {rt} "
+            f"| {r['rms_before_mm']:.3f} | {r['peak_tau_Nm']:.1f} | {r['effort_ratio']:.2f} "
+            f"| {r['peak_step_Nm']:.2f} | {yl} "
+            f"| {r['deviation_mm']:.1f} | {rt} "
             f"| {r['diverged']} | {r['saturated']} |",
             flush=True,
         )
