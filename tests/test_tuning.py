@@ -136,3 +136,60 @@ def test_design_gains_refuses_bad_arguments(two_link):
         design_gains(two_link, 0.0)
     with pytest.raises(ConfigError, match="margin"):
         design_gains(two_link, 1e-3, margin=1.0)
+
+
+# -- the scenario keys: [controller] gains = "auto" and the default / refused plant step ------------
+STIFF_SEA = {
+    "defaults": {
+        "stiffness_Nm_per_rad": 2000.0,
+        "rotor_inertia_kgm2": 0.5,
+        "rotor_damping_Nms_per_rad": 2.0,
+        "link_damping_Nms_per_rad": 1.0,
+    }
+}
+
+
+def _scenario(**changes):
+    from sea_hri.scenario import parse_scenario
+
+    doc = {
+        "robot": {"source": "two_link", "sea": STIFF_SEA},
+        "initial": {"q0_rad": list(Q_FIG6)},
+        "trajectory": {"kind": "circle", "center_m": [0.2, 0.4], "radius_m": 0.2, "omega_rad_s": 0.5},
+        "controller": {"gains": "auto", "intent": {"R_N": 3.0, "kappa": 0.5}},
+        "simulation": {"duration_s": 1.0},
+    }
+    for key, value in changes.items():
+        if "." in key:
+            section, name = key.split(".")
+            doc[section][name] = value
+        else:
+            doc[key] = value
+    return parse_scenario(doc)
+
+
+def test_auto_gains_in_a_scenario_are_the_tuners():
+    from sea_hri.scenario import build
+
+    setup = build(_scenario())
+    expected = tuned_gains(setup.robot, 1e-3, base=Gains(R=3.0, kappa=0.5)).gains
+    assert setup.gains == expected
+    assert setup.gains.R == 3.0 and setup.gains.kappa == 0.5
+    assert setup.controller.gain_report.ok  # the controller accepted them without allow_unstable_gains
+    with pytest.raises(ConfigError, match="controller.gains"):
+        _scenario(**{"controller.gains": "automatic"})
+
+
+def test_scenario_plant_step_default_and_refusal():
+    from sea_hri.scenario import build, build_plant, build_robot
+
+    setup = build(_scenario())
+    assert setup.plant.config.dt_s == 1e-3  # two_link with K = 2000: the limit is above 2 ms
+    q0 = [0.0, -0.3, 0.0, 0.6, 0.0, 0.9, 0.0]
+    circle = {"kind": "circle", "center_m": [0.3, 0.0, 0.4], "radius_m": 0.02, "omega_rad_s": 0.5}
+    sc = _scenario(
+        **{"robot.source": "xarm7", "initial.q0_rad": q0, "simulation.plant_dt_s": 1e-3, "trajectory": circle}
+    )
+    with pytest.raises(ConfigError, match=r"simulation.plant_dt_s: .*unstable.*joint7.*use dt_s = 0.000333333") as info:
+        build_plant(sc, build_robot(sc))
+    assert info.value.key == "simulation.plant_dt_s"
