@@ -195,9 +195,9 @@ def main(argv: list[str] | None = None) -> int:
     arms = [x for x in ARMS if not a.robots or x.source in a.robots]
     print(
         "| robot | structure | plant step [s] | least-damped mode | rms before push [mm] | peak tau [N·m] "
-        "| peak per-step [N·m] | yield [s] | return [s] | diverged | saturated |"
+        "| peak / URDF effort | peak per-step [N·m] | yield [s] | pushed off [mm] | return [s] | diverged | saturated |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for arm in arms:
         r = measure(arm, a.duration)
