@@ -122,7 +122,8 @@ def measure(arm: Arm, duration_s: float = 9.0) -> dict[str, Any]:
     sc = scenario_from_dict(complete(arm, duration_s))
     t0 = time.perf_counter()
     setup = build(sc)
-    tuning = tuned_gains(setup.robot, sc.control_dt_s, base=Gains(R=sc.controller.R, kappa=sc.controller.kappa))
+    base = Gains(R=sc.controller.R, kappa=sc.controller.kappa)
+    tuning = tuned_gains(setup.robot, sc.control_dt_s, base=base, center=setup.q0)
     t_build = time.perf_counter() - t0
     import tempfile
 

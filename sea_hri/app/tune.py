@@ -1,6 +1,6 @@
 """The ``tune`` subcommand: gains designed for a robot, its SEAs and the control rate.
 
-``sea-hri tune ROBOT [--sea FILE] [--rate HZ] [--lock JOINT ...] [--out FILE]`` runs
+``sea-hri tune ROBOT [--sea FILE] [--rate HZ] [--lock JOINT ...] [--q0 RAD ...] [--out FILE]`` runs
 :func:`sea_hri.control.tuning.design_gains` and writes a ``[controller.gains]`` TOML table (to
 ``--out``, else to standard output) that meets (34)/(62) with the margin
 :data:`~sea_hri.control.tuning.CONDITION_MARGIN` and whose sampled closed loop has no mode with
@@ -53,8 +53,8 @@ def describe(result: TuningResult) -> str:
 def _cmd_tune(args: argparse.Namespace) -> int:
     if not args.rate > 0:
         raise ConfigError(f"--rate must be > 0 Hz, got {args.rate}", key="--rate")
-    robot = load_robot(args.robot, sea_file=args.sea, locked_joints=args.lock or None)
-    result = design_gains(robot, 1.0 / args.rate)
+    robot = load_robot(args.robot, sea_file=args.sea, locked_joints=args.lock or None, q0=args.q0)
+    result = design_gains(robot, 1.0 / args.rate)  # at q0 and 5 configurations spread around it
     header = (
         f"sea-hri tune {args.robot}{' --sea ' + args.sea if args.sea else ''} --rate {args.rate:g}\n{describe(result)}"
     )
@@ -79,6 +79,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument("--sea", metavar="FILE", default=None, help="SEA sidecar TOML ([defaults], [joints.NAME])")
     p.add_argument("--rate", metavar="HZ", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
     p.add_argument("--lock", metavar="JOINT", action="append", help="lock a joint at q0 (repeatable; e.g. a gripper)")
+    p.add_argument(
+        "--q0",
+        metavar="RAD",
+        type=float,
+        nargs="+",
+        default=None,
+        help="configuration to design around [rad] (default: the robot's q0; zeros may be a singular pose)",
+    )
     p.add_argument("--out", metavar="FILE", default=None, help="write the table here (default: standard output)")
     p.set_defaults(func=_cmd_tune)
     return p

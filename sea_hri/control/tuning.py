@@ -418,21 +418,26 @@ def design_gains(
 _CACHE: dict[tuple[object, ...], TuningResult] = {}
 
 
-def tuned_gains(robot: SEARobot, control_dt_s: float = 1e-3, *, base: Gains | None = None) -> TuningResult:
-    """:func:`design_gains` with the defaults, cached in memory per robot (model, task, ``q0``), SEA and rate."""
+def tuned_gains(
+    robot: SEARobot, control_dt_s: float = 1e-3, *, base: Gains | None = None, center: np.ndarray | None = None
+) -> TuningResult:
+    """:func:`design_gains` at :func:`sample_configurations` around ``center`` (default ``q0``) [rad],
+    cached in memory per robot (model, task, ``center``), SEA and rate."""
     sea = robot.sea
     base = Gains() if base is None else base
+    center = np.asarray(robot.q0 if center is None else center, dtype=float)
     key = (
         robot.name,
         str(robot.urdf_path),
         robot.model.nq,
         tuple(robot.joint_names),
         robot.task,
-        np.asarray(robot.q0).tobytes(),
+        center.tobytes(),
         *(np.asarray(getattr(sea, f)).tobytes() for f in ("K", "B", "D_theta", "D_q", "tau_max")),
         float(control_dt_s),
         base,
     )
     if key not in _CACHE:
-        _CACHE[key] = design_gains(robot, control_dt_s, base=base)
+        qs = sample_configurations(robot, center=center)
+        _CACHE[key] = design_gains(robot, control_dt_s, base=base, configurations=qs)
     return _CACHE[key]

@@ -138,7 +138,8 @@ def build_gains(scenario: Scenario, robot: SEARobot | None = None) -> Gains:
             number of parameters of ``ψ_q``).
 
     With ``[controller] gains = "auto"`` the gains are designed for ``robot`` (required then) and
-    the control rate by :func:`sea_hri.control.tuning.tuned_gains` (cached per robot, SEA and rate).
+    the control rate by :func:`sea_hri.control.tuning.tuned_gains` around the initial configuration
+    (cached per robot, SEA, configuration and rate).
 
     Raises:
         ConfigError: invalid gain; the message names the ``controller.gains`` key.
@@ -149,7 +150,8 @@ def build_gains(scenario: Scenario, robot: SEARobot | None = None) -> Gains:
                 'controller.gains = "auto" needs the robot to design the gains for', key="controller.gains"
             )
         base = Gains(R=scenario.controller.R, kappa=scenario.controller.kappa)
-        return tuned_gains(robot, scenario.control_dt_s, base=base).gains
+        center = initial_configuration(scenario, robot)
+        return tuned_gains(robot, scenario.control_dt_s, base=base, center=center).gains
     if robot is not None:
         inverse = {fld: key for key, fld in GAIN_KEYS.items()}
         for fld, value in scenario.controller.gains:
