@@ -172,8 +172,10 @@ def test_auto_gains_in_a_scenario_are_the_tuners():
     from sea_hri.scenario import build
 
     setup = build(_scenario())
-    expected = tuned_gains(setup.robot, 1e-3, base=Gains(R=3.0, kappa=0.5)).gains
+    expected = tuned_gains(setup.robot, 1e-3, base=Gains(R=3.0, kappa=0.5), center=Q_FIG6).gains
     assert setup.gains == expected
+    # designed around the initial configuration, not the description's q0 = 0 (a singular pose)
+    assert setup.gains != tuned_gains(setup.robot, 1e-3, base=Gains(R=3.0, kappa=0.5)).gains
     assert setup.gains.R == 3.0 and setup.gains.kappa == 0.5
     assert setup.controller.gain_report.ok  # the controller accepted them without allow_unstable_gains
     with pytest.raises(ConfigError, match="controller.gains"):
