@@ -159,6 +159,8 @@ def closed_loop_matrix(
         "D_q_lower_bound": tuple(float(d) for d in robot.sea.D_q),
     }
     changes.update(config_changes or {})
+    if changes.get("link_velocity", "measured") != "measured" or changes.get("command_latency_cycles", 0):
+        raise ConfigError("closed_loop_matrix covers link_velocity = 'measured' and no command latency only")
     ctl = HRIController(robot, Constant(kin.x.copy()), ControllerConfig(**changes))  # type: ignore[arg-type]
     zeros = np.zeros(n)
     fe = np.zeros(robot.m)
@@ -170,7 +172,7 @@ def closed_loop_matrix(
     y0 = np.concatenate([q, zeros, theta, zeros])
     ctl.reset(meas(y0))
     obs, filt = ctl.observer, ctl.ddtheta
-    c0 = np.concatenate([obs.theta_hat, obs.eta, filt._zeta])
+    c0 = np.concatenate([obs.theta_hat, obs.eta, filt._zeta])  # ζ: the filter's state (its only one)
 
     def step(X: np.ndarray) -> np.ndarray:
         y = y0 + X[: 4 * n]
@@ -187,14 +189,11 @@ def closed_loop_matrix(
         return out
 
     size = 7 * n
-    base = step(np.zeros(size))
-    # the plant part of `base` holds Bd τ*: the equilibrium torque, not a deviation
     Phi = np.zeros((size, size))
     for i in range(size):
         e = np.zeros(size)
         e[i] = step_rad
-        Phi[:, i] = (step(e) - step(-e)) / (2.0 * step_rad)
-    del base
+        Phi[:, i] = (step(e) - step(-e)) / (2.0 * step_rad)  # the equilibrium torque Bd τ* cancels
     return Phi
 
 
