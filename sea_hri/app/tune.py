@@ -55,9 +55,10 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         raise ConfigError(f"--rate must be > 0 Hz, got {args.rate}", key="--rate")
     robot = load_robot(args.robot, sea_file=args.sea, locked_joints=args.lock or None, q0=args.q0)
     result = design_gains(robot, 1.0 / args.rate)  # at q0 and 5 configurations spread around it
-    header = (
-        f"sea-hri tune {args.robot}{' --sea ' + args.sea if args.sea else ''} --rate {args.rate:g}\n{describe(result)}"
-    )
+    command = f"sea-hri tune {args.robot}" + (f" --sea {args.sea}" if args.sea else "") + f" --rate {args.rate:g}"
+    command += "".join(f" --lock {j}" for j in args.lock or ())
+    command += (" --q0 " + " ".join(f"{x:g}" for x in args.q0)) if args.q0 else ""
+    header = f"{command}\n{describe(result)}"
     text = gains_toml(result.gains, header)
     print(describe(result), file=sys.stderr, flush=True)
     if args.out:
