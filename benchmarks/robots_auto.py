@@ -62,7 +62,7 @@ ARMS = (
         (0.0, 0.5, 1.5, 0.0, 0.5, 0.0),
         locked=("bravo_finger1_joint", "bravo_finger2_joint"),
     ),
-    Arm("ur3", "6 revolute, small", (0.0, -1.571, 1.571, -1.571, -1.571, 0.0)),
+    Arm("so101", "5 revolute, 0.6 kg, gripper locked", (0.0, -0.5, 0.8, 0.5, 0.0), locked=("gripper",)),
     Arm("two_link", "planar 2-link chain (shipped)", (0.777096, 1.057314), task="xz"),
 )
 

@@ -30,6 +30,12 @@ MEASURED = {
     "panda": (0.350, 0.95, 0.244),
     "ur5": (0.306, 1.41, 0.606),
     "ur10": (0.308, 1.20, 0.315),
+    "kinova": (0.491, 1.07, 0.253),
+    "z1": (0.396, 0.97, 0.219),
+    "xarm7": (0.340, 1.12, 0.104),
+    "bravo7_gripper": (0.355, 0.96, 0.222),
+    "so101": (0.915, 1.34, 0.244),
+    "two_link": (0.305, 1.19, 0.712),
 }
 
 
@@ -50,4 +56,5 @@ def test_arm_tracks_yields_and_returns(arm):
     assert r["rms_before_mm"] < min(1.0, 2.0 * rms)
     assert r["yield_s"] is not None and r["yield_s"] < 0.08  # measured 0.039-0.041 s on every arm
     assert r["deviation_mm"] > 30.0  # the arm did yield to the 5 cm pull (measured 61-74 mm)
+    assert r["plant_dt_s"] <= 1e-3
     assert r["return_s"] is not None and r["return_s"] < min(3.0, 2.0 * back)
