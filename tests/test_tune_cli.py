@@ -11,7 +11,6 @@ import os
 import re
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
@@ -21,6 +20,11 @@ from sea_hri.control import Gains
 from sea_hri.control.gains import check_gains
 from sea_hri.control.tuning import CONDITION_MARGIN
 from sea_hri.scenario.schema import GAIN_KEYS
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 SEA = """[defaults]
