@@ -2,6 +2,10 @@
 
 Run: ``python benchmarks/linear_modes.py [--M 0.27] [--gain K_q=8] [--velocity-lag-s 0.001] ...``.
 
+The whole arm, sampled at the control rate (``sea_hri.control.tuning``: the actual controller and the
+exact discretisation of the linearised plant, at 6 configurations):
+``python benchmarks/linear_modes.py --robot two_link --q0 0.777096 1.057314 [--sea FILE] [--gain ...]``.
+
 One joint of inertia ``M`` [kg·m²] (e.g. the smallest eigenvalue of the arm's ``M(q)``), exact model
 compensation, ``w = 1``, regulation to a fixed point: link ``M q'' = K(θ − q) − D_q q'``, rotor
 ``B θ'' = τ − K(θ − q) − D_θ θ'``; robot level (12)-(15) with ``q'_r = −α_q q``; observer (49) with
@@ -86,7 +90,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--velocity-lag-s", type=float, default=0.0, help="first-order lag of the q' the law sees [s]")
     p.add_argument("--gain", action="append", default=[], metavar="NAME=VALUE", help="override a gain of Gains()")
     p.add_argument("--circle", action="store_true", help="print λ_min(M(q)) of the two-link arm along the V-A circle")
+    p.add_argument("--robot", default=None, help="the whole arm instead: a robot name or URDF (sampled closed loop)")
+    p.add_argument("--sea", default=None, help="SEA sidecar TOML for --robot")
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate for --robot [Hz]")
+    p.add_argument("--q0", type=float, nargs="+", default=None, help="configuration to spread around [rad]")
     a = p.parse_args(argv)
+    if a.robot is not None:
+        from sea_hri import load_robot
+        from sea_hri.control.tuning import closed_loop_modes, sample_configurations
+
+        robot = load_robot(a.robot, sea_file=a.sea, q0=a.q0)
+        gains = Gains().replace(**{k: float(v) for k, v in (g.split("=", 1) for g in a.gain)})
+        ms = closed_loop_modes(robot, gains, 1.0 / a.rate, sample_configurations(robot))
+        print(f"{robot.name}: {len(ms)} modes over 6 configurations at {a.rate:g} Hz")
+        for m in ms[:3]:
+            print(f"  least damped: {m}")
+        print(f"  slowest:      {max(ms, key=lambda m: m.time_constant_s)}")
+        return 0
     if a.circle:
         import pinocchio as pin
 
