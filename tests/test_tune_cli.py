@@ -1,8 +1,9 @@
 """Tests of ``sea-hri tune`` (sea_hri.app.tune) and of the README's "Your own robot" walkthrough.
 
 Measured: ``sea-hri tune two_link`` with the stiff SEA sidecar below writes gains whose (34) ratio
-is 2.0 and least damping ratio 0.72; the README walkthrough (ur5, K = 2000) tracks the circle
-within 0.34 mm rms before the push, does not diverge and exits 0.
+is 2.0 (least damping ratio 0.682 at 46.4 Hz); the README walkthrough (ur5, K = 2000) tracks the
+circle at 0.33 mm rms before the push and is back on the path 0.12 s after the robot is in charge
+again; it does not diverge and exits 0.
 """
 
 from __future__ import annotations
@@ -85,6 +86,6 @@ def test_readme_walkthrough_runs_verbatim(tmp_path):
     summary = json.loads((work / "runs" / "my_arm" / "summary.json").read_text())
     assert not summary["diverged"]
     assert summary["plant_dt_source"].startswith("default")
-    assert summary["tracking_error"]["phases"]["before_push"]["rms"] < 1e-3
+    assert summary["tracking_error"]["phases"]["before_push"]["rms"] < 6.6e-4  # measured 3.3e-4 m
     assert summary["tracking_error"]["back_on_path_after_s"] is not None
-    assert summary["tracking_error"]["back_on_path_after_s"] < 3.0
+    assert summary["tracking_error"]["back_on_path_after_s"] < 0.24  # measured 0.119 s
