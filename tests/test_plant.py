@@ -533,3 +533,18 @@ def test_singular_mass_matrix_names_the_joints():
         stable_plant_step(_stiff_robot("bravo7_gripper"), 1e-3)
     locked = _stiff_robot("bravo7_gripper", locked_joints=["bravo_finger1_joint", "bravo_finger2_joint"])
     assert stable_plant_step(locked, 1e-3).dt_s > 0
+
+
+def test_the_issues_xarm7_case_is_limited_by_link_damping_over_inertia():
+    from sea_hri.sim.plant import stable_plant_step
+
+    # issue 9: K = 500, D_q = 10 on xarm7 diverged at RK4 1e-4 s, ran at 2e-5 s (D_q/λ_min(M) ≈ 7e4 1/s)
+    robot = load_robot(
+        "xarm7",
+        sea_overrides={"defaults": {"stiffness_Nm_per_rad": 500.0, "rotor_inertia_kgm2": 0.5,
+                                    "rotor_damping_Nms_per_rad": 2.0, "link_damping_Nms_per_rad": 10.0}},
+    )
+    choice = stable_plant_step(robot, 1e-3)
+    assert 3e-5 < choice.limit_s < 4.5e-5  # measured 3.75e-5 s: 2.785 / 7.43e4 1/s
+    assert "-7.4" in choice.mode and "link damping" in choice.mode and "joint7" in choice.mode
+    assert choice.dt_s == pytest.approx(1e-3 / 54)
