@@ -10,6 +10,7 @@ from .building import (
     build_plant,
     build_robot,
     initial_configuration,
+    initial_link_estimate,
 )
 from .reading import list_shipped_scenarios, load_scenario, parse_scenario, resolve_scenario_path, shipped_scenarios_dir
 from .schema import Scenario
@@ -24,6 +25,7 @@ __all__ = [
     "build_plant",
     "build_robot",
     "initial_configuration",
+    "initial_link_estimate",
     "list_shipped_scenarios",
     "load_scenario",
     "parse_scenario",

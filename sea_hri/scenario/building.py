@@ -244,14 +244,38 @@ def _controller_config(scenario: Scenario, gains: Gains, robot: SEARobot) -> Con
     return dataclass_from_table(ControllerConfig, t, extra=extra)
 
 
+def initial_link_estimate(robot: SEARobot, fraction: float, wrong: str = "all") -> np.ndarray:
+    """``ψ̂_q(0)`` of ``[estimates]``: ``true_parameters(robot)``, the entries ``wrong`` names scaled by ``fraction``.
+
+    Args:
+        robot: The plant's robot (its ``D_q`` is the true link friction).
+        fraction: Factor on the scaled entries (``estimates.psi_q_fraction``), >= 0.
+        wrong: ``"all"``; ``"gravity"``: the inertial entries (the first ``Regressors(robot).p_inertial``);
+            ``"friction"``: the ``n`` link-friction entries after them (``estimates.psi_q_wrong``).
+    """
+    psi = true_parameters(robot)
+    if wrong == "all":
+        return fraction * psi
+    p_inertial = Regressors(robot).p_inertial
+    psi = psi.copy()
+    if wrong == "gravity":
+        psi[:p_inertial] *= fraction
+    else:
+        psi[p_inertial : p_inertial + robot.n] *= fraction
+    return psi
+
+
 def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Trajectory, gains: Gains) -> Controller:
     """The controller the scenario asks for (proposed: ``HRIController``; baselines of
     :mod:`sea_hri.control.baselines`)."""
     c = scenario.controller
     est = scenario.estimates
+    plant_robot = robot
+    if est.K_fraction != 1.0:  # the controller's model of the springs; the plant keeps the robot's K
+        robot = robot.with_sea(robot.sea.replace(K=np.asarray(robot.sea.K, dtype=float) * est.K_fraction))
     if c.kind in ("proposed", "printed"):
-        config = _controller_config(scenario, gains, robot)
-        psi_q0 = est.psi_q_fraction * true_parameters(robot)
+        config = _controller_config(scenario, gains, plant_robot)
+        psi_q0 = initial_link_estimate(plant_robot, est.psi_q_fraction, est.psi_q_wrong)
         psi_theta0 = est.psi_theta_fraction * np.array(robot.sea.D_theta)
         try:
             return HRIController(robot, trajectory, config, psi_q0=psi_q0, psi_theta0=psi_theta0)
@@ -261,6 +285,12 @@ def build_controller(scenario: Scenario, robot: SEARobot, trajectory: Trajectory
         raise ConfigError(
             f"controller.config applies to the proposed and printed controllers only (controller.kind = {c.kind!r})",
             key="controller.config",
+        )
+    if est.psi_q_wrong != "all":
+        raise ConfigError(
+            f"estimates.psi_q_wrong = {est.psi_q_wrong!r} applies to the proposed and printed controllers only "
+            f"(controller.kind = {c.kind!r} scales its gravity model as a whole)",
+            key="estimates.psi_q_wrong",
         )
     alpha_theta = float(gains.alpha_theta)
     K_theta = float(np.max(gains.vector("K_theta", robot.n)))

@@ -23,6 +23,7 @@ from .schema import (
     CONTROLLER_KINDS,
     GAIN_KEYS,
     HUMAN_KINDS,
+    PSI_Q_WRONG,
     TRAJECTORY_KINDS,
     VECTOR_GAINS,
     ControllerSection,
@@ -492,6 +493,8 @@ def parse_scenario(
     estimates = EstimatesSection(
         psi_q_fraction=est_t.number("psi_q_fraction", 1.0, minimum=0.0),
         psi_theta_fraction=est_t.number("psi_theta_fraction", 1.0, minimum=0.0),
+        psi_q_wrong=est_t.string("psi_q_wrong", "all", choices=PSI_Q_WRONG),
+        K_fraction=est_t.number("K_fraction", 1.0, minimum=0.0, strict_min=True),
     )
     est_t.finish()
     rep_t = top.table("report")

@@ -89,6 +89,9 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
     [estimates]                    # optional, initial estimates as fractions of the truth
     psi_q_fraction = 1.0           # ψ̂_q(0) = fraction · ψ_q (inertial parameters, D_q)
     psi_theta_fraction = 1.0       # ψ̂_θ(0) = fraction · D_θ
+    psi_q_wrong = "all"            # which entries of ψ̂_q(0) the fraction scales: all | gravity
+                                   # (the inertial ones, link friction true) | friction (only D_q)
+    K_fraction = 1.0               # the controller's SEA stiffness K as a fraction of the plant's
 
     [report]                       # optional
     path_tolerance_m = 0.01        # "on the path" / converged threshold (_rad for joint tasks)
@@ -117,6 +120,8 @@ from ..sim.plant import integer_substeps
 CONTROLLER_KINDS = ("proposed", "printed", "impedance_switch", "hard_switch")
 HUMAN_KINDS = ("none", "ramp_hold", "sinusoid", "pushes", "hand_pushes", "virtual_hand")
 TRAJECTORY_KINDS = ("circle", "sinusoid", "constant")
+#: ``estimates.psi_q_wrong``: which entries of ``ψ̂_q(0)`` ``estimates.psi_q_fraction`` scales.
+PSI_Q_WRONG = ("all", "gravity", "friction")
 
 #: ``[controller.gains]`` keys -> :class:`sea_hri.control.gains.Gains` fields.
 GAIN_KEYS: dict[str, str] = {
@@ -478,16 +483,29 @@ class EstimatesSection:
     """``[estimates]``: initial parameter estimates as fractions of the truth.
 
     Attributes:
-        psi_q_fraction: ``ψ̂_q(0) = fraction · ψ_q`` (inertial parameters and link friction), ≥ 0.
+        psi_q_fraction: ``ψ̂_q(0) = fraction · ψ_q`` on the entries :attr:`psi_q_wrong` names, ≥ 0.
         psi_theta_fraction: ``ψ̂_θ(0) = fraction · D_θ``, ≥ 0.
+        psi_q_wrong: Which entries of ``ψ̂_q(0)`` are scaled: ``"all"``; ``"gravity"``: the inertial
+            parameters only (the link friction and any armature true); ``"friction"``: the link-friction
+            entries ``D_q`` only.
+        K_fraction: The SEA stiffness the controller is given, as a fraction of the plant's ``K``, > 0
+            (the plant keeps the robot's ``K``).
     """
 
     psi_q_fraction: float = 1.0
     psi_theta_fraction: float = 1.0
+    psi_q_wrong: str = "all"
+    K_fraction: float = 1.0
 
     def __post_init__(self) -> None:
         for key in ("psi_q_fraction", "psi_theta_fraction"):
             positive(f"estimates.{key}", getattr(self, key), allow_zero=True, key=f"estimates.{key}")
+        if self.psi_q_wrong not in PSI_Q_WRONG:
+            raise ConfigError(
+                f"estimates.psi_q_wrong = {self.psi_q_wrong!r} is unknown; known: {list(PSI_Q_WRONG)}",
+                key="estimates.psi_q_wrong",
+            )
+        positive("estimates.K_fraction", self.K_fraction, key="estimates.K_fraction")
 
 
 @dataclass(frozen=True)
