@@ -1,7 +1,7 @@
 """The ``sea-hri`` command (also ``python -m sea_hri``).
 
-Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show`` and ``drive``
-(:mod:`sea_hri.app.drive`). Exit codes (:data:`EXIT_CODES`) are stable for scripts.
+Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show``, ``drive``
+(:mod:`sea_hri.app.drive`), ``sweep`` and ``plot-sweep`` (:mod:`sea_hri.app.sweep`). Exit codes (:data:`EXIT_CODES`) are stable for scripts.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from ..scenario import (
     load_scenario,
     shipped_scenarios_dir,
 )
-from . import drive
+from . import drive, sweep
 from .run import default_out_dir, run_scenario
 from .summary import format_summary, json_safe
 
@@ -288,6 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     # the subparsers make _Parser objects, which are ArgumentParsers (the type parameter is invariant)
     drive.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
+    sweep.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     return parser
 
 
