@@ -1,8 +1,8 @@
 """Running a sweep on Dask distributed: one task per point, results in ``DIR/results.parquet``, resumable.
 
 :func:`run_sweep` submits :func:`sea_hri.sweep.run.run_point` once per point to a Dask ``distributed`` client:
-a ``LocalCluster`` on this machine by default (``workers`` processes, one thread each, on 127.0.0.1, no
-dashboard), or an existing scheduler at ``scheduler`` (``tcp://HOST:PORT``: e.g. a Slurm cluster made by
+a ``LocalCluster`` on this machine by default (``workers`` processes, one thread each, on 127.0.0.1, its
+HTTP server on a free loopback port), or an existing scheduler at ``scheduler`` (``tcp://HOST:PORT``: e.g. a Slurm cluster made by
 ``dask-jobqueue``, see ``docs/sweeps.md``). Rows are written to ``DIR/results.parquet`` as they come (at most
 every :data:`WRITE_EVERY_S`, and at the end, also on Ctrl-C), one per point: ``point_id``, ``index``,
 ``status``, ``error``, ``traceback``, ``task_wall_s``, ``worker``, the inputs (a column per varying dotted key),
@@ -159,7 +159,7 @@ def write_results(path: Path, rows: Sequence[Mapping[str, Any]], table_schema: p
 @contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
     """A ``distributed.Client``: to ``scheduler`` if given, else to a new ``LocalCluster`` of ``workers``
-    processes (default: one per core) with one thread each, on 127.0.0.1, dashboard off; closed on exit.
+    processes (default: one per core) with one thread each, on 127.0.0.1 (the HTTP server too); closed on exit.
 
     Raises:
         ConfigError: ``workers`` < 1, or the scheduler cannot be reached.
@@ -186,7 +186,9 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
-        dashboard_address=None,
+        # the scheduler's HTTP server (health, metrics; the dashboard only if bokeh is installed) on loopback,
+        # on a free port: distributed's default 8787 would clash with another cluster on the machine
+        dashboard_address="127.0.0.1:0",
         silence_logs=logging.ERROR,
     )
     try:
