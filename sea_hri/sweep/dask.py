@@ -1,12 +1,13 @@
 """Running a sweep on Dask distributed: one task per point, results in ``DIR/results.parquet``, resumable.
 
-:func:`run_sweep` submits :func:`sea_hri.sweep.run.run_point` once per point to a Dask ``distributed`` client:
-a ``LocalCluster`` on this machine by default (``workers`` processes, one thread each, on 127.0.0.1, its
-HTTP server on a free loopback port), or an existing scheduler at ``scheduler`` (``tcp://HOST:PORT``: e.g. a Slurm cluster made by
-``dask-jobqueue``, see ``docs/sweeps.md``). Rows are written to ``DIR/results.parquet`` as they come (at most
-every :data:`WRITE_EVERY_S`, and at the end, also on Ctrl-C), one per point: ``point_id``, ``index``,
-``status``, ``error``, ``traceback``, ``task_wall_s``, ``worker``, the inputs (a column per varying dotted key),
-``overrides`` (every override of the point as JSON) and the figures of :data:`sea_hri.sweep.run.FIGURES`.
+:func:`run_sweep` submits :func:`sea_hri.sweep.run.run_point` once per point to a Dask ``distributed``
+client: a ``LocalCluster`` on this machine by default (``workers`` processes, one thread each, on 127.0.0.1,
+its HTTP server on a free loopback port), or an existing scheduler at ``scheduler`` (``tcp://HOST:PORT``:
+e.g. a Slurm cluster made by ``dask-jobqueue``, see ``docs/sweeps.md``). Rows are written to
+``DIR/results.parquet`` as they come (at most every :data:`WRITE_EVERY_S`, and at the end, also on Ctrl-C),
+one per point: ``point_id``, ``index``, ``status``, ``error``, ``traceback``, ``task_wall_s``, ``worker``,
+the inputs (a column per varying dotted key), ``overrides`` (every override of the point as JSON) and the
+figures of :data:`sea_hri.sweep.run.FIGURES`.
 
 A rerun into the same directory resumes: the points already in the file (by ``point_id``) are not run again
 (failed ones neither, unless ``retry_failed``). A point whose task fails, even by a lost worker, is a row with
