@@ -39,8 +39,19 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _need_extra(exc: ImportError) -> ConfigError:
+    return ConfigError(
+        f"sea-hri sweep needs Dask and pyarrow ({exc}): pip install 'sea-hri[sweep]' "
+        "(or: pip install 'dask[distributed]' pyarrow)",
+        key="sweep",
+    )
+
+
 def _plot(directory: Path, figures: list[str], x: str | None, y: str | None, out: str | None) -> Path:
-    from ..sweep.plot import plot_sweep
+    try:
+        from ..sweep.plot import plot_sweep
+    except ImportError as exc:
+        raise _need_extra(exc) from exc
 
     if x is None:
         raise ConfigError("plotting needs --x KEY (an input of the sweep)", key="--x")
@@ -48,8 +59,13 @@ def _plot(directory: Path, figures: list[str], x: str | None, y: str | None, out
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from ..sweep.dask import run_sweep
-    from ..sweep.spec import load_sweep
+    try:
+        import distributed  # noqa: F401  (imported by the runner when the cluster starts)
+
+        from ..sweep.dask import run_sweep
+        from ..sweep.spec import load_sweep
+    except ImportError as exc:
+        raise _need_extra(exc) from exc
 
     spec = load_sweep(args.sweep)
     if args.plot and args.x is None:

@@ -180,6 +180,42 @@ def _lines(
     return fig
 
 
+def cell_grid(
+    rows: Sequence[Mapping[str, Any]], figure: str, x: str, y: str, fixed: Mapping[str, Any] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The heatmap of ``figure`` over the distinct values of ``x`` (columns) and ``y`` (rows), both sorted.
+
+    Args:
+        rows: The results' rows.
+        figure: The figure column (booleans count 0 / 1).
+        x, y: The input columns.
+        fixed: Only the rows with these values of the other inputs.
+
+    Returns:
+        ``(grid, failed)``: the mean of the finite values of each cell (``nan``: none), and whether a failed
+        point sits in the cell; shape ``(len(y values), len(x values))``.
+    """
+    xs = _sorted_unique([r[x] for r in rows])
+    ys = _sorted_unique([r[y] for r in rows])
+    ix = {json.dumps(v): i for i, v in enumerate(xs)}
+    iy = {json.dumps(v): i for i, v in enumerate(ys)}
+    total = np.zeros((len(ys), len(xs)))
+    count = np.zeros((len(ys), len(xs)))
+    failed = np.zeros((len(ys), len(xs)), dtype=bool)
+    for r in rows:
+        if fixed and any(r[k] != v for k, v in fixed.items()):
+            continue
+        cy, cx = iy[json.dumps(r[y])], ix[json.dumps(r[x])]
+        failed[cy, cx] |= r["status"] == STATUS_FAILED
+        v = _value(r, figure)
+        if math.isfinite(v):
+            total[cy, cx] += v
+            count[cy, cx] += 1
+    grid = np.full(total.shape, np.nan)
+    np.divide(total, count, out=grid, where=count > 0)
+    return grid, failed
+
+
 def _heatmaps(
     rows: Sequence[Mapping[str, Any]],
     figures: Sequence[str],
@@ -190,31 +226,15 @@ def _heatmaps(
 ) -> Any:
     xs = _sorted_unique([r[x] for r in rows])
     ys = _sorted_unique([r[y] for r in rows])
-    ix = {json.dumps(v): i for i, v in enumerate(xs)}
-    iy = {json.dumps(v): i for i, v in enumerate(ys)}
     n_cols = len(combos)
     fig, axes = _new_figure(len(figures), n_cols, (max(4.0, 0.55 * len(xs) + 2.2) * n_cols, 3.6 * len(figures)))
     for (i, figure), (j, combo) in itertools.product(enumerate(figures), enumerate(combos)):
         ax = axes[i, j]
-        total = np.zeros((len(ys), len(xs)))
-        count = np.zeros((len(ys), len(xs)))
-        failed = np.zeros((len(ys), len(xs)), dtype=bool)
-        for r in rows:
-            if tuple(r[k] for k in others) != combo:
-                continue
-            cy, cx = iy[json.dumps(r[y])], ix[json.dumps(r[x])]
-            failed[cy, cx] |= r["status"] == STATUS_FAILED
-            v = _value(r, figure)
-            if math.isfinite(v):
-                total[cy, cx] += v
-                count[cy, cx] += 1
-        with np.errstate(invalid="ignore", divide="ignore"):
-            grid = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+        grid, failed = cell_grid(rows, figure, x, y, dict(zip(others, combo)))
         masked = np.ma.masked_invalid(grid)
         from matplotlib import colormaps
 
-        cmap = colormaps["viridis"].copy()
-        cmap.set_bad("0.85")
+        cmap = colormaps["viridis"].with_extremes(bad="0.85")
         image = ax.imshow(masked, origin="lower", aspect="auto", cmap=cmap)
         fig.colorbar(image, ax=ax, shrink=0.85).set_label(figure, fontsize=8)
         finite = grid[np.isfinite(grid)]
