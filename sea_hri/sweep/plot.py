@@ -236,8 +236,9 @@ def _heatmaps(
 
         cmap = colormaps["viridis"].with_extremes(bad="0.85")
         image = ax.imshow(masked, origin="lower", aspect="auto", cmap=cmap)
-        fig.colorbar(image, ax=ax, shrink=0.85).set_label(figure, fontsize=8)
         finite = grid[np.isfinite(grid)]
+        if finite.size:  # a colour bar of nothing would show a made-up range
+            fig.colorbar(image, ax=ax, shrink=0.85).set_label(figure, fontsize=8)
         mid = float(np.mean([finite.min(), finite.max()])) if finite.size else 0.0
         for cy, cx in itertools.product(range(len(ys)), range(len(xs))):
             v = grid[cy, cx]
@@ -251,4 +252,5 @@ def _heatmaps(
         ax.set_xlabel(x, fontsize=8)
         ax.set_ylabel(y, fontsize=8)
         ax.set_title(f"{figure}" + (f"\n{_title(others, combo)}" if others else ""), fontsize=9)
+    fig.text(0.005, 0.005, "-: no value (e.g. did not diverge); failed: the point failed", fontsize=7, color="0.3")
     return fig
