@@ -98,9 +98,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--points", type=int, default=8, help="points of the sweep (even; default 8)")
     parser.add_argument("--duration", type=float, default=2.0, help="simulated seconds per point (default 2)")
     parser.add_argument("--noops", type=int, default=200, help="empty tasks for the scheduler's cost")
+    parser.add_argument("--repeat", type=int, default=2, help="rounds of (1 worker, 2 workers); best kept")
     args = parser.parse_args(argv)
     print(f"before: {_load()}")
-    results = [measure(w, args.points, args.duration, args.noops) for w in (1, 2)]
+    results = [measure(w, args.points, args.duration, args.noops) for _ in range(args.repeat) for w in (1, 2)]
     print(f"after:  {_load()}")
     print(f"sweep: paper_fig6, {args.duration:g} s simulated per point, {results[0]['points']} points")
     print(
@@ -113,17 +114,23 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['task_s']:>8.3f} {r['sim_s']:>7.3f} {r['overhead_s']:>15.3f} "
             f"{1e3 * r['noop_round_trip_s']:>18.2f} {r['noop_per_s']:>13.0f}"
         )
-    one, two = results
-    print(f"2 workers / 1 worker: {two['runs_per_min'] / one['runs_per_min']:.2f}x the runs per minute")
-    # 64 cores on paper: one worker per core, each as fast as the 1-worker run here (a core to itself)
-    per_point = one["task_s"] + max(one["overhead_s"], 0.0)
-    linear = 64 * 60.0 / per_point
-    bound = 60.0 * one["noop_per_s"]
+    one = max((r for r in results if r["workers"] == 1), key=lambda r: r["runs_per_min"])
+    two = max((r for r in results if r["workers"] == 2), key=lambda r: r["runs_per_min"])
     print(
-        f"64 cores (on paper): 64 x 60 s / ({one['task_s']:.3f} s task + {max(one['overhead_s'], 0.0):.3f} s "
-        f"overhead) = {linear:.0f} runs/min; the scheduler's bound at {one['noop_per_s']:.0f} empty tasks/s = "
-        f"{bound:.0f} tasks/min -> expected {min(linear, bound):.0f} runs/min "
-        f"({'linear in the workers' if linear < bound / 10 else 'near the scheduler bound'})"
+        f"best of {args.repeat}: 1 worker {one['runs_per_min']:.1f} runs/min, 2 workers {two['runs_per_min']:.1f} "
+        f"runs/min: {two['runs_per_min'] / one['runs_per_min']:.2f}x (2.00x is linear)"
+    )
+    # 64 cores on paper: one worker per core, each as fast as the best 1-worker run here (a core to itself)
+    overhead = max(one["overhead_s"], two["overhead_s"], 0.0)
+    per_point = one["task_s"] + overhead
+    linear = 64 * 60.0 / per_point
+    rate = max(r["noop_per_s"] for r in results)
+    bound = 60.0 * rate
+    print(
+        f"64 cores (on paper): 64 x 60 s / ({one['task_s']:.3f} s task + {overhead:.3f} s overhead) = "
+        f"{linear:.0f} runs/min = {linear / 60:.1f} tasks/s; the scheduler here ran {rate:.0f} empty tasks/s "
+        f"({bound:.0f}/min): it would be {100 * linear / bound:.0f} % busy -> expected {min(linear, bound):.0f} "
+        f"runs/min, {min(linear, bound) / one['runs_per_min']:.0f}x one worker"
     )
     return 0
 

@@ -51,6 +51,7 @@ def test_four_points_one_failing_recorded_then_resumed(tmp_path: Path, client) -
     out = tmp_path / "out"
     report = run_sweep(spec, out, client=client, progress=False)
     assert (report.points, report.ran, report.skipped, report.failed) == (4, 4, 0, 2)
+    assert report.errors == (("ConfigError: controller.gains.beta_per_s = -1.0 must be finite and > 0", 2),)
     rows = read_results(out / RESULTS_FILE)
     assert [r["index"] for r in rows] == [0, 1, 2, 3]
     assert [r["point_id"] for r in rows] == [p.point_id for p in spec.points()]

@@ -84,6 +84,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         f"{spec.name}: {report.points} points, {report.ran} run now on {where}, {report.skipped} already done, "
         f"{report.failed} failed; {report.wall_s:.1f} s; wrote {report.results}"
     )
+    for text, count in report.errors[:5]:
+        print(f"  failed ({count} point{'s' if count > 1 else ''}): {text}")
+    if len(report.errors) > 5:
+        print(f"  ... {len(report.errors) - 5} other errors: see the error column of {report.results}")
     if args.plot:
         print(f"  plot {_plot(Path(args.out), args.plot, args.x, args.y, None)}")
     return 1 if report.points and report.failed == report.points else 0

@@ -22,6 +22,7 @@ import os
 import shutil
 import sys
 import time
+from collections import Counter
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -54,6 +55,7 @@ class SweepReport:
         failed: Points with ``status = "failed"`` in the file now.
         wall_s: Wall time of :func:`run_sweep` [s], cluster start-up included.
         workers: Workers of the cluster used.
+        errors: The distinct error texts of the failed points and how many points each, most frequent first.
     """
 
     results: Path
@@ -63,6 +65,7 @@ class SweepReport:
     failed: int
     wall_s: float
     workers: int
+    errors: tuple[tuple[str, int], ...] = ()
 
 
 # --- the results table ------------------------------------------------------------------------------------------
@@ -190,7 +193,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         # the scheduler's HTTP server (health, metrics; the dashboard only if bokeh is installed) on loopback,
         # on a free port: distributed's default 8787 would clash with another cluster on the machine
         dashboard_address="127.0.0.1:0",
-        silence_logs=logging.ERROR,
+        silence_logs=logging.CRITICAL,  # a failing task is a row; shutdown heartbeats are not errors
     )
     try:
         client = Client(cluster)
@@ -267,8 +270,17 @@ def run_sweep(
             with dask_client(workers, scheduler) as own:
                 n_workers = _submit_all(own, spec, todo, rows, table_schema, results_path, bool(progress))
     write_results(results_path, list(rows.values()), table_schema)
-    failed = sum(1 for r in rows.values() if r["status"] == STATUS_FAILED)
-    return SweepReport(results_path, len(points), len(todo), skipped, failed, time.perf_counter() - start, n_workers)
+    errors = Counter(str(r["error"]) for r in rows.values() if r["status"] == STATUS_FAILED)
+    return SweepReport(
+        results_path,
+        len(points),
+        len(todo),
+        skipped,
+        sum(errors.values()),
+        time.perf_counter() - start,
+        n_workers,
+        tuple(errors.most_common()),
+    )
 
 
 def _submit_all(
