@@ -1,18 +1,20 @@
 """Throughput of ``sea-hri sweep``: runs per minute with 1 and 2 workers, the per-task overhead, 64 cores on paper.
 
-Run: ``python benchmarks/sweep_throughput.py [--points 8] [--duration 2.0] [--noops 200]``.
+Run: ``python benchmarks/sweep_throughput.py [--points 8] [--duration 2.0] [--noops 200] [--repeat 2]``.
 
 The same sweep (the paper's Fig. 6 run, ``--duration`` s of it, over β × ψ_q(0)) runs on a ``LocalCluster`` of
-1 worker, then of 2 (one thread each, processes), each into a fresh directory. Printed per cluster: its
-start-up time, the sweep's wall time and runs per minute, the mean time of a task inside the worker
-(``task_wall_s``: parse, build, simulate, summarize) and of its simulation alone (``wall_time_s``), and the
-Dask overhead per point: ``workers × wall / points − mean task time`` (what a worker slot spends per point
-outside the task: scheduling, transfer, writing the results). Then ``--noops`` empty tasks measure the
-scheduler's own cost: the round trip of one task at a time, and the throughput of many at once.
+1 worker, then of 2 (one thread each, processes), ``--repeat`` times in turn, each into a fresh directory.
+Printed per cluster: its start-up time, the sweep's wall time and runs per minute, the mean time of a task
+inside the worker (``task_wall_s``: parse, build, simulate, summarize; ``task_cpu_s`` its CPU time) and of its
+simulation alone (``wall_time_s``), and the Dask overhead per point: ``workers × wall / points − mean task
+time`` (what a worker slot spends per point outside the task: scheduling, transfer, collecting the row). Then
+``--noops`` empty tasks measure the scheduler's own cost: the round trip of one task at a time, and the
+throughput of many at once.
 
-From those, the expected throughput of a 64-core cluster (one worker per core), with the arithmetic shown:
-``64 × 60 / (task + overhead)`` runs per minute, bounded by the scheduler's empty-task rate. The machine's
-load (``os.getloadavg``) is printed before and after: the figures are only as quiet as the machine.
+From those, the expected throughput of a 64-core cluster (one worker per core, a core each), with the
+arithmetic shown: ``64 × 60 / (task CPU time + overhead)`` runs per minute, bounded by the scheduler's
+empty-task rate. The machine's load (``os.getloadavg``) is printed before and after: the figures are only as
+quiet as the machine.
 """
 
 from __future__ import annotations
@@ -78,6 +80,7 @@ def measure(workers: int, points: int, duration_s: float, n_noops: int) -> dict[
     if report.failed:
         raise SystemExit(f"{report.failed} points failed: {rows[0]['error']}")
     task = statistics.mean(r["task_wall_s"] for r in rows)
+    cpu = statistics.mean(r["task_cpu_s"] for r in rows)
     sim = statistics.mean(r["wall_time_s"] for r in rows)
     return {
         "workers": workers,
@@ -86,6 +89,7 @@ def measure(workers: int, points: int, duration_s: float, n_noops: int) -> dict[
         "wall_s": wall,
         "runs_per_min": 60.0 * len(rows) / wall,
         "task_s": task,
+        "cpu_s": cpu,
         "sim_s": sim,
         "overhead_s": workers * wall / len(rows) - task,
         "noop_round_trip_s": round_trip,
@@ -105,13 +109,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"after:  {_load()}")
     print(f"sweep: paper_fig6, {args.duration:g} s simulated per point, {results[0]['points']} points")
     print(
-        f"{'workers':>7} {'start [s]':>9} {'wall [s]':>8} {'runs/min':>8} {'task [s]':>8} {'sim [s]':>7} "
-        f"{'overhead/pt [s]':>15} {'empty task rt [ms]':>18} {'empty tasks/s':>13}"
+        f"{'workers':>7} {'start [s]':>9} {'wall [s]':>8} {'runs/min':>8} {'task [s]':>8} {'cpu [s]':>7} "
+        f"{'sim [s]':>7} {'overhead/pt [s]':>15} {'empty task rt [ms]':>18} {'empty tasks/s':>13}"
     )
     for r in results:
         print(
             f"{r['workers']:>7d} {r['startup_s']:>9.2f} {r['wall_s']:>8.2f} {r['runs_per_min']:>8.1f} "
-            f"{r['task_s']:>8.3f} {r['sim_s']:>7.3f} {r['overhead_s']:>15.3f} "
+            f"{r['task_s']:>8.3f} {r['cpu_s']:>7.3f} {r['sim_s']:>7.3f} {r['overhead_s']:>15.3f} "
             f"{1e3 * r['noop_round_trip_s']:>18.2f} {r['noop_per_s']:>13.0f}"
         )
     one = max((r for r in results if r["workers"] == 1), key=lambda r: r["runs_per_min"])
@@ -120,17 +124,21 @@ def main(argv: list[str] | None = None) -> int:
         f"best of {args.repeat}: 1 worker {one['runs_per_min']:.1f} runs/min, 2 workers {two['runs_per_min']:.1f} "
         f"runs/min: {two['runs_per_min'] / one['runs_per_min']:.2f}x (2.00x is linear)"
     )
-    # 64 cores on paper: one worker per core, each as fast as the best 1-worker run here (a core to itself)
-    overhead = max(one["overhead_s"], two["overhead_s"], 0.0)
-    per_point = one["task_s"] + overhead
+    # 64 cores on paper: one worker per core, a core to itself: a task costs its CPU time (measured here
+    # while the machine was shared, its wall time is longer), plus the dispatch overhead of the 1-worker run
+    overhead = max(one["overhead_s"], 0.0)
+    per_point = one["cpu_s"] + overhead
     linear = 64 * 60.0 / per_point
     rate = max(r["noop_per_s"] for r in results)
     bound = 60.0 * rate
     print(
-        f"64 cores (on paper): 64 x 60 s / ({one['task_s']:.3f} s task + {overhead:.3f} s overhead) = "
-        f"{linear:.0f} runs/min = {linear / 60:.1f} tasks/s; the scheduler here ran {rate:.0f} empty tasks/s "
-        f"({bound:.0f}/min): it would be {100 * linear / bound:.0f} % busy -> expected {min(linear, bound):.0f} "
-        f"runs/min, {min(linear, bound) / one['runs_per_min']:.0f}x one worker"
+        f"a task on a core to itself: {one['cpu_s']:.3f} s CPU + {overhead:.3f} s overhead = {per_point:.3f} s "
+        f"-> {60.0 / per_point:.1f} runs/min per worker"
+    )
+    print(
+        f"64 cores (on paper): 64 x 60 s / {per_point:.3f} s = {linear:.0f} runs/min = {linear / 60:.1f} tasks/s; "
+        f"the scheduler here ran {rate:.0f} empty tasks/s ({bound:.0f}/min): it would be {100 * linear / bound:.0f} % "
+        f"busy -> expected {min(linear, bound):.0f} runs/min"
     )
     return 0
 

@@ -32,7 +32,7 @@ def test_a_point_is_a_row_of_the_summary_figures() -> None:
     assert row["diverged"] is False and row["diverged_at_s"] is None
     assert row["tracking.human.rms"] is None  # no push within 0.3 s: that phase is not applicable
     assert row["push.peak_Nm"] is None  # the push window starts at 8.5 s, after the run
-    assert row["task_wall_s"] >= row["wall_time_s"] > 0
+    assert row["task_wall_s"] >= row["wall_time_s"] > 0 and row["task_cpu_s"] > 0
     # another override, another run
     other = run_point(DOC, str(BASE), {"simulation.duration_s": 0.3, "controller.gains.beta_per_s": 100.0})
     assert other["torque.peak_step_Nm"] != row["torque.peak_step_Nm"]

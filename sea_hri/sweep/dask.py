@@ -5,9 +5,9 @@ client: a ``LocalCluster`` on this machine by default (``workers`` processes, on
 its HTTP server on a free loopback port), or an existing scheduler at ``scheduler`` (``tcp://HOST:PORT``:
 e.g. a Slurm cluster made by ``dask-jobqueue``, see ``docs/sweeps.md``). Rows are written to
 ``DIR/results.parquet`` as they come (at most every :data:`WRITE_EVERY_S`, and at the end, also on Ctrl-C),
-one per point: ``point_id``, ``index``, ``status``, ``error``, ``traceback``, ``task_wall_s``, ``worker``,
-the inputs (a column per varying dotted key), ``overrides`` (every override of the point as JSON) and the
-figures of :data:`sea_hri.sweep.run.FIGURES`.
+one per point: ``point_id``, ``index``, ``status``, ``error``, ``traceback``, ``task_wall_s``, ``task_cpu_s``,
+``worker``, the inputs (a column per varying dotted key), ``overrides`` (every override of the point as JSON)
+and the figures of :data:`sea_hri.sweep.run.FIGURES`.
 
 A rerun into the same directory resumes: the points already in the file (by ``point_id``) are not run again
 (failed ones neither, unless ``retry_failed``). A point whose task fails, even by a lost worker, is a row with
@@ -94,7 +94,7 @@ _KIND_TYPES = {"float": pa.float64(), "bool": pa.bool_(), "string": pa.string(),
 
 def schema(spec: SweepSpec, points: Sequence[Point]) -> pa.Schema:
     """The columns of the results: bookkeeping, inputs (typed from the points' values), ``overrides``, figures."""
-    meta_types = {"index": pa.int64(), "task_wall_s": pa.float64()}
+    meta_types = {"index": pa.int64(), "task_wall_s": pa.float64(), "task_cpu_s": pa.float64()}
     fields = [pa.field(name, meta_types.get(name, pa.string())) for name in META]
     for key in spec.input_keys:
         kind = _input_kind([p.inputs[key] for p in points]) if points else "json"
@@ -126,6 +126,7 @@ def failed_result(error: str, detail: str | None = None) -> dict[str, Any]:
         "error": error,
         "traceback": detail,
         "task_wall_s": None,
+        "task_cpu_s": None,
         "worker": None,
         **empty_figures(),
     }

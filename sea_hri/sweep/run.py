@@ -1,7 +1,8 @@
 """One point of a sweep: the scenario with its overrides, run headless, as one row of figures; never raises.
 
 :func:`run_point` is the task a Dask worker runs. Its row holds ``status`` (``"ok"``, or ``"failed"`` with the
-``error`` text and ``traceback``), ``task_wall_s`` (the whole task: parse, build, simulate, summarize [s]) and the
+``error`` text and ``traceback``), ``task_wall_s`` and ``task_cpu_s`` (wall and CPU time of the whole task: parse,
+build, simulate, summarize [s]; their ratio shows how much of a core the worker had) and the
 figures of :data:`FIGURES`: the run's summary (:func:`sea_hri.app.summary.summarize`: tracking by phase, peak and
 per-step torque, observer error, human, clearance, divergence, wall time) flattened to dotted column names, plus,
 for a scenario with pushes, the push and release figures of the robustness matrix
@@ -78,7 +79,7 @@ FIGURES: tuple[tuple[str, type], ...] = tuple((c, t) for c, _, t in SUMMARY_FIGU
     (c, t) for c, _, t in PHASE_FIGURES
 )
 #: The bookkeeping columns of a row (besides the inputs and figures).
-META = ("point_id", "index", "status", "error", "traceback", "task_wall_s", "worker")
+META = ("point_id", "index", "status", "error", "traceback", "task_wall_s", "task_cpu_s", "worker")
 
 
 def _lookup(summary: Mapping[str, Any], path: tuple[str, ...]) -> Any:
@@ -147,7 +148,7 @@ def run_point(base_doc: Mapping[str, Any], base_path: str, overrides: Mapping[st
         base_path: Its file (relative paths inside it resolve against its directory).
         overrides: ``{dotted key: value}`` of the point.
     """
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     row: dict[str, Any] = {"status": STATUS_OK, "error": None, "traceback": None}
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     row.update(empty_figures())
@@ -167,4 +168,5 @@ def run_point(base_doc: Mapping[str, Any], base_path: str, overrides: Mapping[st
             traceback="".join(traceback.format_exception(type(exc), exc, exc.__traceback__)),
         )
     row["task_wall_s"] = time.perf_counter() - start
+    row["task_cpu_s"] = time.process_time() - start_cpu
     return row
