@@ -132,7 +132,7 @@ def test_cli_sweep_on_its_own_two_worker_cluster_and_resume(tmp_path: Path, caps
         == 0
     )
     printed = capsys.readouterr().out
-    assert "0 run now" in printed and "4 already done" in printed and ".png" in printed
+    assert "4 points, none to run, 4 already done, 0 failed" in printed and ".png" in printed
 
 
 def test_cli_usage_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -144,3 +144,11 @@ def test_cli_usage_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     assert main(["plot-sweep", str(tmp_path), "--figure", "x", "--x", "y"]) == 2
     err = capsys.readouterr().err
     assert "no results.parquet" in err
+
+
+def test_cli_exits_1_when_every_point_failed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write_sweep(tmp_path / "s.toml", [-1.0], [1.0])
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "1"]) == 1
+    printed = capsys.readouterr().out
+    assert "1 point, 1 run now on 1 local worker, 0 already done, 1 failed" in printed
+    assert "failed (1 point): ConfigError: controller.gains.beta_per_s = -1.0" in printed

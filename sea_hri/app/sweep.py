@@ -29,6 +29,10 @@ examples:
 """
 
 
+def _n(count: int, word: str) -> str:
+    return f"{count} {word}{'' if count == 1 else 's'}"
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -79,13 +83,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         progress=progress,
         retry_failed=args.retry_failed,
     )
-    where = f"scheduler {args.scheduler}" if args.scheduler else f"{report.workers} local workers"
+    where = f"scheduler {args.scheduler}" if args.scheduler else _n(report.workers, "local worker")
+    ran = f"{report.ran} run now on {where}" if report.ran else "none to run"
     print(
-        f"{spec.name}: {report.points} points, {report.ran} run now on {where}, {report.skipped} already done, "
+        f"{spec.name}: {_n(report.points, 'point')}, {ran}, {report.skipped} already done, "
         f"{report.failed} failed; {report.wall_s:.1f} s; wrote {report.results}"
     )
     for text, count in report.errors[:5]:
-        print(f"  failed ({count} point{'s' if count > 1 else ''}): {text}")
+        print(f"  failed ({_n(count, 'point')}): {text}")
     if len(report.errors) > 5:
         print(f"  ... {len(report.errors) - 5} other errors: see the error column of {report.results}")
     if args.plot:
