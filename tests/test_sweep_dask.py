@@ -3,6 +3,7 @@ results.parquet, a failing point recorded, a rerun resuming, foreign results ref
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -152,3 +153,20 @@ def test_cli_exits_1_when_every_point_failed(tmp_path: Path, capsys: pytest.Capt
     printed = capsys.readouterr().out
     assert "1 point, 1 run now on 1 local worker, 0 already done, 1 failed" in printed
     assert "failed (1 point): ConfigError: controller.gains.beta_per_s = -1.0" in printed
+
+
+def test_cli_sweep_on_an_existing_scheduler(tmp_path: Path, client, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--scheduler tcp://HOST:PORT``: the points run on that scheduler's workers (here the fixture's, loopback)."""
+    address = client.scheduler.address
+    assert address.startswith("tcp://127.0.0.1:")
+    path = write_sweep(tmp_path / "s.toml", [100.0], [0.9, 1.0])
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--scheduler", address]) == 0
+    assert f"2 points, 2 run now on scheduler {address}" in capsys.readouterr().out
+    workers = {r["worker"].split(":")[1] for r in read_results(tmp_path / "out" / RESULTS_FILE)}
+    assert workers <= {str(pid) for pid in client.run(os.getpid).values()}
+    with (
+        pytest.raises(ConfigError, match="cannot connect") as info,
+        dask_client(scheduler="tcp://127.0.0.1:1", timeout_s=1),
+    ):
+        pass
+    assert info.value.key == "--scheduler"

@@ -162,9 +162,10 @@ def write_results(path: Path, rows: Sequence[Mapping[str, Any]], table_schema: p
 
 # --- the cluster ------------------------------------------------------------------------------------------------
 @contextmanager
-def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
+def dask_client(workers: int | None = None, scheduler: str | None = None, *, timeout_s: float = 20.0) -> Iterator[Any]:
     """A ``distributed.Client``: to ``scheduler`` if given, else to a new ``LocalCluster`` of ``workers``
     processes (default: one per core) with one thread each, on 127.0.0.1 (the HTTP server too); closed on exit.
+    ``timeout_s`` [s]: how long to try to reach ``scheduler``.
 
     Raises:
         ConfigError: ``workers`` < 1, or the scheduler cannot be reached.
@@ -175,7 +176,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         if workers is not None:
             raise ConfigError("--workers applies to the local cluster only, not with --scheduler", key="--workers")
         try:
-            client = Client(scheduler, timeout="20s")
+            client = Client(scheduler, timeout=f"{timeout_s}s")
         except (OSError, TimeoutError, ValueError) as exc:
             raise ConfigError(f"--scheduler {scheduler}: cannot connect: {exc}", key="--scheduler") from exc
         try:
