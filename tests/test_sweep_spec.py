@@ -164,3 +164,13 @@ def test_shipped_sweeps_load_and_the_robustness_one_is_the_matrix() -> None:
     for p in (points[0], points[-1]):
         s = rob.scenario(p.overrides)
         assert math.isclose(s.simulation.duration_s, 18.0) and dict(s.controller.config)["allow_unstable_gains"]
+
+
+def test_the_example_of_the_docs_is_a_valid_sweep(tmp_path: Path) -> None:
+    text = (ROOT / "docs" / "sweeps.md").read_text().split("```toml\n")[1].split("```")[0]
+    (tmp_path / "s.toml").write_text(text.replace('"../scenarios/paper_fig6.toml"', repr(BASE).replace("'", '"')))
+    spec = load_sweep(tmp_path / "s.toml")
+    points = spec.points()
+    assert len(points) == 2 * 2 * 8  # beta x the compound axis x n samples
+    for p in points[:2]:
+        spec.scenario(p.overrides)

@@ -9,7 +9,6 @@ overrides applied at dotted scenario keys (``"controller.gains.beta_per_s"``, ``
                                              # absolute, or the name of a shipped scenario
     [axes]                                   # the grid: every combination, in file order
     "controller.gains.beta_per_s" = [100.0, 150.0]
-    "estimates.psi_q_fraction" = [0.9, 1.0]
     # a compound axis: keys joined by "+", one array of values per combination (not crossed)
     "estimates.psi_q_fraction + estimates.psi_q_wrong" = [[0.5, "all"], [1.5, "gravity"]]
     [set]                                    # fixed overrides for every point
@@ -22,7 +21,7 @@ overrides applied at dotted scenario keys (``"controller.gains.beta_per_s"``, ``
     [sample.log_uniform]                     # key = [low, high], both > 0: uniform in log(value)
     "controller.gains.L_o" = [1.0, 100.0]
     [sample.choice]                          # key = [value, ...], each equally likely
-    "estimates.psi_q_wrong" = ["all", "gravity"]
+    "estimates.K_fraction" = [0.9, 1.0, 1.1]
 
 The points are the product of the axes (the last axis varying fastest) times the ``n`` samples; the
 samples are drawn from ``numpy.random.default_rng(seed)``, per point in key order, so a sweep file always
