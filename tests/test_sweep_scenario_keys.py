@@ -85,7 +85,7 @@ def test_psi_q_wrong_is_refused_for_a_baseline() -> None:
 )
 def test_a_robustness_sweep_point_is_the_matrix_case(inputs: tuple) -> None:
     """The sweep expresses the matrix's case by scenario keys: same push and release figures as run_case
-    with the sensor effects off (measured 1e-13 relative apart: rounding; 12 s, the release at 11.6 s)."""
+    with the sensor effects off (at most 1.9e-12 relative apart: rounding; 12 s, the release at 11.6 s)."""
     spec = load_sweep(ROOT / "sweeps" / "robustness.toml")
     point = next(p for p in spec.points() if tuple(p.inputs.values()) == inputs)
     row = run_point(spec.base_doc, str(spec.base_path), {**point.overrides, "simulation.duration_s": 12.0})
@@ -103,5 +103,6 @@ def test_a_robustness_sweep_point_is_the_matrix_case(inputs: tuple) -> None:
     }
     for column, expected in pairs.items():
         assert expected is not None and row[column] is not None, column
-        assert math.isclose(row[column], expected, rel_tol=1e-9, abs_tol=1e-12), (column, row[column], expected)
+        # measured at most 1.9e-12 relative apart (the observer error of the gravity case), 7e-14 for the torques
+        assert math.isclose(row[column], expected, rel_tol=5e-12, abs_tol=1e-15), (column, row[column], expected)
     assert row["diverged_at_s"] is None and result.diverged_at_s is None
