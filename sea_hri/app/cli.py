@@ -1,7 +1,8 @@
 """The ``sea-hri`` command (also ``python -m sea_hri``).
 
-Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show`` and ``drive``
-(:mod:`sea_hri.app.drive`). Exit codes (:data:`EXIT_CODES`) are stable for scripts.
+Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show``, ``drive``
+(:mod:`sea_hri.app.drive`), ``sweep`` and ``plot-sweep`` (:mod:`sea_hri.app.sweep`). Exit codes
+(:data:`EXIT_CODES`) are stable for scripts.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from ..scenario import (
     load_scenario,
     shipped_scenarios_dir,
 )
-from . import drive, tune
+from . import drive, sweep, tune
 from .run import default_out_dir, run_scenario
 from .summary import format_summary, json_safe
 
@@ -305,6 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     # the subparsers make _Parser objects, which are ArgumentParsers (the type parameter is invariant)
     drive.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     tune.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
+    sweep.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     return parser
 
 
