@@ -207,6 +207,7 @@ def test_singular_damping_and_its_derivative():
     kin.update(np.array([0.3, 0.0]), np.zeros(2))  # arm stretched: J has rank 1
     lam2, _ = singular_damping(kin.J, kin.dJ, 0.15, 0.15)
     assert lam2 == pytest.approx(0.15**2, rel=1e-9)
+    assert singular_damping(np.zeros((2, 2)), np.ones((2, 2)), 0.15, 0.15) == (0.15**2, 0.0)  # J = 0, no 0/0
 
     def at(t):
         q, dq = np.array([0.3 + 0.2 * t, 0.05 + 0.1 * np.sin(3 * t)]), np.array([0.2, 0.3 * np.cos(3 * t)])

@@ -108,6 +108,8 @@ def singular_damping(
     k = m - 1
     det, adj = _det_adjugate(A0)  # type: ignore[misc]  # not None for m ≤ 3
     T = float(A0.trace()) / k if m > 1 else 1.0
+    if T <= 0.0:  # J = 0: as singular as it gets (μ = 0), and no finite derivative of μ to follow
+        return damping * damping, 0.0
     mu = det / T**k if m > 1 else det
     if mu >= eps2:  # away from a singularity there is nothing else to compute
         return 0.0, 0.0
