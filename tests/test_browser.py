@@ -195,3 +195,78 @@ def test_panda_meshes_are_drawn(browser):
         arm = hide_robot_and_compare(page, lambda on: v.set_visible("robot", on))
         assert arm.sum() > 500, f"hiding Panda changed only {arm.sum()} pixels"
     page.close()
+
+
+ANIMATION_TIME = "() => viewer.animator.actions.reduce((m, a) => Math.max(m, a.time), 0)"
+
+
+def _state_between(page, path: list[str], lo_s: float, hi_s: float) -> tuple[float, bool, bool]:
+    """Wait until the playing animation is between lo_s and hi_s [s] of log time; then (time, visible
+    of the node ``path``, visible of the orange mode level), read in one evaluation."""
+    handle = page.wait_for_function(
+        f"(() => {{ const t = ({ANIMATION_TIME})(); if (t < {lo_s} || t > {hi_s}) return false;"
+        f" return [t, ({NODE_VISIBLE})({path!r}), ({NODE_VISIBLE})(['meshcat', 'sea_hri', 'mode', 'level00'])]; }})()",
+        timeout=60000,
+        polling="raf",
+    )
+    t, visible, orange = handle.json_value()
+    return float(t), bool(visible), bool(orange)
+
+
+def test_replay_shows_a_late_obstacle_for_as_long_as_it_exists(browser, tmp_path):
+    # UR5 (its meshes make the page's commands resolve out of order, which hid the ball before);
+    # 20 s of log: a ball appears at 1 s (as in the shipped scenarios) and stays; the human takes
+    # over (w = 0) at 0.5 s
+    robot = load_robot("ur5")
+    t = np.arange(2000) * 1e-2
+    q = robot.q0 + 0.02 * t[:, None]
+    x = np.array([TaskKinematics(robot).position(qk) for qk in q])
+    w = np.where(t >= 0.5, 0.0, 1.0)
+    log = {"t": t, "q": q, "x": x, "x_d": x, "f_e": np.zeros_like(x), "w": w}
+    ball = {"name": "ball", "kind": "sphere", "size": 0.05, "position": [0.5, 0.0, 0.3], "appears_at_s": 1.0}
+    out = export_html(robot, log, tmp_path / "late.html", fps=30, obstacles=[ball])
+    node = ["meshcat", "sea_hri", "obstacles", "ball"]
+    page = browser.new_page()
+    page.goto(out.as_uri())
+    wait_scene(page, robot.visual_model.ngeoms)
+    page.wait_for_function("viewer.animator.actions.length > 0", timeout=10000)
+    # autoplay (the page plays once on load): long after the ball appeared it is still shown
+    t_seen, visible, orange = _state_between(page, node, 2.5, 15.0)
+    assert visible and orange, f"autoplay at {t_seen:.2f} s: ball visible {visible}, orange mode {orange}"
+    # seek, both ways
+    for when, expected in ((0.1, False), (12.0, True), (0.9, False), (19.9, True)):
+        state = page.evaluate(
+            f"() => {{ viewer.animator.pause(); viewer.animator.seek({when}); return ({NODE_VISIBLE})({node!r}); }}"
+        )
+        assert state is expected, f"after seek to {when} s the ball's visibility is {state}"
+    # replay from the start (the panel's reset + play)
+    page.evaluate("() => { viewer.animator.reset(); viewer.animator.play(); }")
+    t_seen, visible, orange = _state_between(page, node, 2.5, 15.0)
+    assert visible and orange, f"replay at {t_seen:.2f} s: ball visible {visible}, orange mode {orange}"
+    page.close()
+
+
+def test_live_view_shows_a_late_obstacle_also_to_a_late_browser(browser, two_link):
+    from types import SimpleNamespace
+
+    from sea_hri.viz import LiveView
+
+    node = ["meshcat", "sea_hri", "obstacles", "ball"]
+    with Viewer(two_link, port=0) as v:
+        v.draw_obstacles(
+            [{"name": "ball", "kind": "sphere", "size": 0.05, "position": [0.5, 0.0, 0.3], "appears_at_s": 0.3}]
+        )
+        live = LiveView(v)
+        page = browser.new_page()
+        page.goto(v.url)
+        wait_scene(page, two_link.visual_model.ngeoms)
+        for t_s, expected in ((0.1, False), (0.5, True), (5.0, True)):
+            live.show(SimpleNamespace(t=t_s, q=two_link.q0, f_e=None), {"w": 1.0})
+            v.flush()
+            page.wait_for_function(f"({NODE_VISIBLE})({node!r}) === {str(expected).lower()}", timeout=10000)
+        page.close()
+        late = browser.new_page()  # a browser that connects after the obstacle appeared sees it
+        late.goto(v.url)
+        wait_scene(late, two_link.visual_model.ngeoms)
+        late.wait_for_function(f"({NODE_VISIBLE})({node!r}) === true", timeout=10000)
+        late.close()

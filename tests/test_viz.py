@@ -498,8 +498,12 @@ def test_replay_records_the_motion(viewer, two_link_robot):
     # mode: blue level until 0.5 s, then orange (w = 0)
     blue = clips["/meshcat/sea_hri/mode/level10"].tracks["visible"]
     orange = clips["/meshcat/sea_hri/mode/level00"].tracks["visible"]
-    assert blue.frames == [0, 10] and blue.values == [True, False]
-    assert orange.frames == [0, 10] and orange.values == [False, True]
+    assert blue.frames == [0, 10, 19] and blue.values == [True, False, False]
+    assert orange.frames == [0, 10, 19] and orange.values == [False, True, True]
+    # every node's clip lasts the whole run (the page plays one clip per node, as long as its
+    # last key; a shorter one falls back to the static scene when it ends)
+    for path, clip in clips.items():
+        assert max(t.frames[-1] for t in clip.tracks.values()) == 19, path
     # force: hidden (tiny) before 0.5 s, 10 N long after; a key at every frame, so that the
     # linear interpolation of the tracks never shows a half-grown arrow between two keys
     scale = clips["/meshcat/sea_hri/force/shaft"].tracks["scale"]
@@ -529,7 +533,16 @@ def test_replay_obstacle_visibility(viewer, two_link_robot):
     )
     clips = {path.lower(): clip for path, clip in anim.clips.items()}
     track = clips["/meshcat/sea_hri/obstacles/late"].tracks["visible"]
-    assert track.frames == [0, 3, 7] and track.values == [False, True, False]
+    assert track.frames == [0, 3, 7, 9] and track.values == [False, True, False, False]
+    anim = replay(
+        viewer,
+        log,
+        fps=10.0,
+        play=False,
+        obstacles=[{"name": "stays", "kind": "sphere", "size": 0.05, "position": [0.5, 0, 0.5], "appears_at_s": 0.3}],
+    )
+    track = {p.lower(): c for p, c in anim.clips.items()}["/meshcat/sea_hri/obstacles/stays"].tracks["visible"]
+    assert track.frames == [0, 3, 9] and track.values == [False, True, True]  # kept to the end
 
 
 def test_replay_rejects_a_log_of_another_robot(viewer, two_link_robot):
@@ -604,3 +617,20 @@ def test_trail_thins_when_full():
         trail.append(np.array([i, 0.0, 0.0]))
     # capacity 4: 0 1 2 3 -> thin to 0 2, stride 2 -> 0 2 4 6 -> thin to 0 4, stride 4 -> 0 4 8
     np.testing.assert_array_equal(trail.points[:, 0], [0, 4, 8])
+
+
+def test_exported_page_applies_the_scene_in_order_animation_last(two_link_robot, tmp_path):
+    import base64
+    import re
+
+    import umsgpack
+
+    log = synthetic_log(two_link_robot, 0.5)
+    ball = {"name": "ball", "kind": "sphere", "size": 0.05, "position": [0.5, 0, 0.5], "appears_at_s": 0.2}
+    html = export_html(two_link_robot, log, tmp_path / "run.html", fps=10, obstacles=[ball]).read_text()
+    payloads = re.findall(r'fetch\("data:application/octet-binary;base64,([^"]+)"\)', html)
+    kinds = [umsgpack.unpackb(base64.b64decode(p))["type"] for p in payloads]
+    assert kinds[-1] == "set_animation" and kinds.count("set_animation") == 1
+    assert "set_property" in kinds[:-1]  # the static visibility comes before the animation
+    # one promise chain: each command waits for the previous (not all fetches started at once)
+    assert html.count("Promise.resolve()") == 1 and html.count(".then(() => fetch(") == len(payloads)

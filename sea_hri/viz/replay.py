@@ -48,7 +48,8 @@ def replay(
     frames per second of log time, sample-and-hold of the log rows) the placement of every
     geometry of the arm at ``q`` (visual, and collision if shown), the mode sphere's colour from
     ``w``, the force arrow from ``f_e``, and the visibility of obstacles with
-    ``appears_at_s``/``disappears_at_s``. Before it plays, the scene shows the first frame.
+    ``appears_at_s``/``disappears_at_s``. Before it plays, the scene shows the first frame. Every
+    animated node has a key at the last frame, so each plays (and seeks) over the whole run.
 
     Args:
         viewer: The viewer (of the robot that made the log).
@@ -106,6 +107,7 @@ def replay(
     hidden_scale = [1e-6, 1e-6, 1e-6]
     last_level: int | None = None
     last_present: dict[str, bool] = {}
+    final = len(rows) - 1
     for i, k in enumerate(rows):
         qp = robot.configuration(data["q"][k])
         pin.forwardKinematics(model, pdata, qp)
@@ -119,10 +121,13 @@ def replay(
         T = np.eye(4)
         T[:3, 3] = p
         frame[f"{OWN_NODE}/mode"].set_transform(T)
+        # sparse (on change) keys, and every sparse track keyed again at the last frame: the page
+        # makes one clip per node, as long as its last key, and a clip that ends early falls back
+        # to the static scene (an obstacle that appeared at 1 s was hidden again after it)
         level = viewer.mode_level(float(data["w"][k]))
-        if level != last_level:
+        if level != last_level or i == final:
             for j in range(levels):
-                if last_level is None or j in (level, last_level):
+                if last_level is None or j in (level, last_level) or i == final:
                     frame[f"{OWN_NODE}/mode/level{j:02d}"].set_property("visible", "boolean", j == level)
             last_level = level
         # the arrow: keys at every frame (tracks interpolate linearly between keys), hidden by
@@ -140,7 +145,7 @@ def replay(
         frame[f"{OWN_NODE}/force/head"].set_property("scale", "vector3", head_scale)
         for name, (t_on, t_off) in obstacle_windows:
             present = t_on <= float(times[i]) < t_off
-            if last_present.get(name) != present:
+            if last_present.get(name) != present or i == final:
                 frame[f"{OWN_NODE}/obstacles/{name}"].set_property("visible", "boolean", present)
                 last_present[name] = present
     # the static state matches the first frame (seen before the animation starts)

@@ -23,6 +23,7 @@ competes with the simulation for the interpreter lock; :class:`LoopbackWindow` i
 from __future__ import annotations
 
 import argparse
+import base64
 import contextlib
 import os
 import select
@@ -46,7 +47,7 @@ import umsgpack
 import zmq
 from meshcat.commands import SetTransform
 from meshcat.servers import zmqserver
-from meshcat.servers.tree import SceneTree
+from meshcat.servers.tree import SceneTree, walk
 
 from ..core.errors import ViewerError
 
@@ -165,6 +166,8 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
             for command in commands:
                 self._apply(command)
             self.zmq_socket.send(b"ok")
+        elif frames[0] == b"get_scene":
+            self.zmq_socket.send(self.static_html().encode("utf-8"))
         elif frames[0].decode("utf-8") in zmqserver.MESHCAT_COMMANDS:
             if len(frames) != 3:
                 self.zmq_socket.send(b"error: expected 3 frames")
@@ -173,6 +176,50 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
             self.zmq_socket.send(b"ok")
         else:
             super().handle_zmq(frames)
+
+    def scene_messages(self) -> list[bytes]:
+        """The commands that rebuild the scene, in tree order, every animation last.
+
+        Stock meshcat sends the root's animation first (it is set on the root), so a browser
+        applies the static properties (e.g. an obstacle's ``visible = false`` before it
+        appears) after the animation has started; the animation's mixer writes a property only
+        when its value changes, and the static value then wins until the next change.
+        """
+        messages, animations = [], []
+        for node in walk(self.tree):
+            if node.object is not None:
+                messages.append(node.object)
+            messages.extend(node.properties)
+            if node.transform is not None:
+                messages.append(node.transform)
+            if node.animation is not None:
+                animations.append(node.animation)
+        return messages + animations
+
+    def send_scene(self, websocket: Any) -> None:
+        """Send the scene to a newly connected browser tab (:meth:`scene_messages`)."""
+        for message in self.scene_messages():
+            websocket.write_message(message, binary=True)
+
+    def static_html(self) -> str:
+        """The self-contained page of the scene: meshcat's page, with the commands applied one
+        after the other (stock meshcat starts them all at once as ``fetch`` promises, which
+        resolve in any order) and every animation last (:meth:`scene_messages`)."""
+        with open(os.path.join(zmqserver.VIEWER_ROOT, "main.min.js"), encoding="utf-8") as f:
+            script = f.read()
+        chain = "".join(
+            f'.then(() => fetch("data:application/octet-binary;base64,{base64.b64encode(m).decode()}"))'
+            ".then(r => r.arrayBuffer()).then(b => viewer.handle_command_bytearray(new Uint8Array(b)))\n"
+            for m in self.scene_messages()
+        )
+        return (
+            "<!DOCTYPE html>\n<html>\n<head><meta charset=utf-8><title>MeshCat</title></head>\n<body>\n"
+            '<div id="meshcat-pane"></div>\n<script>\n' + script + "\n</script>\n<script>\n"
+            'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
+            "Promise.resolve()\n" + chain + ";\n</script>\n"
+            "<style>body { margin: 0; } #meshcat-pane { width: 100vw; height: 100vh; overflow: hidden; }</style>\n"
+            '<script id="embedded-json"></script>\n</body>\n</html>\n'
+        )
 
     def _apply(self, frames: list[bytes]) -> None:
         """Forward one command to the browsers and record it in the scene tree (stock logic)."""
