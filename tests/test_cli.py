@@ -95,7 +95,9 @@ def test_violated_gains_refused_at_run(tmp_path: Path, capsys: pytest.CaptureFix
     path = tmp_path / "refused.toml"
     path.write_text(text)
     assert main(["run", str(path), "--out", str(tmp_path / "r"), "--duration", "0.1"]) == EXIT_FAILED
-    assert "stability conditions" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.count("stability conditions") == 1, err  # said once
+    assert "[controller.config] allow_unstable_gains = true" in err and "=True" not in err  # the TOML key
 
 
 def test_listings(capsys: pytest.CaptureFixture[str]) -> None:

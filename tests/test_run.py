@@ -174,3 +174,88 @@ def test_progress_bar_when_asked(capsys: pytest.CaptureFixture[str]) -> None:
     assert "step" in capsys.readouterr().err  # tqdm writes to stderr
     run_scenario(scenario, write=False, progress=None)  # not a terminal under pytest: no bar
     assert capsys.readouterr().err == ""
+
+
+def _collision_doc(allow: bool | None) -> dict:
+    doc = json.loads(json.dumps(HAND_DOC))
+    doc["obstacles"] = [  # a ball around the end effector at the start (x0 = (0.2, 0.6), plane y = 0)
+        {"name": "at_hand", "shape": "sphere", "radius_m": 0.05, "position_m": [0.2, 0.0, 0.6]}
+    ]
+    doc["human"] = {"kind": "none"}
+    doc["simulation"]["duration_s"] = 0.01
+    if allow is not None:
+        doc["simulation"]["allow_start_in_collision"] = allow
+    return doc
+
+
+def test_start_in_collision_is_an_error_naming_link_and_obstacle(tmp_path: Path) -> None:
+    from sea_hri.core.errors import ConfigError
+
+    for allow in (None, False):
+        with pytest.raises(ConfigError, match=r"starts in collision: link '.+' is inside obstacle 'at_hand'") as info:
+            run_scenario(parse_scenario(_collision_doc(allow)), tmp_path / "r", progress=False)
+        assert "allow_start_in_collision = true" in str(info.value)
+        assert not (tmp_path / "r").exists()  # refused before anything ran
+    result = run_scenario(parse_scenario(_collision_doc(True)), tmp_path / "ok", progress=False)
+    assert result.summary["clearance"]["collision"] and len(result.log.t) == 10
+    # an obstacle that appears later is not a start collision
+    doc = _collision_doc(None)
+    doc["obstacles"][0]["appears_at_s"] = 0.005
+    assert run_scenario(parse_scenario(doc), tmp_path / "late", progress=False).summary["clearance"]["collision"]
+
+
+def test_stop_on_sigint_keeps_the_steps_done(tmp_path: Path) -> None:
+    import os
+    import signal
+
+    from sea_hri.app.run import StopOnSigint
+
+    scenario = parse_scenario(HAND_DOC)
+
+    def interrupt_at_step_200(k: int, *_: object) -> None:
+        if k == 199:
+            os.kill(os.getpid(), signal.SIGINT)  # delivered to this (the main) thread, handled at once
+
+    with StopOnSigint() as stop:
+        result = run_scenario(scenario, tmp_path, progress=False, callback=interrupt_at_step_200, stop=stop)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert result.interrupted and len(result.log.t) == 200
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["steps_done"] == 200 and summary["steps_planned"] == 2000
+    with np.load(tmp_path / "log.npz") as log:
+        assert log["t"].shape == (200,)
+    assert not list(tmp_path.glob(".*.tmp"))  # the atomic write left no temporary file
+    # without a SIGINT nothing is marked
+    with StopOnSigint() as stop:
+        result = run_scenario(scenario.with_duration(0.05), tmp_path / "b", progress=False, stop=stop)
+    assert not result.interrupted and "interrupted" not in result.summary
+
+
+def test_cli_sigint_writes_what_ran_and_exits_130(tmp_path: Path) -> None:
+    """A real process and a real signal: Ctrl-C in the middle of `sea-hri run`."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sea_hri", "run", "paper_fig6", "--duration", "100", "--out", str(out), "--no-progress"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    assert proc.stderr is not None
+    line = proc.stderr.readline()  # printed once Ctrl-C is handled (before the first step)
+    assert "Ctrl-C stops it" in line, line
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 130, stderr
+    assert "interrupted at t =" in stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and 1 <= summary["steps_done"] < summary["steps_planned"] == 100000
+    with np.load(out / "log.npz") as log:
+        assert log["t"].shape == (summary["steps_done"],) and log["q"].shape == (summary["steps_done"], 2)
+    assert "simulated" in stdout  # the summary of what ran is printed

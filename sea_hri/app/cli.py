@@ -28,7 +28,7 @@ from ..scenario import (
     shipped_scenarios_dir,
 )
 from . import drive
-from .run import default_out_dir, run_scenario
+from .run import StopOnSigint, default_out_dir, run_scenario
 from .summary import format_summary, json_safe
 
 EXIT_OK = 0
@@ -96,7 +96,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         callback = LiveView(viewer)
     progress = None if not args.no_progress else False
     try:
-        result = run_scenario(scenario, out, plot=args.plot, progress=progress, callback=callback, setup=setup)
+        with StopOnSigint() as stop:
+            if not args.quiet:
+                print(
+                    f"sea-hri: running {scenario.name} ({scenario.simulation.duration_s:g} s simulated); "
+                    "Ctrl-C stops it and keeps what ran",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            result = run_scenario(
+                scenario, out, plot=args.plot, progress=progress, callback=callback, setup=setup, stop=stop
+            )
         if args.html:
             from ..viz import export_html  # here, not at the top: meshcat adds ~1.2 s to every command
 
@@ -129,6 +139,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
             + (f", {', '.join(p.name for p in plots)}" if plots else "")
             + (f"; html {result.files['html']}" if "html" in result.files else "")
         )
+    if result.interrupted:
+        _err(
+            f"interrupted at t = {result.summary['steps_done'] * scenario.control_dt_s:.3f} s of "
+            f"{scenario.simulation.duration_s:g} s; {out}/ has the steps done (summary.json: interrupted)"
+        )
+        return EXIT_INTERRUPTED
     return EXIT_FAILED if result.diverged else EXIT_OK
 
 
@@ -304,7 +320,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except GainConditionError as exc:
-        _err(f"gains violate the stability conditions: {exc}")
+        # the controller's message is for Python users; a scenario sets the key in TOML
+        _err(
+            str(exc).replace(
+                "set allow_unstable_gains=True", "set [controller.config] allow_unstable_gains = true in the scenario"
+            )
+        )
         return EXIT_FAILED
     except (ConfigError, RobotModelError) as exc:
         _err(str(exc))

@@ -6,12 +6,16 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 import numpy as np
@@ -54,6 +58,11 @@ class RunResult:
         return bool(self.summary.get("diverged"))
 
     @property
+    def interrupted(self) -> bool:
+        """Whether the run was stopped by Ctrl-C (:class:`StopOnSigint`) before its end."""
+        return bool(self.summary.get("interrupted"))
+
+    @property
     def plots(self) -> list[Path]:
         """The PNG files written (``files["plots"]``; empty without ``plot=True``)."""
         plots = self.files.get("plots", [])
@@ -85,6 +94,76 @@ class _Progress:
             self.bar.close()
 
 
+class StopOnSigint:
+    """``with StopOnSigint() as stop:`` turns the first Ctrl-C (SIGINT) into a request to stop.
+
+    Inside the block the first SIGINT only sets :attr:`requested`; ``stop`` is a ``simulate``
+    callback that then ends the run after the current step, so that what ran is kept (and
+    written). A second SIGINT raises ``KeyboardInterrupt`` as usual. Outside the main thread
+    (where Python cannot install signal handlers) it does nothing.
+
+    Attributes:
+        requested: Whether a SIGINT arrived inside the block.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+        self._installed = False
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self) -> StopOnSigint:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+            self._installed = True
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._installed:
+            signal.signal(signal.SIGINT, self._previous)
+            self._installed = False
+
+    def __call__(self, *_: Any) -> bool:
+        """The ``simulate`` callback: True (stop) once a SIGINT arrived."""
+        return self.requested
+
+
+def check_start_clearance(setup: Setup) -> float:
+    """The arm's smallest distance [m] to the obstacles present at ``t = 0``, at ``setup.q0``.
+
+    Raises:
+        ConfigError: the arm starts inside an obstacle (distance ≤ 0; the message names the
+            link and the obstacle) and the scenario does not set
+            ``[simulation] allow_start_in_collision = true``.
+    """
+    scenario = setup.scenario
+    if not scenario.obstacles:
+        return float("inf")
+    monitor = ClearanceMonitor(setup.robot, scenario.obstacles)
+    distance, link, obstacle = monitor.min_distance(np.asarray(setup.q0, dtype=float), t=0.0)
+    if distance <= 0.0 and not scenario.simulation.allow_start_in_collision:
+        raise ConfigError(
+            f"the arm starts in collision: link {link!r} is inside obstacle {obstacle!r} "
+            f"(signed distance {distance:.4g} m at q0 = {np.round(np.asarray(setup.q0), 4).tolist()} rad); "
+            "move the obstacle or [initial], or set [simulation] allow_start_in_collision = true",
+            key="initial",
+        )
+    return distance
+
+
+def _write_json(path: Path, data: Any) -> None:
+    """Write ``data`` as JSON atomically (a temporary file renamed over ``path``): the file is
+    always either the old or the new complete JSON, even if the process dies while writing."""
+    text = json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n"
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 def _chain(callbacks: Sequence[Callable[..., Any] | None]) -> Callable[..., Any] | None:
     """One ``simulate`` callback calling each of ``callbacks`` (``None`` entries skipped); it asks
     to stop when any of them does."""
@@ -112,6 +191,7 @@ def run_scenario(
     progress: bool | None = None,
     callback: Callable[..., Any] | None = None,
     setup: Setup | None = None,
+    stop: StopOnSigint | None = None,
 ) -> RunResult:
     """Simulate a scenario and write its results.
 
@@ -123,14 +203,19 @@ def run_scenario(
         progress: Show a tqdm progress bar (default: only when stdout is a terminal).
         callback: Extra ``simulate`` callback (e.g. :class:`sea_hri.viz.live.LiveView`).
         setup: An already built scenario (default: :func:`sea_hri.scenario.building.build`).
+        stop: A :class:`StopOnSigint` (entered by the caller): a Ctrl-C ends the simulation
+            early; the steps done are written as usual, ``summary.json`` gets
+            ``"interrupted": true`` and ``steps_done`` / ``steps_planned``.
 
     Returns:
         The :class:`RunResult`.
 
     Raises:
-        ConfigError: the scenario cannot be built (names the key).
+        ConfigError: the scenario cannot be built (names the key), or the arm starts inside an
+            obstacle (:func:`check_start_clearance`).
     """
     setup = setup if setup is not None else build(scenario)
+    check_start_clearance(setup)
     if progress is None:
         progress = sys.stdout.isatty()
     steps = int(round(scenario.simulation.duration_s / scenario.control_dt_s))
@@ -143,7 +228,7 @@ def run_scenario(
             setup.controller,
             setup.human,
             scenario.simulation.duration_s,
-            callback=_chain([bar if bar.bar is not None else None, callback]),
+            callback=_chain([bar if bar.bar is not None else None, callback, stop]),
             measurement=measurement,
         )
     finally:
@@ -154,6 +239,10 @@ def run_scenario(
         monitor = ClearanceMonitor(setup.robot, scenario.obstacles)
         clearance = monitor.over_log(log.t, log.q, stride=scenario.report.clearance_stride)
     summary = summarize(setup, log, wall_time_s=wall, clearance=clearance)
+    if stop is not None and stop.requested and len(log.t) < steps and not log.diverged:
+        summary["interrupted"] = True
+        summary["steps_done"] = len(log.t)
+        summary["steps_planned"] = steps
     result = RunResult(setup=setup, log=log, summary=summary, out_dir=None, clearance=clearance)
     if not write:
         return result
@@ -190,6 +279,6 @@ def run_scenario(
         )
         result.files["plots"] = plots
         summary["plots"] = [p.name for p in plots]
-    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
+    _write_json(out / "summary.json", summary)
     result.files["summary"] = out / "summary.json"
     return result

@@ -476,6 +476,7 @@ def parse_scenario(
         plant_dt_s=sim_t.number("plant_dt_s", 1e-4, minimum=0.0, strict_min=True),
         integrator=sim_t.string("integrator", "rk4", choices=INTEGRATORS),
         saturate_torque=sim_t.boolean("saturate_torque", False),
+        allow_start_in_collision=sim_t.boolean("allow_start_in_collision", False),
     )
     sim_t.finish()
     noise_t = top.table("noise")

@@ -82,6 +82,7 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
     plant_dt_s = 1e-4              # integration step (1/control_rate_hz must be a multiple)
     integrator = "rk4"             # rk4 | heun | symplectic_euler
     saturate_torque = false        # clip τ at the SEA torque limits
+    allow_start_in_collision = false  # run even if the arm starts inside an obstacle (else an error)
 
     [noise]                        # optional, standard deviations
     q_rad, dq_rad_s, theta_rad, dtheta_rad_s, force_N, seed
@@ -443,6 +444,8 @@ class SimulationSection:
         plant_dt_s: Plant integration step [s], > 0, dividing the control period.
         integrator: ``rk4`` | ``heun`` | ``symplectic_euler``.
         saturate_torque: Clip ``τ`` at the SEA torque limits in the plant.
+        allow_start_in_collision: Run even if the arm starts inside an obstacle present at
+            ``t = 0`` (without it ``sea-hri run`` refuses, naming the link and the obstacle).
     """
 
     duration_s: float = 10.0
@@ -450,6 +453,7 @@ class SimulationSection:
     plant_dt_s: float = 1e-4
     integrator: str = "rk4"
     saturate_torque: bool = False
+    allow_start_in_collision: bool = False
 
     def __post_init__(self) -> None:
         for key, unit in (("duration_s", "s"), ("control_rate_hz", "Hz"), ("plant_dt_s", "s")):
