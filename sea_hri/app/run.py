@@ -276,6 +276,7 @@ def run_scenario(
             summary=summary,
             clearance=None if clearance is None else clearance.series_m,
             obstacles_present=bool(scenario.obstacles),
+            obstacles=scenario.obstacles,
         )
         result.files["plots"] = plots
         summary["plots"] = [p.name for p in plots]
