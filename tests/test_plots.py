@@ -152,3 +152,16 @@ def test_task_space_figure_is_readable(case: str) -> None:
         # its appearance is marked on the time panels
         marks = [line for line in force.get_lines() if np.allclose(line.get_xdata(), 1.0)]
         assert marks and any("box appears" in text.get_text() for text in force.texts)
+
+
+def test_joint_experiments_side_by_side(tmp_path: Path) -> None:
+    from sea_hri.app.plots import plot_joint_experiments
+
+    robot_in_charge = synthetic_log(n=1, m=1)
+    human = synthetic_log(n=1, m=1)
+    human["w"] = np.zeros_like(human["w"])
+    human["q"] = 3.0 * human["q"]  # pushed far: the shared y range must hold it in every column
+    out = plot_joint_experiments({"Fig. 11": robot_in_charge, "Fig. 12": human}, tmp_path / "vb.png", K=[50.0])
+    assert is_png(out)
+    with pytest.raises(ConfigError, match="at least one"):
+        plot_joint_experiments({}, tmp_path / "none.png", K=[50.0])

@@ -7,6 +7,7 @@
 * :func:`plot_joint_space`: the panels of Figs. 11–14 for a joint task (one-joint arm):
   (a) ``q`` and ``q_d`` [rad], (b) ``Δq = q − q_d`` [rad], (c) the SEA output torque
   ``τ_o = K(θ − q)`` [N·m], (d) ``e_o`` [rad], (e) the control output ``τ`` [N·m], (f) ``w``.
+* :func:`plot_joint_experiments`: Figs. 11–14 side by side, one column per joint-task run.
 * :func:`plot_torque`: ``τ`` per joint and the per-step change ``|τ_k − τ_{k−1}|`` (smoothness).
 * :func:`plot_clearance`: the smallest arm–obstacle distance over time [m].
 
@@ -283,6 +284,59 @@ def plot_joint_space(
     ax[-1, 0].set_xlabel("t [s]")
     ax[-1, 0].set_ylim(-0.1, 1.1)
     ax[-1, 0].set_yticks([0.0, 0.5, 1.0])
+    if title:
+        fig.suptitle(title)
+    return _save(fig, Path(path))
+
+
+def plot_joint_experiments(
+    logs: Mapping[str, Any], path: str | Path, *, K: Sequence[float] | np.ndarray, title: str = ""
+) -> Path:
+    """Figs. 11–14 side by side: one column per joint-task run (e.g. the V-B experiments), into ``path``.
+
+    Rows: (a) ``q`` and ``q_d`` [rad], (b) ``Δq = q − q_d`` [rad], (c) the SEA output torque
+    ``τ_o = K(θ − q)`` and the human torque ``f_e`` [N·m], (d) ``w``; the intervals with
+    ``w < 0.5`` (human in charge) shaded. Rows share their y range across columns, so the
+    experiments compare at a glance.
+
+    Args:
+        logs: Column title (e.g. ``"Fig. 11: R = 14.3 N·m"``) → log (one joint).
+        path: The PNG file.
+        K: SEA stiffness [N·m/rad] (one value, the same arm in every run).
+        title: Figure title.
+    """
+    if not logs:
+        raise ConfigError("plot_joint_experiments needs at least one log")
+    cols = len(logs)
+    fig, ax = _figure(4, cols, (3.6 * cols + 0.8, 8.5))
+    stiffness = np.asarray(K, dtype=float)
+    for col, (name, log) in enumerate(logs.items()):
+        t = _get(log, "t")
+        q, q_d, theta = _columns(_get(log, "q")), _columns(_get(log, "x_d")), _columns(_get(log, "theta"))
+        w, f_e = _get(log, "w").reshape(-1), _columns(_get(log, "f_e"))
+        rows = [
+            [(q, "q", "-"), (q_d, "$q_d$", "--")],
+            [(q - q_d, "$\\Delta q$", "-")],
+            [(stiffness * (theta - q), "$\\tau_o$", "-"), (f_e, "$f_e$", "--")],
+            [(w[:, None], "w", "-")],
+        ]
+        for row, series in enumerate(rows):
+            axis = ax[row, col]
+            for values, label, style in series:
+                axis.plot(t, values[:, 0], ls=style, lw=1.0, label=label)
+            _shade_human(axis, t, w, label=row == 0)
+            if row < 3:
+                axis.tick_params(labelbottom=False)
+            if col > 0:
+                axis.sharey(ax[row, 0])
+                axis.tick_params(labelleft=False)
+        ax[0, col].set_title(name, fontsize=9)
+        ax[3, col].set_xlabel("t [s]")
+        ax[3, col].set_ylim(-0.1, 1.1)
+        ax[3, col].set_yticks([0.0, 0.5, 1.0])
+    for row, label in enumerate(("(a) q [rad]", "(b) $\\Delta q$ [rad]", "(c) torque [N·m]", "(d) w")):
+        ax[row, 0].set_ylabel(label)
+        ax[row, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.2)
     if title:
         fig.suptitle(title)
     return _save(fig, Path(path))
