@@ -8,6 +8,7 @@ on two animation frames so that the canvas shows it; never a fixed sleep.
 from __future__ import annotations
 
 import io
+import json
 import os
 
 import numpy as np
@@ -270,3 +271,127 @@ def test_live_view_shows_a_late_obstacle_also_to_a_late_browser(browser, two_lin
         wait_scene(late, two_link.visual_model.ngeoms)
         late.wait_for_function(f"({NODE_VISIBLE})({node!r}) === true", timeout=10000)
         late.close()
+
+
+THREE_LINK_URDF = """<?xml version="1.0"?>
+<robot name="three_link">
+  <link name="base"/>
+  {links}
+  <link name="tip"/>
+  {joints}
+  <joint name="tip_fixed" type="fixed"><parent link="link3"/><child link="tip"/><origin xyz="0 0 0.4"/></joint>
+</robot>
+"""
+
+
+def three_link_robot(tmp_path):
+    """A hand-written vertical 3-link arm, 1.2 m tall (the kind of arm that ran out of the frame)."""
+    links, joints = [], []
+    for i in (1, 2, 3):
+        links.append(
+            f'<link name="link{i}"><inertial><origin xyz="0 0 0.2"/><mass value="1"/>'
+            '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>'
+            '<visual><origin xyz="0 0 0.2"/><geometry><cylinder radius="0.03" length="0.4"/></geometry></visual>'
+            "</link>"
+        )
+        parent = "base" if i == 1 else f"link{i - 1}"
+        joints.append(
+            f'<joint name="j{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
+            f'<origin xyz="0 0 {0.0 if i == 1 else 0.4}"/><axis xyz="0 1 0"/>'
+            '<limit lower="-3" upper="3" effort="100" velocity="5"/></joint>'
+        )
+    path = tmp_path / "three_link.urdf"
+    path.write_text(THREE_LINK_URDF.format(links="".join(links), joints="".join(joints)))
+    sea = tmp_path / "three_link.sea.toml"
+    sea.write_text(
+        "[defaults]\nstiffness_Nm_per_rad = 100.0\nrotor_inertia_kgm2 = 0.1\nrotor_damping_Nms_per_rad = 1.0\n"
+        "link_damping_Nms_per_rad = 1.0\ntorque_limit_Nm = 100.0\n"
+    )
+    return load_robot(path, sea_file=sea, task="position", task_frame="tip")
+
+
+@pytest.mark.parametrize("name", ["two_link", "ur5", "panda", "three_link"])
+def test_default_camera_frames_the_arm(browser, name, tmp_path):
+    robot = three_link_robot(tmp_path) if name == "three_link" else load_robot(name)
+    page = browser.new_page()
+    with Viewer(robot, port=0) as v:
+        page.goto(v.url)
+        wait_scene(page, robot.visual_model.ngeoms, timeout_s=60)
+        last = robot.visual_model.ngeoms - 1
+        node = ["meshcat", "robot", "visuals", robot.visual_model.geometryObjects[last].name]
+        wait_position(page, node, geometry_translation(robot, robot.q0, last))
+        arm = hide_robot_and_compare(page, lambda on: v.set_visible("robot", on))
+    page.close()
+    rows, cols = np.flatnonzero(arm.any(axis=1)), np.flatnonzero(arm.any(axis=0))
+    height, width = arm.shape
+    # the longest extent on screen (a flat arm at q0, like two_link, is a horizontal line)
+    fraction = max(rows[-1] - rows[0] + 1, cols[-1] - cols[0] + 1) / height
+    print(
+        f"{name}: arm spans {fraction:.2f} of the frame height, rows {rows[0]}..{rows[-1]}, cols {cols[0]}..{cols[-1]}"
+    )
+    assert fraction >= 1 / 3, f"{name}: the arm's longest extent is only {fraction:.2f} of the frame height"
+    # and it is inside the frame (not cut by an edge)
+    assert rows[0] > 0 and rows[-1] < height - 1 and cols[0] > 0 and cols[-1] < width - 1
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_run_view_waits_for_a_browser_stays_open_and_survives_reconnects(browser, tmp_path):
+    """`sea-hri run --view --port P --wait --keep-open` as a user runs it: the run starts only once a
+    tab is open, the HUD shows time and w, a tab closed and a new one opened after the run still
+    gets the scene, and Ctrl-C ends it (exit 0)."""
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    port = _free_port()
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    args = [sys.executable, "-m", "sea_hri", "run", "paper_fig6", "--duration", "1", "--out", str(tmp_path / "r")]
+    proc = subprocess.Popen(
+        [*args, "--view", "--port", str(port), "--wait", "--keep-open", "--no-progress"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert proc.stdout is not None
+        lines = [proc.stdout.readline(), proc.stdout.readline()]
+        assert lines[0].strip() == f"sea-hri viewer: http://127.0.0.1:{port}/static/", lines
+        assert "waiting for a browser" in lines[1]
+        assert not (tmp_path / "r" / "summary.json").exists()  # nothing ran yet
+        url = f"http://127.0.0.1:{port}/static/"
+        page = browser.new_page()
+        page.goto(url)
+        wait_scene(page, 2)
+        # the run goes on, the HUD follows it and says when it is over
+        page.wait_for_function("window.sea_hri_hud && window.sea_hri_hud.status.includes('finished')", timeout=120000)
+        hud = page.evaluate("() => window.sea_hri_hud")
+        texts = [line["text"] for line in hud["lines"]]
+        assert texts[0] == "t = 1.00 s" and texts[1].startswith("w = 1.00 (robot in charge)"), texts
+        summary_lines = [proc.stdout.readline()]  # the summary, then the hint
+        while summary_lines[-1] and "the viewer stays open" not in summary_lines[-1]:
+            summary_lines.append(proc.stdout.readline())
+        assert "the viewer stays open" in summary_lines[-1], summary_lines
+        page.close()  # the browser goes away...
+        again = browser.new_page()  # ...and comes back: the scene is still served
+        again.goto(url)
+        wait_scene(again, 2)
+        again.wait_for_function("window.sea_hri_hud && window.sea_hri_hud.status.includes('finished')")
+        again.close()
+        assert proc.poll() is None  # still open
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=60)
+        assert proc.returncode == 0
+        assert json.loads((tmp_path / "r" / "summary.json").read_text())["duration_s"] == 1.0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()

@@ -87,13 +87,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
     setup = build(scenario)
     viewer = None
     callback = None
+    interactive = sys.stdin.isatty() and sys.stdout.isatty()
+    view_only = [f"--{k.replace('_', '-')}" for k in ("port", "browser", "no_wait", "wait", "keep_open", "close")]
+    used = [flag for flag in view_only if getattr(args, flag[2:].replace("-", "_")) not in (None, False)]
+    if used and not args.view:
+        raise ConfigError(f"{', '.join(used)} only apply with --view", key=used[0])
     if args.view:
+        from ..interaction.obstacles import ClearanceMonitor
         from ..viz import LiveView, open_viewer  # here, not at the top: meshcat adds ~1.2 s to every command
 
-        viewer = open_viewer(setup.robot, open_browser=False)
+        viewer = open_viewer(setup.robot, open_browser=args.browser, port=args.port)
+        monitor = None
         if scenario.obstacles:
             viewer.draw_obstacles(scenario.obstacles)
-        callback = LiveView(viewer)
+            monitor = ClearanceMonitor(setup.robot, scenario.obstacles)
+        callback = LiveView(viewer, clearance=None if monitor is None else monitor.min_distance)
+        if not args.no_wait and (interactive or args.wait):
+            viewer.hud("sea-hri: waiting for this page; the run starts now")
+            print(f"waiting for a browser at {viewer.url} (--no-wait starts at once)", flush=True)
+            viewer.wait_for_browser()
     progress = None if not args.no_progress else False
     try:
         with StopOnSigint() as stop:
@@ -112,9 +124,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
             result.files["html"] = export_html(setup.robot, result.log, args.html, obstacles=scenario.obstacles)
         if viewer is not None:
-            if callback is not None and hasattr(callback, "flush"):
-                callback.flush()
-            if sys.stdin.isatty() and sys.stdout.isatty():
+            ended = "interrupted" if result.interrupted else "finished"
+            if callback is not None and hasattr(callback, "finish"):
+                callback.finish(f"sea-hri: run {ended} (t = {result.log.t[-1]:.2f} s)" if len(result.log.t) else ended)
+            if args.keep_open or (interactive and not args.close and not result.interrupted):
                 print(
                     f"{format_summary(result.summary)}\nthe viewer stays open at {viewer.url}; Ctrl-C to quit",
                     flush=True,
@@ -267,7 +280,20 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", metavar="SCENARIO", help="scenario .toml file, or the name of a shipped scenario")
     run.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>)")
     run.add_argument("--plot", action="store_true", help="also write PNG figures like the paper's")
-    run.add_argument("--view", action="store_true", help="show the run live in a meshcat viewer (URL printed)")
+    run.add_argument(
+        "--view",
+        action="store_true",
+        help="show the run live in a browser (loopback URL printed); in a terminal it waits for a browser "
+        "first and stays open after the run until Ctrl-C",
+    )
+    run.add_argument("--port", type=int, default=None, help="viewer web port (default: first free of 7000..7099)")
+    run.add_argument("--browser", action="store_true", help="with --view: open a browser tab")
+    wait = run.add_mutually_exclusive_group()
+    wait.add_argument("--no-wait", action="store_true", help="with --view: start without waiting for a browser")
+    wait.add_argument("--wait", action="store_true", help="with --view: wait for a browser even when not in a terminal")
+    stay = run.add_mutually_exclusive_group()
+    stay.add_argument("--keep-open", action="store_true", help="with --view: keep the viewer open after the run")
+    stay.add_argument("--close", action="store_true", help="with --view: close the viewer when the run ends")
     run.add_argument("--html", metavar="FILE", help="write a self-contained HTML replay of the run")
     run.add_argument("--duration", metavar="S", type=float, help="override simulation.duration_s [s]")
     run.add_argument("--no-progress", action="store_true", help="no progress bar (none anyway when not a tty)")

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..core.validation import integer, positive
-from .viewer import Viewer
+from .viewer import Viewer, mode_color
 
 
 class _Trail:
@@ -58,6 +58,11 @@ class LiveView:
         trail_every: Redraw the paths every this many frames (≥ 1).
         max_points: Points kept per path (older ones are thinned by 2 when full).
         clock: Wall clock [s] (``time.perf_counter``).
+        clearance: ``clearance(q, t) -> (distance [m], link, obstacle)`` of the obstacles present
+            (e.g. :meth:`sea_hri.interaction.obstacles.ClearanceMonitor.min_distance`), shown on
+            the page's HUD.
+        hud: Show time, ``w`` (in its mode colour), ``|f_e|`` and the clearance in the page's
+            legend/HUD box (:meth:`Viewer.hud`) at every frame.
 
     Attributes:
         frames: Frames shown so far.
@@ -74,6 +79,8 @@ class LiveView:
         trail_every: int = 3,
         max_points: int = 4000,
         clock: Callable[[], float] = time.perf_counter,
+        clearance: Callable[[np.ndarray, float], tuple[float, str, str]] | None = None,
+        hud: bool = True,
     ) -> None:
         self.viewer = viewer
         self.period_s = 1.0 / positive("LiveView rate_hz", rate_hz, "Hz")
@@ -86,6 +93,9 @@ class LiveView:
         self._last: tuple[Any, Any] | None = None
         self.frames = 0
         self.busy_s = 0.0
+        self._clearance = clearance
+        self._hud = hud
+        self._hud_lines: list[tuple[str, str | None]] = []
 
     def __call__(self, k: int, measurement: Any, tau: np.ndarray, signals: Mapping[str, Any]) -> None:
         """The ``simulate()`` callback: ``k`` step index, ``measurement`` (``.q`` [rad], ``.f_e`` [N]),
@@ -120,6 +130,39 @@ class LiveView:
                 self._desired.append(viewer.task_point(x_d, q))
             if self.frames % self.trail_every == 0:
                 self._draw_trails()
+        if self._hud:
+            self._hud_lines = self.hud_lines(measurement, None if w is None else float(np.asarray(w).reshape(-1)[0]))
+            viewer.hud("sea-hri: running", self._hud_lines)
+
+    def hud_lines(self, measurement: Any, w: float | None) -> list[tuple[str, str | None]]:
+        """The HUD's figure lines ``(text, css colour)`` of a frame: time [s], ``w`` and the mode
+        (in the mode sphere's colour), ``|f_e|`` [N], the clearance [m] to the closest obstacle."""
+        lines: list[tuple[str, str | None]] = []
+        t = getattr(measurement, "t", None)
+        if t is not None:
+            lines.append((f"t = {float(t):.2f} s", None))
+        if w is not None:
+            mode = "robot in charge" if w >= 0.5 else "human in charge"
+            r, g, b = (int(round(255 * c)) for c in mode_color(w))
+            lines.append((f"w = {w:.2f} ({mode})", f"rgb({r},{g},{b})"))
+        f_e = getattr(measurement, "f_e", None)
+        if f_e is not None:
+            unit = "N·m" if self.viewer.robot.task.kind == "joint" else "N"
+            lines.append((f"|f_e| = {float(np.linalg.norm(f_e)):.2f} {unit} (red arrow)", "#d62728"))
+        if self._clearance is not None and t is not None:
+            distance, link, obstacle = self._clearance(np.asarray(measurement.q, dtype=float), float(t))
+            if math.isfinite(distance):
+                text = f"clearance {distance:.3f} m ({link} to {obstacle})" + (" CONTACT" if distance <= 0 else "")
+                lines.append((text, "#7f7f7f" if distance > 0 else "#d62728"))
+            else:
+                lines.append(("no obstacle present", "#7f7f7f"))
+        return lines
+
+    def finish(self, status: str) -> None:
+        """Show the last state (:meth:`flush`) and put ``status`` (e.g. "run finished") on the HUD."""
+        self.flush()
+        if self._hud:
+            self.viewer.hud(status, self._hud_lines)
 
     def _draw_trails(self) -> None:
         if self._travelled is not None:

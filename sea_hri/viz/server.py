@@ -43,6 +43,7 @@ import tornado.httpserver
 import tornado.ioloop
 import tornado.netutil
 import tornado.web
+import tornado.websocket
 import umsgpack
 import zmq
 from meshcat.commands import SetTransform
@@ -124,12 +125,94 @@ class SocketHandler(_HostCheck, zmqserver.WebSocketHandler):
         self.bridge.websocket_pool.discard(self)
 
 
+#: ZMQ command: the number of browser tabs connected (reply: the number as ASCII digits).
+CLIENTS = "sea_hri_clients"
+#: ZMQ command: ``sea_hri_hud\0`` + UTF-8 JSON of the page's legend/HUD (:data:`HUD_SCRIPT`).
+HUD = "sea_hri_hud"
+_HUD_PREFIX = HUD.encode("utf-8") + b"\0"
+
+#: What the viewer page adds to meshcat's: a box in the top-left corner with the legend of the
+#: colours and the live figures (time, w and the mode, force, clearance), fed by ``/hud``.
+HUD_SCRIPT = """
+<div id="sea-hri-hud" style="position:fixed;left:8px;top:8px;z-index:10;font:12px/1.45 sans-serif;
+  background:rgba(255,255,255,0.85);border:1px solid #bbb;border-radius:4px;padding:6px 9px;
+  pointer-events:none;max-width:23em">
+  <div id="sea-hri-status" style="font-weight:bold">sea-hri: waiting for the run</div>
+  <div id="sea-hri-figures"></div>
+  <div style="margin-top:4px;color:#333">
+    <span style="color:#1f78b5">&#9679;</span> w = 1 robot in charge &nbsp;
+    <span style="color:#ff800d">&#9679;</span> w = 0 human in charge<br>
+    <span style="color:#d62728">&#10230;</span> force of the human on the arm<br>
+    <span style="color:#7f7f7f">&#9632;</span> obstacle &nbsp;
+    <span style="color:#2ca02c">&#9473;</span> desired path &nbsp;
+    <span style="color:#404040">&#9473;</span> travelled
+  </div>
+</div>
+<script>
+(function () {
+  function show(hud) {
+    document.getElementById("sea-hri-status").textContent = hud.status || "";
+    const box = document.getElementById("sea-hri-figures");
+    box.innerHTML = "";
+    for (const line of (hud.lines || [])) {
+      const div = document.createElement("div");
+      div.textContent = line.text;
+      if (line.color) div.style.color = line.color;
+      box.appendChild(div);
+    }
+    window.sea_hri_hud = hud;
+  }
+  function connect() {
+    const ws = new WebSocket("ws://" + location.host + "/hud");
+    ws.onmessage = (event) => show(JSON.parse(event.data));
+    ws.onclose = () => setTimeout(connect, 1000);
+  }
+  connect();
+})();
+</script>
+"""
+
+
+class IndexHandler(_HostCheck):
+    """The viewer page: meshcat's ``index.html`` with the legend/HUD of :data:`HUD_SCRIPT`."""
+
+    def get(self, *_: Any) -> None:
+        with open(os.path.join(zmqserver.VIEWER_ROOT, zmqserver.VIEWER_HTML), encoding="utf-8") as f:
+            page = f.read()
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.set_header("Cache-Control", "no-store")
+        self.write(page.replace("</body>", HUD_SCRIPT + "</body>", 1))
+
+    def log_exception(self, *args: Any) -> None:
+        pass
+
+
+class HudSocket(_HostCheck, tornado.websocket.WebSocketHandler):
+    """The websocket ``/hud`` of a tab's legend/HUD: gets the last HUD on connect, then every update.
+
+    tornado's ``check_origin`` refuses pages of other origins; the Host check refuses other hosts.
+    """
+
+    def initialize(self, bridge: LoopbackBridge) -> None:
+        self.bridge = bridge
+
+    def open(self) -> None:
+        self.bridge.hud_pool.add(self)
+        if self.bridge.hud is not None:
+            self.write_message(self.bridge.hud)
+
+    def on_close(self) -> None:
+        self.bridge.hud_pool.discard(self)
+
+
 class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
     """meshcat's ZMQ/websocket bridge, bound to 127.0.0.1 for both ZMQ and HTTP."""
 
     def __init__(self, web_port: int | None) -> None:
         self.host = LOOPBACK
         self.websocket_pool: set[SocketHandler] = set()
+        self.hud_pool: set[HudSocket] = set()
+        self.hud: str | None = None
         self.ioloop = tornado.ioloop.IOLoop.current()
         sockets = self._bind_web(web_port)
         self.fileserver_port = sockets[0].getsockname()[1]
@@ -166,6 +249,16 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
             for command in commands:
                 self._apply(command)
             self.zmq_socket.send(b"ok")
+        elif frames[0] == CLIENTS.encode():
+            self.zmq_socket.send(str(len(self.websocket_pool)).encode())
+        elif frames[0].startswith(_HUD_PREFIX):
+            self.hud = frames[0][len(_HUD_PREFIX) :].decode("utf-8", "replace")
+            for tab in list(self.hud_pool):
+                try:
+                    tab.write_message(self.hud)
+                except tornado.websocket.WebSocketClosedError:
+                    self.hud_pool.discard(tab)
+            self.zmq_socket.send(b"ok")
         elif frames[0] == b"get_scene":
             self.zmq_socket.send(self.static_html().encode("utf-8"))
         elif frames[0].decode("utf-8") in zmqserver.MESHCAT_COMMANDS:
@@ -198,8 +291,20 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
 
     def send_scene(self, websocket: Any) -> None:
         """Send the scene to a newly connected browser tab (:meth:`scene_messages`)."""
-        for message in self.scene_messages():
-            websocket.write_message(message, binary=True)
+        try:
+            for message in self.scene_messages():
+                websocket.write_message(message, binary=True)
+        except tornado.websocket.WebSocketClosedError:  # the tab went away meanwhile
+            self.websocket_pool.discard(websocket)
+
+    def forward_to_websockets(self, frames: list[bytes]) -> None:
+        """Send a command to every tab; a tab that has closed is dropped (stock meshcat raises,
+        and the command then got no reply: the client saw the server "not answer")."""
+        for websocket in list(self.websocket_pool):
+            try:
+                websocket.write_message(frames[2], binary=True)
+            except tornado.websocket.WebSocketClosedError:
+                self.websocket_pool.discard(websocket)
 
     def static_html(self) -> str:
         """The self-contained page of the scene: meshcat's page, with the commands applied one
@@ -254,6 +359,8 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
     def make_app(self) -> tornado.web.Application:
         return tornado.web.Application(
             [
+                (r"/static/(index\.html)?", IndexHandler),
+                (r"/hud", HudSocket, {"bridge": self}),
                 (
                     r"/static/(.*)",
                     StaticHandler,
@@ -515,6 +622,16 @@ class LoopbackWindow:
                 reply = self._request([pack_batch(commands)], wait=wait)
                 if reply is not None and reply != b"ok":  # a reply only when waited for
                     raise ViewerError(f"the meshcat server refused a batch: {reply[:200]!r}")
+
+    def clients(self) -> int:
+        """The number of browser tabs connected to the viewer now."""
+        reply = self._request([CLIENTS.encode()])
+        assert reply is not None  # waited for: always a reply
+        return int(reply)
+
+    def hud(self, data: bytes) -> None:
+        """Send the page's legend/HUD (UTF-8 JSON, :data:`HUD_SCRIPT`); acknowledged at the next message."""
+        self._request([_HUD_PREFIX + data], wait=False)
 
     def get_scene(self) -> str:
         """The self-contained HTML of the current scene (and animation)."""

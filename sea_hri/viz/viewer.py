@@ -32,7 +32,9 @@ a browser.
 from __future__ import annotations
 
 import contextlib
+import json
 import math
+import time
 import warnings
 import webbrowser
 from collections.abc import Iterable, Mapping, Sequence
@@ -278,6 +280,28 @@ class Viewer:
         """Open :attr:`url` in the default web browser."""
         webbrowser.open(self.url, new=2)
 
+    def browsers(self) -> int:
+        """The number of browser tabs showing the viewer now."""
+        return self._window.clients()
+
+    def wait_for_browser(self, timeout_s: float | None = None, poll_s: float = 0.1) -> bool:
+        """Wait until a browser tab shows the viewer (or ``timeout_s`` [s] passed; None: forever).
+
+        Returns:
+            Whether a tab is connected.
+        """
+        deadline = None if timeout_s is None else time.monotonic() + float(timeout_s)
+        while self.browsers() == 0:
+            if deadline is not None and time.monotonic() >= deadline:
+                return False
+            time.sleep(poll_s)
+        return True
+
+    def hud(self, status: str, lines: Sequence[tuple[str, str | None]] = ()) -> None:
+        """Set the legend/HUD box of the page: a status line and figure lines ``(text, css colour or None)``."""
+        payload = {"status": status, "lines": [{"text": text, "color": color} for text, color in lines]}
+        self._window.hud(json.dumps(payload).encode("utf-8"))
+
     # -- robot ---------------------------------------------------------------------------------------
     def _geometry_nodes(self) -> list[tuple[Any, Any, list[tuple[int, str, bytes, np.ndarray | None]]]] | None:
         """Per loaded geometry model: ``(model, data, [(id, path, path bytes, column scale or None)])``;
@@ -462,7 +486,7 @@ class Viewer:
         position: Sequence[float],
         *,
         rpy: Sequence[float] | None = None,
-        color: int = 0xD62728,
+        color: int = 0x7F7F7F,
         opacity: float = 0.6,
     ) -> None:
         """Draw (or replace) the obstacle ``sea_hri/obstacles/NAME``.
@@ -475,7 +499,7 @@ class Viewer:
                 capsule axes are along z before ``rpy``.
             position: Centre in the world frame [m] (3,).
             rpy: Roll, pitch, yaw [rad] (fixed x, y, z axes), default none.
-            color: 0xRRGGBB.
+            color: 0xRRGGBB (default grey: the force arrow is red).
             opacity: 0..1.
 
         Raises:
@@ -544,26 +568,43 @@ class Viewer:
                 self.set_visible(f"{OWN_NODE}/obstacles/{name}", present)
 
     # -- camera --------------------------------------------------------------------------------------
+    #: Vertical field of view of meshcat's default camera [deg].
+    CAMERA_FOV_DEG = 75.0
+
     def default_camera(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(position, target)`` [m] framing the arm at ``q0``: planar tasks are seen along the
-        plane normal, others from the front right, at 1.4× the arm's reach."""
+        """``(position, target)`` [m] framing the arm at ``q0``.
+
+        The target is the centre of the box around the arm's joints, frames and geometries at
+        ``q0`` (and the base); the camera looks at it along the plane normal for planar tasks,
+        from the front right otherwise, from the distance at which the sphere around that box
+        (radius ``r``) spans 60 % of the frame height: ``d = r / (0.6 tan(fov/2))``, fov 75° (the
+        margin holds the meshes around the joint origins). The arm's longest extent on screen is
+        then more than a third of the frame height, and the arm stays inside the frame.
+        """
         model, data = self.robot.model, self._kin_data
         pin.framesForwardKinematics(model, data, self.robot.configuration(self.robot.q0))
-        reach = sum(float(np.linalg.norm(model.jointPlacements[j].translation)) for j in range(1, model.njoints))
-        reach += float(np.linalg.norm(model.frames[self._frame_id].placement.translation))
-        reach = max(reach, 0.3)
-        base = data.oMi[1].translation.copy() if model.njoints > 1 else np.zeros(3)
+        points = [np.zeros(3)] + [data.oMi[j].translation for j in range(model.njoints)]
+        points += [data.oMf[f].translation for f in range(len(model.frames))]
+        geom = self.pinocchio.visual_model
+        geom_data = geom.createData()
+        pin.updateGeometryPlacements(model, data, geom, geom_data)
+        points += [geom_data.oMg[g].translation for g in range(geom.ngeoms)]
+        cloud = np.array(points)
+        lo, hi = cloud.min(axis=0), cloud.max(axis=0)
+        target = 0.5 * (lo + hi)
+        radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.1)
         kind = self.robot.task.kind
         if kind == "xz":
-            target, offset = base, np.array([0.0, -1.0, 0.0])
+            offset = np.array([0.0, -1.0, 0.0])
         elif kind == "yz":
-            target, offset = base, np.array([1.0, 0.0, 0.0])
+            offset = np.array([1.0, 0.0, 0.0])
         elif kind == "xy":
-            target, offset = base, np.array([0.0, -0.35, 1.0])
+            offset = np.array([0.0, -0.35, 1.0])
         else:
-            target, offset = base + np.array([0.0, 0.0, 0.35 * reach]), np.array([1.0, 0.75, 0.45])
+            offset = np.array([1.0, 0.75, 0.45])
         offset = offset / np.linalg.norm(offset)
-        return target + 1.4 * reach * offset, target
+        distance = radius / (0.6 * math.tan(math.radians(self.CAMERA_FOV_DEG) / 2))
+        return target + distance * offset, target
 
     def set_camera(
         self, position: Sequence[float] | np.ndarray, target: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)
