@@ -271,7 +271,8 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
             super().handle_zmq(frames)
 
     def scene_messages(self) -> list[bytes]:
-        """The commands that rebuild the scene, in tree order, every animation last.
+        """The commands that rebuild the scene, in tree order (``/meshcat`` after the other
+        top-level nodes), every animation last.
 
         Stock meshcat sends the root's animation first (it is set on the root), so a browser
         applies the static properties (e.g. an obstacle's ``visible = false`` before it
@@ -279,7 +280,13 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
         when its value changes, and the static value then wins until the next change.
         """
         messages, animations = [], []
-        for node in walk(self.tree):
+        # the small top-level nodes (camera, grid, axes, lights) first: a tab parsing large
+        # meshes (seconds for a Panda) shows the right camera from the start
+        nodes = [child for name, child in self.tree.items() if name != "meshcat"]
+        if "meshcat" in self.tree:
+            nodes.append(self.tree["meshcat"])
+        root = self.tree
+        for node in [root] + [n for top in nodes for n in walk(top)]:
             if node.object is not None:
                 messages.append(node.object)
             messages.extend(node.properties)
