@@ -129,3 +129,21 @@ def test_python_dash_m() -> None:
         [sys.executable, "-m", "sea_hri", "run", "nope.toml"], capture_output=True, text=True, timeout=60
     )
     assert proc.returncode == 2 and "sea-hri: error:" in proc.stderr
+
+
+def test_every_subcommand_help_is_written_for_users() -> None:
+    import argparse
+
+    from sea_hri.app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for name in ("run", "check-gains", "scenarios", "robots", "show"):
+        parser = sub.choices[name]
+        assert parser.description and ":func:" not in parser.description and "``" not in parser.description, name
+        for action in parser._actions:
+            assert action.help, f"{name} {action.dest}: no help"
+
+
+def test_view_options_need_view(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "paper_fig6", "--port", "7123", "--out", str(tmp_path)]) == EXIT_USAGE
+    assert "--port: needs --view" in capsys.readouterr().err

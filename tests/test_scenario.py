@@ -353,9 +353,37 @@ def test_printed_kind_builds_the_printed_law() -> None:
     setup = build(load_scenario(SCENARIOS / "paper_fig6_printed.toml"))
     cfg = setup.controller.config
     printed = ControllerConfig.printed()
-    for name in ("w_filter", "safe_reengagement", "theta_d_ddot", "e_p_sign", "robust_adaptation", "projection",
-                 "friction_columns", "freeze_when_saturated", "adaptation_metric", "pinv_damping",
-                 "pinv_singular_threshold", "null_space_gain_per_s"):
+    for name in (
+        "w_filter",
+        "safe_reengagement",
+        "theta_d_ddot",
+        "e_p_sign",
+        "robust_adaptation",
+        "projection",
+        "friction_columns",
+        "freeze_when_saturated",
+        "adaptation_metric",
+        "pinv_damping",
+        "pinv_singular_threshold",
+        "null_space_gain_per_s",
+    ):
         assert getattr(cfg, name) == getattr(printed, name), name
     assert cfg.gains.gamma_p == 0.0 and cfg.gains.K_q == 20.0  # the file's gains, without the normalised term
     assert cfg.D_q_lower_bound == (2.5, 2.5)  # as for the proposed kind: the robot's D_q
+
+
+def test_the_scenario_reference_is_up_to_date() -> None:
+    """docs/scenario.md is generated from the schema (python -m sea_hri.scenario.reference > docs/scenario.md)."""
+    from pathlib import Path
+
+    from sea_hri.model.robot import SEA_KEYS
+    from sea_hri.scenario.reference import scenario_reference
+
+    text = scenario_reference()
+    doc = Path(__file__).resolve().parents[1] / "docs" / "scenario.md"
+    assert doc.read_text(encoding="utf-8") == text, (
+        "regenerate: python -m sea_hri.scenario.reference > docs/scenario.md"
+    )
+    for key, (attribute, _) in SEA_KEYS.items():  # every SEA key in both spellings
+        assert f"| `{key}` | `{attribute}` |" in text
+    assert "allow_start_in_collision" in text and "### `[simulation]`" in text and "### `[[obstacles]]`" in text

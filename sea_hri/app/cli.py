@@ -91,7 +91,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     view_only = [f"--{k.replace('_', '-')}" for k in ("port", "browser", "no_wait", "wait", "keep_open", "close")]
     used = [flag for flag in view_only if getattr(args, flag[2:].replace("-", "_")) not in (None, False)]
     if used and not args.view:
-        raise ConfigError(f"{', '.join(used)} only apply with --view", key=used[0])
+        raise ConfigError(f"{', '.join(used)}: needs --view", key=used[0])
     if args.view:
         from ..interaction.obstacles import ClearanceMonitor
         from ..viz import LiveView, open_viewer  # here, not at the top: meshcat adds ~1.2 s to every command
@@ -273,7 +273,8 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser(
         "run",
         help="simulate a scenario; write log.npz, summary.json (and plots)",
-        description="Simulate a scenario file (or a shipped scenario by name) and write its log and summary.",
+        description="Simulate a scenario file (or a shipped scenario by name) and write its log and summary "
+        "to --out. Ctrl-C stops the run and keeps what ran (exit 130).",
         epilog=_EPILOG + "\n".join(f"  {code:<4} {meaning}" for code, meaning in EXIT_CODES.items()),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -308,19 +309,28 @@ def build_parser() -> argparse.ArgumentParser:
         "the robot's K and the link friction lower bound (controller.config."
         "D_q_lower_bound, default the robot's D_q). Exit 1 if (34)/(62) fail.",
     )
-    check.add_argument("scenario", metavar="SCENARIO")
+    check.add_argument("scenario", metavar="SCENARIO", help="scenario .toml file, or the name of a shipped scenario")
     check.set_defaults(func=_cmd_check_gains)
 
-    scen = sub.add_parser("scenarios", help="list the shipped scenarios")
+    scen = sub.add_parser(
+        "scenarios",
+        help="list the shipped scenarios",
+        description="List the scenarios shipped with sea-hri (run any of them by name: sea-hri run NAME).",
+    )
     scen.set_defaults(func=_cmd_scenarios)
 
-    robots = sub.add_parser("robots", help="list the robots that can be loaded")
+    robots = sub.add_parser(
+        "robots",
+        help="list the robots that can be loaded",
+        description="List the shipped robots, the example-robot-data names, and how to load your own URDF.",
+    )
     robots.set_defaults(func=_cmd_robots)
 
     show = sub.add_parser(
         "show",
         help="open a robot in the meshcat viewer (loopback; prints the URL)",
-        description="Serve the robot at its q0 on http://127.0.0.1:<port>/static/ until Ctrl-C (or --seconds).",
+        description="Show a robot at its initial configuration q0 in a browser page served on "
+        "http://127.0.0.1:<port>/static/ (this machine only) until Ctrl-C (or --seconds).",
     )
     show.add_argument("robot", metavar="ROBOT", help="shipped name, example-robot-data name or URDF path")
     show.add_argument("--seconds", metavar="S", type=_non_negative, help="exit after S seconds (scripts, tests)")
