@@ -160,7 +160,7 @@ def test_joint_experiments_side_by_side(tmp_path: Path) -> None:
     robot_in_charge = synthetic_log(n=1, m=1)
     human = synthetic_log(n=1, m=1)
     human["w"] = np.zeros_like(human["w"])
-    human["q"] = 3.0 * human["q"]  # pushed far: the shared y range must hold it in every column
+    human["q"] = 3.0 * human["q"]  # pushed far (rows share their y range across columns)
     out = plot_joint_experiments({"Fig. 11": robot_in_charge, "Fig. 12": human}, tmp_path / "vb.png", K=[50.0])
     assert is_png(out)
     with pytest.raises(ConfigError, match="at least one"):

@@ -7,7 +7,7 @@ What is drawn (meshcat paths under ``/meshcat``):
   coordinates ``q`` [rad];
 * ``sea_hri/desired_path`` (green polyline) and ``sea_hri/travelled_path`` (grey polyline) [m],
   world frame;
-* ``sea_hri/obstacles/NAME``: spheres, boxes, cylinders and capsules (:meth:`Viewer.draw_obstacle`);
+* ``sea_hri/obstacles/NAME``: spheres, boxes, cylinders and capsules, grey (:meth:`Viewer.draw_obstacle`);
 * ``sea_hri/force``: the interaction force ``f_e`` as an arrow whose tail is at the task frame,
   pointing along ``f_e`` (the force the human applies to the robot), length
   ``force_scale_m_per_N · |f_e|`` [m]; hidden below ``force_threshold_N``;
@@ -22,6 +22,10 @@ plane of the end effector), and a planar force has no component along the third 
 ``joint`` task (x = q) is shown through the task frame: the desired point is the frame position
 at ``q = x_d``, and the joint torque ``f_e`` [N·m] is shown as the smallest force at the frame
 that produces it, ``f = argmin |f| s.t. J_vᵀ f = f_e`` (``J_v`` the frame's linear Jacobian).
+
+The page (``url``) also has a legend/HUD box in its top-left corner: what the colours mean, and
+the figures :meth:`Viewer.hud` sends (:class:`~sea_hri.viz.live.LiveView`: time, ``w``,
+``|f_e|``, clearance).
 
 The server is the loopback-only bridge of :mod:`sea_hri.viz.server` (never ``0.0.0.0``). With
 meshcat 0.3.2 Pinocchio's ``setCameraPosition/Target/Preset`` raise and ``captureImage`` hangs
