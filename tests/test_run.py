@@ -216,9 +216,11 @@ def test_stop_on_sigint_keeps_the_steps_done(tmp_path: Path) -> None:
         if k == 199:
             os.kill(os.getpid(), signal.SIGINT)  # delivered to this (the main) thread, handled at once
 
+    before = signal.getsignal(signal.SIGINT)
     with StopOnSigint() as stop:
+        assert signal.getsignal(signal.SIGINT) is not before
         result = run_scenario(scenario, tmp_path, progress=False, callback=interrupt_at_step_200, stop=stop)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert signal.getsignal(signal.SIGINT) is before  # restored
     assert result.interrupted and len(result.log.t) == 200
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["interrupted"] is True and summary["steps_done"] == 200 and summary["steps_planned"] == 2000
