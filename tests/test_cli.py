@@ -95,7 +95,9 @@ def test_violated_gains_refused_at_run(tmp_path: Path, capsys: pytest.CaptureFix
     path = tmp_path / "refused.toml"
     path.write_text(text)
     assert main(["run", str(path), "--out", str(tmp_path / "r"), "--duration", "0.1"]) == EXIT_FAILED
-    assert "stability conditions" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.count("stability conditions") == 1, err  # said once
+    assert "[controller.config] allow_unstable_gains = true" in err and "=True" not in err  # the TOML key
 
 
 def test_listings(capsys: pytest.CaptureFixture[str]) -> None:
@@ -127,3 +129,21 @@ def test_python_dash_m() -> None:
         [sys.executable, "-m", "sea_hri", "run", "nope.toml"], capture_output=True, text=True, timeout=60
     )
     assert proc.returncode == 2 and "sea-hri: error:" in proc.stderr
+
+
+def test_every_subcommand_help_is_written_for_users() -> None:
+    import argparse
+
+    from sea_hri.app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for name in ("run", "check-gains", "scenarios", "robots", "show"):
+        parser = sub.choices[name]
+        assert parser.description and ":func:" not in parser.description and "``" not in parser.description, name
+        for action in parser._actions:
+            assert action.help, f"{name} {action.dest}: no help"
+
+
+def test_view_options_need_view(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "paper_fig6", "--port", "7123", "--out", str(tmp_path)]) == EXIT_USAGE
+    assert "--port: needs --view" in capsys.readouterr().err

@@ -473,3 +473,20 @@ def test_z1_task_frame_shared_by_a_link_and_a_fixed_joint_runs() -> None:
     log = simulate(setup.plant, setup.controller, setup.human, 0.05, measurement=setup.plant.reset(setup.q0))
     assert log.diverged_at_s is None
     np.testing.assert_allclose(log.x[0], [0.3, 0.0, 0.3], atol=1e-6)
+
+
+def test_the_scenario_reference_is_up_to_date() -> None:
+    """docs/scenario.md is generated from the schema (python -m sea_hri.scenario.reference > docs/scenario.md)."""
+    from pathlib import Path
+
+    from sea_hri.model.robot import SEA_KEYS
+    from sea_hri.scenario.reference import scenario_reference
+
+    text = scenario_reference()
+    doc = Path(__file__).resolve().parents[1] / "docs" / "scenario.md"
+    assert doc.read_text(encoding="utf-8") == text, (
+        "regenerate: python -m sea_hri.scenario.reference > docs/scenario.md"
+    )
+    for key, (attribute, _) in SEA_KEYS.items():  # every SEA key in both spellings
+        assert f"| `{key}` | `{attribute}` |" in text
+    assert "allow_start_in_collision" in text and "### `[simulation]`" in text and "### `[[obstacles]]`" in text

@@ -30,7 +30,7 @@ from ..scenario import (
     shipped_scenarios_dir,
 )
 from . import drive, sweep, tune
-from .run import default_out_dir, run_scenario
+from .run import StopOnSigint, default_out_dir, run_scenario
 from .summary import format_summary, json_safe
 
 EXIT_OK = 0
@@ -89,24 +89,47 @@ def _cmd_run(args: argparse.Namespace) -> int:
     setup = build(scenario)
     viewer = None
     callback = None
+    interactive = sys.stdin.isatty() and sys.stdout.isatty()
+    view_only = [f"--{k.replace('_', '-')}" for k in ("port", "browser", "no_wait", "wait", "keep_open", "close")]
+    used = [flag for flag in view_only if getattr(args, flag[2:].replace("-", "_")) not in (None, False)]
+    if used and not args.view:
+        raise ConfigError(f"{', '.join(used)}: needs --view", key=used[0])
     if args.view:
+        from ..interaction.obstacles import ClearanceMonitor
         from ..viz import LiveView, open_viewer  # here, not at the top: meshcat adds ~1.2 s to every command
 
-        viewer = open_viewer(setup.robot, open_browser=False)
+        viewer = open_viewer(setup.robot, open_browser=args.browser, port=args.port)
+        monitor = None
         if scenario.obstacles:
             viewer.draw_obstacles(scenario.obstacles)
-        callback = LiveView(viewer)
+            monitor = ClearanceMonitor(setup.robot, scenario.obstacles)
+        callback = LiveView(viewer, clearance=None if monitor is None else monitor.min_distance)
+        if not args.no_wait and (interactive or args.wait):
+            viewer.hud("sea-hri: waiting for this page; the run starts now")
+            print(f"waiting for a browser at {viewer.url} (--no-wait starts at once)", flush=True)
+            viewer.wait_for_browser()
     progress = None if not args.no_progress else False
     try:
-        result = run_scenario(scenario, out, plot=args.plot, progress=progress, callback=callback, setup=setup)
+        with StopOnSigint() as stop:
+            if not args.quiet:
+                print(
+                    f"sea-hri: running {scenario.name} ({scenario.simulation.duration_s:g} s simulated); "
+                    "Ctrl-C stops it and keeps what ran",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            result = run_scenario(
+                scenario, out, plot=args.plot, progress=progress, callback=callback, setup=setup, stop=stop
+            )
         if args.html:
             from ..viz import export_html  # here, not at the top: meshcat adds ~1.2 s to every command
 
             result.files["html"] = export_html(setup.robot, result.log, args.html, obstacles=scenario.obstacles)
         if viewer is not None:
-            if callback is not None and hasattr(callback, "flush"):
-                callback.flush()
-            if sys.stdin.isatty() and sys.stdout.isatty():
+            ended = "interrupted" if result.interrupted else "finished"
+            if callback is not None and hasattr(callback, "finish"):
+                callback.finish(f"sea-hri: run {ended} (t = {result.log.t[-1]:.2f} s)" if len(result.log.t) else ended)
+            if args.keep_open or (interactive and not args.close and not result.interrupted):
                 print(
                     f"{format_summary(result.summary)}\nthe viewer stays open at {viewer.url}; Ctrl-C to quit",
                     flush=True,
@@ -131,6 +154,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
             + (f", {', '.join(p.name for p in plots)}" if plots else "")
             + (f"; html {result.files['html']}" if "html" in result.files else "")
         )
+    if result.interrupted:
+        _err(
+            f"interrupted at t = {result.summary['steps_done'] * scenario.control_dt_s:.3f} s of "
+            f"{scenario.simulation.duration_s:g} s; {out}/ has the steps done (summary.json: interrupted)"
+        )
+        return EXIT_INTERRUPTED
     return EXIT_FAILED if result.diverged else EXIT_OK
 
 
@@ -260,14 +289,28 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser(
         "run",
         help="simulate a scenario; write log.npz, summary.json (and plots)",
-        description="Simulate a scenario file (or a shipped scenario by name) and write its log and summary.",
+        description="Simulate a scenario file (or a shipped scenario by name) and write its log and summary "
+        "to --out. Ctrl-C stops the run and keeps what ran (exit 130).",
         epilog=_EPILOG + "\n".join(f"  {code:<4} {meaning}" for code, meaning in EXIT_CODES.items()),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     run.add_argument("scenario", metavar="SCENARIO", help="scenario .toml file, or the name of a shipped scenario")
     run.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scenario name>)")
     run.add_argument("--plot", action="store_true", help="also write PNG figures like the paper's")
-    run.add_argument("--view", action="store_true", help="show the run live in a meshcat viewer (URL printed)")
+    run.add_argument(
+        "--view",
+        action="store_true",
+        help="show the run live in a browser (loopback URL printed); in a terminal it waits for a browser "
+        "first and stays open after the run until Ctrl-C",
+    )
+    run.add_argument("--port", type=int, default=None, help="viewer web port (default: first free of 7000..7099)")
+    run.add_argument("--browser", action="store_true", help="with --view: open a browser tab")
+    wait = run.add_mutually_exclusive_group()
+    wait.add_argument("--no-wait", action="store_true", help="with --view: start without waiting for a browser")
+    wait.add_argument("--wait", action="store_true", help="with --view: wait for a browser even when not in a terminal")
+    stay = run.add_mutually_exclusive_group()
+    stay.add_argument("--keep-open", action="store_true", help="with --view: keep the viewer open after the run")
+    stay.add_argument("--close", action="store_true", help="with --view: close the viewer when the run ends")
     run.add_argument("--html", metavar="FILE", help="write a self-contained HTML replay of the run")
     run.add_argument("--duration", metavar="S", type=float, help="override simulation.duration_s [s]")
     run.add_argument("--no-progress", action="store_true", help="no progress bar (none anyway when not a tty)")
@@ -282,20 +325,29 @@ def build_parser() -> argparse.ArgumentParser:
         "the robot's K and the link friction lower bound (controller.config."
         "D_q_lower_bound, default the robot's D_q). Exit 1 if (34)/(62) fail.",
     )
-    check.add_argument("scenario", metavar="SCENARIO")
+    check.add_argument("scenario", metavar="SCENARIO", help="scenario .toml file, or the name of a shipped scenario")
     check.add_argument("--no-modes", action="store_true", help="skip the closed-loop modes (the conditions only)")
     check.set_defaults(func=_cmd_check_gains)
 
-    scen = sub.add_parser("scenarios", help="list the shipped scenarios")
+    scen = sub.add_parser(
+        "scenarios",
+        help="list the shipped scenarios",
+        description="List the scenarios shipped with sea-hri (run any of them by name: sea-hri run NAME).",
+    )
     scen.set_defaults(func=_cmd_scenarios)
 
-    robots = sub.add_parser("robots", help="list the robots that can be loaded")
+    robots = sub.add_parser(
+        "robots",
+        help="list the robots that can be loaded",
+        description="List the shipped robots, the example-robot-data names, and how to load your own URDF.",
+    )
     robots.set_defaults(func=_cmd_robots)
 
     show = sub.add_parser(
         "show",
         help="open a robot in the meshcat viewer (loopback; prints the URL)",
-        description="Serve the robot at its q0 on http://127.0.0.1:<port>/static/ until Ctrl-C (or --seconds).",
+        description="Show a robot at its initial configuration q0 in a browser page served on "
+        "http://127.0.0.1:<port>/static/ (this machine only) until Ctrl-C (or --seconds).",
     )
     show.add_argument("robot", metavar="ROBOT", help="shipped name, example-robot-data name or URDF path")
     show.add_argument("--seconds", metavar="S", type=_non_negative, help="exit after S seconds (scripts, tests)")
@@ -323,7 +375,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except GainConditionError as exc:
-        _err(f"gains violate the stability conditions: {exc}")
+        # the controller's message is for Python users; a scenario sets the key in TOML
+        _err(
+            str(exc).replace(
+                "set allow_unstable_gains=True", "set [controller.config] allow_unstable_gains = true in the scenario"
+            )
+        )
         return EXIT_FAILED
     except (ConfigError, RobotModelError) as exc:
         _err(str(exc))

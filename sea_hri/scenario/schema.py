@@ -87,6 +87,7 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
                                    # default: from the stiffest mode (sea_hri.sim.plant.stable_plant_step)
     integrator = "rk4"             # rk4 | heun | symplectic_euler
     saturate_torque = false        # clip τ at the SEA torque limits
+    allow_start_in_collision = false  # run even if the arm starts inside an obstacle (else an error)
 
     [noise]                        # optional, standard deviations
     q_rad, dq_rad_s, theta_rad, dtheta_rad_s, force_N, seed
@@ -463,6 +464,8 @@ class SimulationSection:
             largest stable one (:func:`sea_hri.sim.plant.stable_plant_step`, chosen at build time).
         integrator: ``rk4`` | ``heun`` | ``symplectic_euler``.
         saturate_torque: Clip ``τ`` at the SEA torque limits in the plant.
+        allow_start_in_collision: Run even if the arm starts inside an obstacle present at
+            ``t = 0`` (without it ``sea-hri run`` refuses, naming the link and the obstacle).
     """
 
     duration_s: float = 10.0
@@ -470,6 +473,7 @@ class SimulationSection:
     plant_dt_s: float | None = None
     integrator: str = "rk4"
     saturate_torque: bool = False
+    allow_start_in_collision: bool = False
 
     def __post_init__(self) -> None:
         for key, unit in (("duration_s", "s"), ("control_rate_hz", "Hz"), ("plant_dt_s", "s")):
