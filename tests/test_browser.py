@@ -307,7 +307,7 @@ def three_link_robot(tmp_path):
         "[defaults]\nstiffness_Nm_per_rad = 100.0\nrotor_inertia_kgm2 = 0.1\nrotor_damping_Nms_per_rad = 1.0\n"
         "link_damping_Nms_per_rad = 1.0\ntorque_limit_Nm = 100.0\n"
     )
-    return load_robot(path, sea_file=sea, task="position", task_frame="tip")
+    return load_robot(path, sea_file=sea, task="xz", task_frame="tip")  # planar: every axis is y
 
 
 @pytest.mark.parametrize("name", ["two_link", "ur5", "panda", "three_link"])
