@@ -5,14 +5,20 @@ Built on ``canopen`` (NMT, SDO, PDO configuration) and ``python-can`` (the bus).
 
 1. NMT PRE-OPERATIONAL; identify the device over SDO (0x1000 must be a CiA 402 device, 0x6502
    must list CST);
-2. SDO configuration: 0x6060 = 10 (CST), 0x1006 = period [µs], 0x60C2 = period [ms, index −3],
+2. SDO configuration: 0x6060 = 10 (CST), 0x1019 = 240 (SYNC counter overflow, written while
+   0x1006 = 0), 0x1006 = period [µs], 0x60C2 = the period exactly (:func:`interpolation_time_period`),
    0x605A = 6 (quick stop then stay in QUICK STOP ACTIVE: motor hold), 0x605E = 2 (fault reaction:
-   quick stop ramp, not a free-wheeling motor), 0x6007 = 3 (abort connection option: quick stop),
-   0x6072 (max torque, per mille) from the calibration; 0x6076 (motor rated torque, mN·m, the unit
-   of every torque object) is read and must match the calibration. Not configured yet: anything
-   that makes a drive *detect* the loss of its master (no heartbeat 0x1016/0x1017, no node
-   guarding, no RPDO deadline), so 0x6007 never fires on a real drive (see
-   :mod:`sea_hri.drivers.safety.safe_state`);
+   quick stop ramp), 0x6007 = 3 (abort connection option: quick stop), 0x2010 = 1 (brake automation:
+   the holding brake is applied whenever the power stage is off, FAULT included), 0x1016:1 =
+   heartbeat consumer of the master (node ``master_node_id``, ``heartbeat_timeout_s``), RPDO1 event
+   timer 0x1400:5 = the RPDO deadline, 0x6072 (max torque, per mille) from the calibration; 0x6076
+   (motor rated torque, mN·m, the unit of every torque object) is read and must match the
+   calibration. The master's heartbeat (COB-ID 0x700 + ``master_node_id``) is produced by
+   python-can's periodic task from the start of :meth:`~CanopenDriver.open` to the end of
+   :meth:`~CanopenDriver.close`: a master that dies (or loses the bus) stops it, and every drive
+   quick-stops within ``heartbeat_timeout_s``; a master whose loop is stuck but whose heartbeat
+   lives on stops sending RPDOs, and every drive quick-stops after the RPDO deadline (see
+   ``docs/drivers.md`` for what the arm does on each event);
 3. PDO mapping for the cyclic exchange, all synchronous (transmission type 1):
    RPDO1 (0x200 + id) = controlword 0x6040 (U16) + target torque 0x6071 (I16);
    TPDO1 (0x180 + id) = statusword 0x6041 (U16) + position actual 0x6064 (I32, motor encoder) +
@@ -69,6 +75,7 @@ _TPDO1 = struct.Struct("<HiB")
 _TPDO2 = struct.Struct("<iHH")
 FAULT_NOT_ENABLED = 0xFF00  #: pseudo error code: the drive left OPERATION ENABLED by itself
 FAULT_UNKNOWN_STATE = 0xFF01  #: pseudo error code: the statusword encodes no CiA 402 state
+SYNC_COUNTER_OVERFLOW = 240  #: 0x1019: the SYNC counter runs 1..240 (CiA 301 allows 2..240)
 
 _FrameCallback = Callable[[int, bytearray, float], None]
 
@@ -131,6 +138,15 @@ class CanopenDriverConfig:
         velocity_cutoff_hz: Cut-off of the q' estimate (filtered difference of the joint pot).
         sdo_timeout_s: SDO response timeout during start-up.
         enable_timeout_s: Time allowed to reach OPERATION ENABLED.
+        master_node_id: Node id of the master's heartbeat (COB-ID 0x700 + id), not a drive's.
+        heartbeat_period_s: Master heartbeat producer period [s] (python-can periodic task).
+        heartbeat_timeout_s: Consumer heartbeat time written to every drive (0x1016:1) [s]; the drive
+            reacts as 0x6007 says when the master's heartbeat is silent that long. At least 2 periods.
+        rpdo_deadline_periods: RPDO deadline written to every drive (RPDO1 event timer 0x1400:5), in
+            periods, rounded up to whole ms (0: none); catches a master whose heartbeat thread lives on
+            while its loop is stuck.
+        brake_automation: Ask every drive to apply its holding brake whenever its power stage is off
+            (0x2010 = 1 on the shipped drive; vendor-specific, see docs/drivers.md).
     """
 
     bus: CanBusConfig
@@ -141,6 +157,11 @@ class CanopenDriverConfig:
     velocity_cutoff_hz: float = 30.0
     sdo_timeout_s: float = 0.5
     enable_timeout_s: float = 2.0
+    master_node_id: int = 127
+    heartbeat_period_s: float = 0.01
+    heartbeat_timeout_s: float = 0.05
+    rpdo_deadline_periods: int = 2
+    brake_automation: bool = True
 
     def __post_init__(self) -> None:
         if not self.drives:
@@ -157,11 +178,56 @@ class CanopenDriverConfig:
             raise ConfigError("driver config: key 'tpdo_timeout_s' must be positive")
         if not isinstance(self.bus_lost_after_cycles, int) or self.bus_lost_after_cycles < 1:
             raise ConfigError("driver config: key 'bus_lost_after_cycles' must be an int >= 1")
+        if not isinstance(self.master_node_id, int) or not 1 <= self.master_node_id <= 127:
+            raise ConfigError(f"driver config: key 'master_node_id' must be 1..127, got {self.master_node_id!r}")
+        if self.master_node_id in ids:
+            raise ConfigError(f"driver config: key 'master_node_id' = {self.master_node_id} is a drive's node id")
+        if not (math.isfinite(self.heartbeat_period_s) and 1e-3 <= self.heartbeat_period_s <= 60.0):
+            raise ConfigError(
+                f"driver config: key 'heartbeat_period_s' must be in [0.001, 60], got {self.heartbeat_period_s!r}"
+            )
+        hb_ms = self.heartbeat_timeout_s * 1e3
+        if not (math.isfinite(hb_ms) and self.heartbeat_timeout_s >= 2 * self.heartbeat_period_s and hb_ms <= 65535):
+            raise ConfigError(
+                "driver config: key 'heartbeat_timeout_s' must be >= 2 heartbeat periods and <= 65.535 s, "
+                f"got {self.heartbeat_timeout_s!r}"
+            )
+        if not isinstance(self.rpdo_deadline_periods, int) or self.rpdo_deadline_periods < 0:
+            raise ConfigError("driver config: key 'rpdo_deadline_periods' must be an int >= 0")
+        if self.rpdo_deadline_ms > 65535:
+            raise ConfigError("driver config: key 'rpdo_deadline_periods' gives more than 65535 ms")
+
+    @property
+    def rpdo_deadline_ms(self) -> int:
+        """RPDO1 event timer written to the drives [ms] (0: no deadline)."""
+        if self.rpdo_deadline_periods == 0:
+            return 0
+        return max(1, math.ceil(self.rpdo_deadline_periods * self.period_s * 1e3 - 1e-9))
+
+    @property
+    def heartbeat_consumer(self) -> int:
+        """The 0x1016:1 value: master node id in bits 16-23, timeout [ms] in bits 0-15."""
+        return (self.master_node_id << 16) | int(round(self.heartbeat_timeout_s * 1e3))
 
     @property
     def timeout_s(self) -> float:
         """Effective TPDO wait [s]."""
         return self.tpdo_timeout_s if self.tpdo_timeout_s is not None else 0.6 * self.period_s
+
+
+def interpolation_time_period(period_s: float) -> tuple[int, int]:
+    """0x60C2 (value, index) with ``value · 10^index = period_s`` exactly, value in 1..255 (CiA 402).
+
+    The coarsest exact index from 10^0 down to 10^-6 s is taken (1 ms -> (1, -3), 0.5 ms -> (5, -4),
+    250 µs -> (25, -5)). Raises :class:`~sea_hri.core.errors.ConfigError` for a period that has no such
+    representation (e.g. 0.3333 ms).
+    """
+    for index in range(0, -7, -1):
+        value = period_s * 10.0 ** (-index)
+        v = round(value)
+        if 1 <= v <= 255 and abs(value - v) <= 1e-6 * v:
+            return v, index
+    raise ConfigError(f"driver config: period_s = {period_s!r} s has no exact 0x60C2 form (1..255 x 10^-k s)")
 
 
 class CanopenDriver:
@@ -195,6 +261,7 @@ class CanopenDriver:
         self._joint = np.zeros(n, dtype=np.int64)
         self._torque = np.zeros(n, dtype=np.int64)
         self._got = np.zeros((n, 2), dtype=bool)
+        self._enabled = np.ones(n, dtype=bool)  # last statusword of each drive said OPERATION ENABLED
         self._counter = -1  # counter byte of the SYNC of the current cycle
         self._node_ok = np.zeros(n, dtype=bool)  # TPDO1 of this node answered the current SYNC
         self._expected = 2 * n
@@ -208,6 +275,7 @@ class CanopenDriver:
         self._stopping = False
         self._last_k: int | None = None
         self._n_cycles = self._n_incomplete = self._n_send_errors = self._n_late_frames = 0
+        self._heartbeat: canopen.network.PeriodicMessageTask | None = None
 
     @property
     def stats(self) -> CanopenDriverStats:
@@ -230,6 +298,9 @@ class CanopenDriver:
         self.network = net
         node_id: int | None = None  # the node being brought up, for the error
         try:
+            # master heartbeat producer (NMT state byte 0x05: operational), from python-can's periodic
+            # task (a thread, or the kernel's broadcast manager on socketcan): the drives consume it
+            self._heartbeat = net.send_periodic(0x700 + cfg.master_node_id, bytes([0x05]), cfg.heartbeat_period_s)
             for d in cfg.drives:
                 node_id = d.node_id
                 node = net.add_node(d.node_id, self.eds)
@@ -273,14 +344,21 @@ class CanopenDriver:
             raise DriverError(f"{where} is not a CiA 402 drive (0x1000 = 0x{device_type:08X})", node=d.node_id)
         if not node.sdo[0x6502].raw & (1 << 9):
             raise DriverError(f"{where} does not support cyclic synchronous torque mode (0x6502)", node=d.node_id)
-        period_us = int(round(self.config.period_s * 1e6))
+        cfg = self.config
+        period_us = int(round(cfg.period_s * 1e6))
+        ip_value, ip_index = interpolation_time_period(cfg.period_s)
         node.sdo[0x6060].raw = MODE_CST
+        node.sdo[0x1006].raw = 0  # 0x1019 may only change while the cycle period is 0 (CiA 301)
+        node.sdo[0x1019].raw = SYNC_COUNTER_OVERFLOW
         node.sdo[0x1006].raw = period_us
-        node.sdo[0x60C2][1].raw = max(1, min(255, int(round(self.config.period_s * 1e3))))
-        node.sdo[0x60C2][2].raw = -3
-        node.sdo[0x605A].raw = 6
+        node.sdo[0x60C2][1].raw = ip_value
+        node.sdo[0x60C2][2].raw = ip_index
+        node.sdo[0x605A].raw = 6  # quick stop: stop, then stay in QUICK STOP ACTIVE (power on, motor held)
         node.sdo[0x605E].raw = 2  # fault reaction: quick stop ramp, not "disable drive" (free-wheeling motor)
-        node.sdo[0x6007].raw = 3
+        node.sdo[0x6007].raw = 3  # abort connection (heartbeat / RPDO deadline): quick stop
+        if cfg.brake_automation:
+            node.sdo[0x2010].raw = 1  # holding brake applied whenever the power stage is off (FAULT, ...)
+        node.sdo[0x1016][1].raw = cfg.heartbeat_consumer
         rated = node.sdo[0x6076].raw * 1e-3
         if abs(rated - d.calibration.motor_rated_torque_Nm) > 5e-3 * d.calibration.motor_rated_torque_Nm:
             raise DriverError(
@@ -296,6 +374,7 @@ class CanopenDriver:
         rp.add_variable(0x6040)
         rp.add_variable(0x6071)
         rp.cob_id, rp.trans_type, rp.enabled = 0x200 + d.node_id, 1, True
+        rp.event_timer = cfg.rpdo_deadline_ms  # RPDO deadline monitoring (0x1400:5)
         node.rpdo[2].cob_id, node.rpdo[2].enabled = 0x300 + d.node_id, False
         for k, objs in ((1, (0x6041, 0x6064, 0x2003)), (2, (0x606C, 0x2001, 0x2002))):
             tp = node.tpdo[k]
@@ -389,7 +468,7 @@ class CanopenDriver:
     def read(self, k: int, timeout_s: float | None = None) -> Measurement | None:
         h = self.health
         timeout = self.config.timeout_s if timeout_s is None else timeout_s
-        counter = k % 240 + 1
+        counter = k % SYNC_COUNTER_OVERFLOW + 1
         with self._lock:
             self._got[:] = False
             self._node_ok[:] = False
@@ -422,6 +501,7 @@ class CanopenDriver:
         faults: dict[str, int] = {}
         for j, d in enumerate(self.config.drives):
             state = decode_state(int(status[j]))
+            self._enabled[j] = state is State.OPERATION_ENABLED
             if state in (State.FAULT, State.FAULT_REACTION_ACTIVE):
                 faults[d.joint] = self._emcy.get(j, 0xFFFF)
             elif state is State.UNKNOWN:
@@ -443,9 +523,12 @@ class CanopenDriver:
         if self.network is None:
             return
         raw = self.cal.torque_raw(tau)
-        cw = CW_QUICK_STOP if self._stopping else CW_ENABLE_OPERATION
         for j in range(len(self.nodes)):
-            self._send(0x200 + self._node_ids[j], _RPDO.pack(cw, 0 if self._stopping else int(raw[j])))
+            # a drive that left OPERATION ENABLED by itself (quick stop on a lost RPDO, fault) is not
+            # re-enabled by the cyclic controlword (transition 16): it gets the quick-stop command
+            run = not self._stopping and self._enabled[j]
+            cw = CW_ENABLE_OPERATION if run else CW_QUICK_STOP
+            self._send(0x200 + self._node_ids[j], _RPDO.pack(cw, int(raw[j]) if run else 0))
 
     def safe_stop(self) -> None:
         self._stopping = True
@@ -457,8 +540,14 @@ class CanopenDriver:
         try:
             if self.nodes:
                 self.safe_stop()
-                self._send(0x80, bytes([(self._last_k or 0) % 240 + 2]))  # the drives latch the quick stop
+                self._send(0x80, bytes([(self._last_k or 0) % SYNC_COUNTER_OVERFLOW + 2]))  # drives latch it
         finally:
+            if self._heartbeat is not None:
+                try:
+                    self._heartbeat.stop()
+                except Exception:
+                    pass
+                self._heartbeat = None
             try:
                 self.network.disconnect()
             except Exception:

@@ -14,17 +14,33 @@ One SYNC is one drive cycle, for every node at once:
    the SYNC counter; the last torque is held over them, as a drive holds its target);
 2. every node samples its sensors (encoder, spring and joint potentiometers, quantised by the
    :class:`~sea_hri.drivers.calibration.ArmCalibration`) and sends its TPDOs;
-3. every node latches the last RPDO (controlword, target torque); a node that received no RPDO
-   for ``rx_timeout_cycles`` SYNCs quick-stops by itself (abort connection option code 3), and so
-   does every node when no SYNC at all arrives for ``sync_timeout_s`` of wall time (a SYNC
-   watchdog thread: physics is clocked by SYNC, so it freezes in that state);
-4. the plant is advanced one period (0x1006) with the latched torques: OPERATION ENABLED applies
-   the target torque (clipped at 0x6072), every other state holds the motor
-   (:mod:`sea_hri.drivers.safety.safe_state`).
+3. every node latches the last RPDO (controlword, target torque); with an RPDO deadline
+   configured (RPDO1 event timer 0x1400:5 [ms], monitoring starts at the first RPDO) a node whose
+   RPDO is older than the deadline *in SYNC time* reports EMCY 0x8250 (RPDO timeout) and reacts as
+   its abort connection option code 0x6007 says;
+4. the plant is advanced one period (0x1006) with the latched torques (see "Torque per state").
 
 So the torque the master sends after SYNC k acts over ``[t_{k+1}, t_{k+2})``. Physics time is
 the SYNC count times the period, not the wall clock: runs are deterministic even when Python is
 slower than real time. Fault injection: :meth:`inject_fault`, :meth:`cut_bus`, :meth:`drop_tpdos`.
+
+Loss of the master (CiA 301 heartbeat consumer): a node whose 0x1016:1 names a producer (bits
+16-23) and a time (bits 0-15, ms) starts monitoring at the first heartbeat (COB-ID 0x700 + id)
+it hears; no heartbeat for that long *of wall time* (a watchdog thread, as on a drive's own
+clock: physics stops with the SYNCs, the drive's monitoring does not) is a heartbeat event:
+EMCY 0x8130 and the 0x6007 reaction (0 none, 1 fault, 2 disable voltage, 3 quick stop). A node
+that was not configured does **nothing**: it keeps applying its last target torque, as a real
+drive in CST does (:attr:`comm_events` lists what each node detected).
+
+Torque per state (what a CiA 402 power stage does): OPERATION ENABLED in CST applies the target
+torque (clipped at 0x6072); QUICK STOP ACTIVE (and FAULT REACTION ACTIVE with a fault reaction
+0x605E != 0) keep the power stage on and hold the motor (:mod:`sea_hri.drivers.safety.safe_state`);
+every other state, FAULT included, has the power stage **off**: zero motor torque, the ball screw
+back-drives and the link falls, unless the holding brake is applied. The brake (``brake=True``:
+the actuator has one) is applied when brake automation is on (0x2010 = 1, vendor-specific) and
+the power stage is off, or when the master sets bit 0 of the digital outputs (0x60FE:1, enabled
+in the bit mask 0x60FE:2); an applied brake is modelled as the motor hold law (the motor does
+not turn).
 """
 
 from __future__ import annotations
@@ -35,6 +51,7 @@ import struct
 import threading
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +64,7 @@ from ...model.loading import load_robot
 from ...model.robot import SEARobot
 from ...sim.plant import ElasticJointPlant, PlantConfig
 from ..calibration import ArmCalibration, JointCalibration
-from ..canopen.cia402 import MODE_CST, DriveStateMachine, State
+from ..canopen.cia402 import CW_DISABLE_VOLTAGE, MODE_CST, DriveStateMachine, State
 from ..canopen.od import EDS_PATH
 from ..safety.safe_state import DEFAULT_HOLD, HeldMotors, MotorHold
 
@@ -56,6 +73,32 @@ _SIGNED = {canopen.objectdictionary.INTEGER8, canopen.objectdictionary.INTEGER16
 
 
 _FrameCallback = Callable[[int, bytearray, float], None]
+EMCY_HEARTBEAT = 0x8130  #: CiA 301 EMCY: life guard error or heartbeat error
+EMCY_RPDO_TIMEOUT = 0x8250  #: CiA 301 EMCY: RPDO timeout
+DOUT_BRAKE = 0x1  #: CiA 402 0x60FE:1 bit 0: set brake
+HEARTBEAT_TICK_S = 0.002  #: period of the heartbeat consumers' check [s] (wall time)
+
+
+@dataclass(frozen=True)
+class CommEvent:
+    """A node detected the loss of its master.
+
+    Attributes:
+        node_id: The node. code: EMCY code (0x8130 heartbeat, 0x8250 RPDO deadline).
+        k: Period index of the last SYNC the node had heard. wall: ``time.monotonic()`` of the detection [s].
+        silent_s: How long the master had been silent when detected [s] (wall time for the heartbeat,
+            SYNC time for the RPDO deadline).
+        abort_option: The 0x6007 value applied. before, after: CiA 402 state before and after the reaction.
+    """
+
+    node_id: int
+    code: int
+    k: int
+    wall: float
+    silent_s: float
+    abort_option: int
+    before: State
+    after: State
 
 
 def _maps(maps: PdoMaps | None) -> list[PdoMap]:
@@ -89,8 +132,19 @@ class _Drive:
         self.mode = 0
         self.rx: dict[int, int] = {}  # latest RPDO values by object index
         self.rx_fresh = False
-        self.missed = 0
+        self.last_rx_k: int | None = None  # period index of the last latched RPDO
+        self.rpdo_deadline_s = 0.0  # RPDO1 event timer (0x1400:5); 0: no deadline monitoring
+        self.rpdo_lost = False
         self.target_raw = 0
+        odict = node.object_dictionary
+        self.abort_option = int(odict[0x6007].default or 0) if 0x6007 in odict else 0
+        self.fault_reaction = int(odict[0x605E].default or 0) if 0x605E in odict else 0
+        self.brake_automation = False  # 0x2010
+        self.digital_outputs = self.digital_mask = 0  # 0x60FE:1, :2
+        self.hb_producer = 0  # 0x1016:1 bits 16-23
+        self.hb_timeout_s = 0.0  # 0x1016:1 bits 0-15 [ms]; 0: not monitored
+        self.hb_last_wall: float | None = None
+        self.hb_lost = False
         self.max_torque = 32767  # 0x6072 [per mille], written by the master
         self.tpdos: list[tuple[int, struct.Struct, list[int]]] = []
         self.rpdos: dict[int, tuple[struct.Struct, list[int]]] = {}
@@ -109,11 +163,8 @@ class EmulatedArm:
         plant_config: Plant integration (its ``control_dt_s`` is overridden by the cycle period).
         q0: Initial joint angles (default ``robot.q0``); the motors start at static equilibrium.
         hold: Motor hold gains (safe state).
-        rx_timeout_cycles: SYNCs without RPDO before a drive quick-stops by itself.
         external_force: ``f(t, plant) -> f_e`` (a human) or None.
-        sync_timeout_s: Wall time without SYNC after which every drive quick-stops (None: never).
-            Generous by default (0.5 s) because a lock-step master in Python may legitimately be slow;
-            a real drive would use a few communication cycles.
+        brake: The actuators have a holding brake (applied only as configured: 0x2010, 0x60FE).
     """
 
     def __init__(
@@ -128,10 +179,9 @@ class EmulatedArm:
         plant_config: PlantConfig | None = None,
         q0: np.ndarray | None = None,
         hold: MotorHold = DEFAULT_HOLD,
-        rx_timeout_cycles: int = 2,
         external_force: Callable[[float, ElasticJointPlant], np.ndarray | None] | None = None,
         eds: str | Path = EDS_PATH,
-        sync_timeout_s: float | None = 0.5,
+        brake: bool = True,
     ) -> None:
         if len(node_ids) != robot.n:
             raise ConfigError(f"EmulatedArm: {len(node_ids)} node ids for {robot.n} joints")
@@ -144,7 +194,7 @@ class EmulatedArm:
         self.period_s = period_s
         self._plant_config = plant_config or PlantConfig()
         self._q0 = robot.q0 if q0 is None else np.asarray(q0, dtype=float)
-        self.rx_timeout_cycles = rx_timeout_cycles
+        self.brake = brake
         self.external_force = external_force
         self.eds = str(eds)
         self.network: canopen.Network | None = None
@@ -156,15 +206,16 @@ class EmulatedArm:
         self.k = -1  # period index of the current SYNC (0 at the first)
         self._last_counter: int | None = None
         self._tau = np.zeros(robot.n)
-        self._held = HeldMotors(hold, robot.n, held=True)  # every motor held until OPERATION ENABLED
+        self._held = HeldMotors(hold, robot.n, held=False)
+        self._free = np.ones(robot.n, dtype=bool)  # power stage off and no brake: zero motor torque
         self._cut = False
         self._drop_tpdos = 0
         self._drop_only: int | None = None
         self._pending_faults: list[tuple[int, int]] = []
         self.state_log: list[tuple[int, tuple[str, ...]]] = []  # (sync count, states) on every change
         self.exception: BaseException | None = None
-        self.sync_timeout_s = sync_timeout_s
-        self._last_sync_wall: float | None = None
+        self.comm_events: list[CommEvent] = []  #: every loss of the master a node detected
+        self._hb_subscribed: set[int] = set()
         self._stop_watchdog = threading.Event()
         self._watchdog: threading.Thread | None = None
 
@@ -191,28 +242,41 @@ class EmulatedArm:
             self.drives.append(d)
         self.network.subscribe(0, self._on_nmt)
         self.network.subscribe(0x80, self._on_sync)
+        self._update_hold()
         self._sample()
         self._log_states()
-        if self.sync_timeout_s is not None:
-            self._watchdog = threading.Thread(target=self._sync_watchdog, daemon=True, name="emulated-sync-watchdog")
-            self._watchdog.start()
+        self._watchdog = threading.Thread(target=self._heartbeat_watchdog, daemon=True, name="emulated-hb-consumer")
+        self._watchdog.start()
         return self
 
-    def _sync_watchdog(self) -> None:
-        """Quick-stop every operating drive when SYNCs stop for ``sync_timeout_s`` (wall time)."""
-        timeout = self.sync_timeout_s
-        assert timeout is not None  # the thread is started only with a timeout
-        tick = min(0.01, timeout / 4)
-        while not self._stop_watchdog.wait(tick):
-            last = self._last_sync_wall
-            if last is None or time.monotonic() - last <= timeout:
-                continue
+    def _heartbeat_watchdog(self) -> None:
+        """Heartbeat consumers of every node, on wall time (the drive's own clock)."""
+        while not self._stop_watchdog.wait(HEARTBEAT_TICK_S):
+            now = time.monotonic()
             with self.lock:
-                if any(d.sm.state is State.OPERATION_ENABLED for d in self.drives):
-                    for d in self.drives:
-                        d.sm.quick_stop()
-                    self._update_hold()
-                    self._log_states()
+                for d in self.drives:
+                    if d.hb_timeout_s > 0 and d.hb_last_wall is not None and not d.hb_lost:
+                        if now - d.hb_last_wall > d.hb_timeout_s:
+                            d.hb_lost = True
+                            self._abort_connection(d, EMCY_HEARTBEAT, now - d.hb_last_wall)
+
+    def _abort_connection(self, d: _Drive, code: int, silent_s: float) -> None:
+        """The node lost its master (``code``: EMCY 0x8130 heartbeat, 0x8250 RPDO timeout): EMCY, then
+        the reaction its abort connection option code (0x6007) configures."""
+        before = d.sm.state
+        if d.abort_option == 1:
+            d.sm.fault(code)
+        elif d.abort_option == 2:
+            d.sm.controlword(CW_DISABLE_VOLTAGE)
+        elif d.abort_option == 3:
+            d.sm.quick_stop()
+        if not self._cut and self.network is not None:
+            d.node.emcy.send(code, 0x10)  # error register bit 4: communication error
+        self._update_hold()
+        self._log_states()
+        self.comm_events.append(
+            CommEvent(d.node.id, code, self.k, time.monotonic(), silent_s, d.abort_option, before, d.sm.state)
+        )
 
     def stop(self) -> None:
         """Stop the SYNC watchdog and disconnect from the bus."""
@@ -287,8 +351,13 @@ class EmulatedArm:
 
     @property
     def holding(self) -> np.ndarray:
-        """Per joint: True when the motor is held (any state but OPERATION ENABLED)."""
+        """Per joint: True when the motor is held (power stage on but not running, or brake applied)."""
         return self._held.held.copy()
+
+    @property
+    def free(self) -> np.ndarray:
+        """Per joint: True when the motor free-wheels (power stage off and no brake applied)."""
+        return self._free.copy()
 
     @property
     def hold_since(self) -> list[int | None]:
@@ -322,10 +391,44 @@ class EmulatedArm:
                     d.mode = value
                 elif index == 0x605A:
                     d.sm.quick_stop_option = value
+                elif index == 0x6007:
+                    d.abort_option = value
+                elif index == 0x605E:
+                    d.fault_reaction = value
+                elif index == 0x2010:
+                    d.brake_automation = bool(value)
+                    self._update_hold()
+                elif index == 0x60FE:
+                    if subindex == 1:
+                        d.digital_outputs = value
+                    elif subindex == 2:
+                        d.digital_mask = value
+                    self._update_hold()
+                elif index == 0x6071:
+                    d.target_raw = value
+                elif index == 0x1016 and subindex == 1:
+                    producer, ms = (value >> 16) & 0x7F, value & 0xFFFF
+                    d.hb_producer, d.hb_timeout_s = producer, ms * 1e-3
+                    d.hb_last_wall, d.hb_lost = None, False
+                    if ms and producer and producer not in self._hb_subscribed:
+                        self._hb_subscribed.add(producer)
+                        self._net().subscribe(0x700 + producer, self._make_heartbeat_cb(producer))
                 elif index == 0x6072:
                     d.max_torque = value
                 elif index == 0x1006 and value > 0:
                     self._set_period(value * 1e-6)
+
+        return cb
+
+    def _make_heartbeat_cb(self, producer: int) -> _FrameCallback:
+        def cb(can_id: int, data: bytearray, timestamp: float) -> None:
+            if self._cut:
+                return
+            now = time.monotonic()
+            with self.lock:
+                for d in self.drives:
+                    if d.hb_producer == producer and d.hb_timeout_s > 0:
+                        d.hb_last_wall, d.hb_lost = now, False
 
         return cb
 
@@ -359,6 +462,8 @@ class EmulatedArm:
         d.node.tpdo.read()
         d.node.rpdo.read()
         d.tpdos = [_layout(d.node, m) for m in _maps(d.node.tpdo.map) if m.enabled and m.map]
+        d.rpdo_deadline_s = int(d.node.sdo[0x1400][5].raw) * 1e-3 if 0x1400 in d.node.object_dictionary else 0.0
+        d.last_rx_k, d.rpdo_lost = None, False
         for m in _maps(d.node.rpdo.map):
             if m.enabled and m.map:
                 cob, st, idx = _layout(d.node, m)
@@ -388,7 +493,6 @@ class EmulatedArm:
 
     # --- the drive cycle ------------------------------------------------------------------------
     def _sync(self, data: bytes) -> None:
-        self._last_sync_wall = time.monotonic()
         self.sync_count += 1
         elapsed = 1
         if data:
@@ -418,24 +522,36 @@ class EmulatedArm:
         self._drop_tpdos -= 1
         for d in self.drives:  # latch the RPDOs received since the previous SYNC
             if d.rx_fresh:
-                d.missed = 0
+                d.last_rx_k, d.rpdo_lost = self.k, False
                 if 0x6040 in d.rx:
                     d.sm.controlword(d.rx[0x6040])
                 d.target_raw = d.rx.get(0x6071, d.target_raw)
                 d.rx_fresh = False
-            elif d.node.nmt.state == "OPERATIONAL":
-                d.missed += 1
-                if d.missed >= self.rx_timeout_cycles:
-                    d.sm.quick_stop()  # abort connection option code 3: quick stop
+            elif d.rpdo_deadline_s > 0 and d.last_rx_k is not None and not d.rpdo_lost:
+                silent = (self.k - d.last_rx_k) * self.period_s
+                if silent >= d.rpdo_deadline_s - 1e-9:  # deadline on the SYNC-clocked drive time
+                    d.rpdo_lost = True
+                    self._abort_connection(d, EMCY_RPDO_TIMEOUT, silent)
             d.sm.tick()
         self._update_hold()
         self._log_states()
         self._step()
 
     def _update_hold(self) -> None:
+        """Per joint, from the drive's state: run (target torque), hold (power on, or brake) or free."""
         theta = self._plant().theta
         for j, d in enumerate(self.drives):
-            self._held.set(j, not (d.sm.torque_enabled and d.mode == MODE_CST), theta[j], self.k)
+            s = d.sm.state
+            running = s is State.OPERATION_ENABLED and d.mode == MODE_CST
+            power = s in (State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE) or (
+                s is State.FAULT_REACTION_ACTIVE and d.fault_reaction != 0
+            )
+            brake = self.brake and (
+                (d.brake_automation and not power) or bool(d.digital_outputs & d.digital_mask & DOUT_BRAKE)
+            )
+            hold = brake or (power and not running)
+            self._held.set(j, hold, theta[j], self.k)
+            self._free[j] = not (running or hold)
 
     def _step(self) -> None:
         p = self._plant()
@@ -446,6 +562,8 @@ class EmulatedArm:
             p.dtheta,
             lambda: self.cal.tau_o(self.cal.spring_raw(self.robot.sea.K * (p.theta - p.q))),
         )
+        if self._free.any():
+            tau = np.where(self._free, 0.0, tau)  # power stage off, no brake: the motor free-wheels
         self._tau[:] = tau
         f_e = self.external_force(p.t, p) if self.external_force is not None else None
         p.step(tau, f_e)

@@ -20,6 +20,15 @@ index:sub   name                                    type    unit
 0x2001      Spring deflection raw                   U16     ADC counts of the linear potentiometer
 0x2002      Joint potentiometer raw                 U16     ADC counts of the joint potentiometer
 0x2003      SYNC counter echo                       U8      counter of the SYNC the TPDO answers
+0x2010      Brake automation                        U8      1 = holding brake applied whenever the
+                                                            power stage is off (vendor-specific)
+0x1016:1    Consumer heartbeat time                 U32     bits 16-23 producer node id, 0-15 ms
+0x1400:5    RPDO1 event timer (deadline)            U16     ms without RPDO1 before 0x6007 reacts
+0x6007      Abort connection option code            I16     0 none, 1 fault, 2 disable voltage,
+                                                            3 quick stop
+0x605A      Quick stop option code                  I16     6 = stop, stay in QUICK STOP ACTIVE
+0x605E      Fault reaction option code              I16     0 free-wheel, 2 quick-stop ramp
+0x60FE:1/2  Digital outputs / bit mask              U32     bit 0 = set brake
 ==========  ======================================  ======  ==========================================
 """
 
@@ -69,6 +78,10 @@ def build() -> od.ObjectDictionary:
     d.add_object(_var("Error register", 0x1001, 0, od.UNSIGNED8, "ro", 0))
     d.add_object(_var("COB-ID SYNC", 0x1005, 0, od.UNSIGNED32, "rw", 0x80))
     d.add_object(_var("Communication cycle period", 0x1006, 0, od.UNSIGNED32, "rw", 0, unit="us"))
+    hb = od.ODArray("Consumer heartbeat time", 0x1016)
+    hb.add_member(_var("Highest sub-index supported", 0x1016, 0, od.UNSIGNED8, "ro", 1))
+    hb.add_member(_var("Consumer heartbeat time 1", 0x1016, 1, od.UNSIGNED32, "rw", 0))
+    d.add_object(hb)
     d.add_object(_var("Producer heartbeat time", 0x1017, 0, od.UNSIGNED16, "rw", 0, unit="ms"))
     ident = od.ODRecord("Identity object", 0x1018)
     ident.add_member(_var("Number of entries", 0x1018, 0, od.UNSIGNED8, "ro", 4))
@@ -83,9 +96,10 @@ def build() -> od.ObjectDictionary:
     d.add_object(_var("Synchronous counter overflow value", 0x1019, 0, od.UNSIGNED8, "rw", 240))
     for k in range(2):
         com = od.ODRecord(f"RPDO{k + 1} communication parameter", 0x1400 + k)
-        com.add_member(_var("Highest sub-index supported", 0x1400 + k, 0, od.UNSIGNED8, "ro", 2))
+        com.add_member(_var("Highest sub-index supported", 0x1400 + k, 0, od.UNSIGNED8, "ro", 5))
         com.add_member(_var("COB-ID used by RPDO", 0x1400 + k, 1, od.UNSIGNED32, "rw", None))
         com.add_member(_var("Transmission type", 0x1400 + k, 2, od.UNSIGNED8, "rw", 1))
+        com.add_member(_var("Event timer", 0x1400 + k, 5, od.UNSIGNED16, "rw", 0, unit="ms"))
         d.add_object(com)
         mp = od.ODRecord(f"RPDO{k + 1} mapping parameter", 0x1600 + k)
         mp.add_member(_var("Number of mapped objects", 0x1600 + k, 0, od.UNSIGNED8, "rw", 0))
@@ -144,6 +158,19 @@ def build() -> od.ObjectDictionary:
             "Counter byte of the last SYNC, sampled with the TPDO data (pairs TPDOs with SYNCs)",
         )
     )
+    d.add_object(
+        _var(
+            "Brake automation",
+            0x2010,
+            0,
+            od.UNSIGNED8,
+            "rw",
+            0,
+            False,
+            "",
+            "1: the holding brake is applied whenever the power stage is off, released in OPERATION ENABLED",
+        )
+    )
     d.add_object(_var("Error code", 0x603F, 0, od.UNSIGNED16, "ro", 0, True))
     d.add_object(_var("Abort connection option code", 0x6007, 0, od.INTEGER16, "rw", 3))
     d.add_object(_var("Controlword", 0x6040, 0, od.UNSIGNED16, "rw", 0, True))
@@ -163,6 +190,11 @@ def build() -> od.ObjectDictionary:
     ip.add_member(_var("Interpolation time period value", 0x60C2, 1, od.UNSIGNED8, "rw", 1))
     ip.add_member(_var("Interpolation time index", 0x60C2, 2, od.INTEGER8, "rw", -3))
     d.add_object(ip)
+    dout = od.ODRecord("Digital outputs", 0x60FE)
+    dout.add_member(_var("Highest sub-index supported", 0x60FE, 0, od.UNSIGNED8, "ro", 2))
+    dout.add_member(_var("Physical outputs", 0x60FE, 1, od.UNSIGNED32, "rw", 0, True))
+    dout.add_member(_var("Bit mask", 0x60FE, 2, od.UNSIGNED32, "rw", 0))
+    d.add_object(dout)
     d.add_object(_var("Supported drive modes", 0x6502, 0, od.UNSIGNED32, "ro", 1 << 9))
     return d
 
