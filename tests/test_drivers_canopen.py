@@ -64,7 +64,8 @@ class JointTrajectory:
         )
 
 
-def rig(robot, ids=None, q0=None, timeout=0.2, period=T):
+def rig(robot, ids=None, q0=None, timeout=0.2, period=T, lockstep=True):
+    """Emulated arm + driver; ``lockstep``: the driver waits for each SYNC's TPDOs (virtual-clock runs)."""
     ch = f"test-{uuid.uuid4().hex[:8]}"
     ids = ids or list(range(3, 3 + robot.n))
     cal = ArmCalibration([JointCalibration()] * robot.n)
@@ -74,8 +75,9 @@ def rig(robot, ids=None, q0=None, timeout=0.2, period=T):
         tuple(DriveConfig(j, i) for j, i in zip(robot.joint_names, ids)),
         period_s=period,
         tpdo_timeout_s=timeout,
+        heartbeat_timeout_s=0.5,  # lock-step runs: a wall-time budget that no machine load reaches
     )
-    return arm, CanopenDriver(cfg)
+    return arm, CanopenDriver(cfg, lockstep=arm.lockstep_barrier if lockstep else None)
 
 
 def test_shipped_eds_is_what_the_builder_writes(tmp_path):
@@ -260,7 +262,7 @@ def test_real_clock_protocol_run_at_100_hz(one_joint):
     """Real clock, default TPDO timeout (0.6 T): the emulated stack in Python keeps 100 Hz on 2 shared
     cores (1 kHz it does not, reliably: see benchmarks/bench_loop.py). The drive's cycle follows 0x1006."""
     P = 0.01
-    arm, drv = rig(one_joint, timeout=None, period=P)
+    arm, drv = rig(one_joint, timeout=None, period=P, lockstep=False)
     # a protocol test on the real clock, not a watchdog test: bridge up to 3 late samples on a loaded machine
     sup = SafetySupervisor(
         SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=3, max_age_s=3.5 * P), P
@@ -325,8 +327,8 @@ def test_velocity_estimate_from_the_joint_pot(one_joint):
 
 
 def test_send_error_is_bus_loss(one_joint):
-    """The CAN adapter fails (python-can raises on send, as on bus-off): BUS_LOST in that cycle; the drives,
-    hearing no SYNC, quick-stop by themselves (SYNC watchdog, 0.5 s of wall time in the emulator)."""
+    """The CAN adapter fails (python-can raises on send, as on bus-off): BUS_LOST in that cycle; the master's
+    heartbeat stops with the bus, and the drive quick-stops by itself after its consumer time (0x1016)."""
     arm, drv = rig(one_joint, timeout=0.05)
     sup = SafetySupervisor(SafetyLimits.for_robot(one_joint, margin_rad=0.1), T)
     ctrl = MotorPDController(one_joint, JointTrajectory([0.28], math.pi, [0.0]))
@@ -346,5 +348,6 @@ def test_send_error_is_bus_loss(one_joint):
         while not arm.holding.all() and time.monotonic() < t_end:
             time.sleep(0.01)
         assert arm.holding.all() and arm.states() == (State.QUICK_STOP_ACTIVE,)
+        assert [e.code for e in arm.comm_events] == [0x8130]  # heartbeat event, not an RPDO deadline
     finally:
         arm.stop()

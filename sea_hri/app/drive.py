@@ -39,6 +39,8 @@ from ..drivers.safety.supervisor import EStop, SafetySupervisor
 from ..model.kinematics import TaskKinematics
 from ..sim.plant import ElasticJointPlant, PlantConfig
 
+LOCKSTEP_HEARTBEAT_TIMEOUT_S = 1.0  #: heartbeat consumer time of a virtual-clock run [s] (wall time)
+
 
 @dataclass
 class DriveRun:
@@ -77,9 +79,14 @@ def run_drive(
     out = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="sea-hri-drive-"))
     out.mkdir(parents=True, exist_ok=True)
     driver_cfg = cfg.driver
-    if cfg.loop.clock == "virtual" and driver_cfg.tpdo_timeout_s is None:
-        # lock-step: the TPDO wait is not a real-time budget; 0.6 T of wall time is too short for Python
-        driver_cfg = replace(driver_cfg, tpdo_timeout_s=0.1)
+    if cfg.loop.clock == "virtual":
+        # lock-step: the TPDO wait is not a real-time budget (0.6 T of wall time is too short for Python),
+        # and neither is the heartbeat: its consumer time is raised to a wall time no machine load reaches
+        driver_cfg = replace(
+            driver_cfg,
+            tpdo_timeout_s=0.1 if driver_cfg.tpdo_timeout_s is None else driver_cfg.tpdo_timeout_s,
+            heartbeat_timeout_s=max(driver_cfg.heartbeat_timeout_s, LOCKSTEP_HEARTBEAT_TIMEOUT_S),
+        )
     emulator = None
     if dry_run:
         driver_cfg = replace(
@@ -87,7 +94,10 @@ def run_drive(
             bus=CanBusConfig("virtual", channel or f"sea-hri-dry-{os.getpid()}-{id(cfg)}", driver_cfg.bus.bitrate),
         )
         emulator = _start_emulator(cfg, asm, cal, driver_cfg)
-    driver = CanopenDriver(driver_cfg)
+    # a dry run on the virtual clock is lock-step: the driver waits for exactly the TPDOs the emulated
+    # drives sent for each SYNC, so the run is the same under any machine load
+    lockstep = emulator.lockstep_barrier if emulator is not None and cfg.loop.clock == "virtual" else None
+    driver = CanopenDriver(driver_cfg, lockstep=lockstep)
     sup = SafetySupervisor(limits, cfg.loop.period_s, estop)
     bb_path = out / "blackbox.bin"
     meta = {

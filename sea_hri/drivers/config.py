@@ -26,6 +26,11 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     velocity_cutoff_hz = 30.0
     sdo_timeout_s = 0.5
     enable_timeout_s = 2.0
+    master_node_id = 127             # the master's heartbeat: COB-ID 0x700 + 127
+    heartbeat_period_s = 0.01        # master heartbeat producer period
+    heartbeat_timeout_s = 0.05       # consumer time on every drive (0x1016); virtual clock: >= 1 s
+    rpdo_deadline_periods = 2        # RPDO1 event timer on every drive (0x1400:5), 0 = none
+    brake_automation = true          # 0x2010 = 1: brake applied whenever the power stage is off
     [[drives]]                       # one per joint, in the robot's joint order
     joint = "joint"
     node_id = 3
@@ -357,10 +362,21 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         bus = _parse_bus(top.table("bus"))
         driver_t = top.table("driver")
         driver_kw: dict[str, Any] = _numbers(
-            driver_t, ("tpdo_timeout_s", "velocity_cutoff_hz", "sdo_timeout_s", "enable_timeout_s")
+            driver_t,
+            (
+                "tpdo_timeout_s",
+                "velocity_cutoff_hz",
+                "sdo_timeout_s",
+                "enable_timeout_s",
+                "heartbeat_period_s",
+                "heartbeat_timeout_s",
+            ),
         )
-        if driver_t.has("bus_lost_after_cycles"):
-            driver_kw["bus_lost_after_cycles"] = driver_t.integer("bus_lost_after_cycles", 0, minimum=1)
+        for key, minimum in (("bus_lost_after_cycles", 1), ("master_node_id", 1), ("rpdo_deadline_periods", 0)):
+            if driver_t.has(key):
+                driver_kw[key] = driver_t.integer(key, 0, minimum=minimum)
+        if driver_t.has("brake_automation"):
+            driver_kw["brake_automation"] = driver_t.boolean("brake_automation", True)
         driver_t.finish()
         drives = _parse_drives(top.raw("drives"))
         driver = CanopenDriverConfig(bus, drives, period_s=loop.period_s, **driver_kw)

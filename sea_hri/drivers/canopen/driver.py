@@ -75,6 +75,7 @@ _TPDO1 = struct.Struct("<HiB")
 _TPDO2 = struct.Struct("<iHH")
 FAULT_NOT_ENABLED = 0xFF00  #: pseudo error code: the drive left OPERATION ENABLED by itself
 FAULT_UNKNOWN_STATE = 0xFF01  #: pseudo error code: the statusword encodes no CiA 402 state
+LOCKSTEP_TIMEOUT_S = 30.0  #: lock-step: wall time after which the emulator is taken for dead [s]
 SYNC_COUNTER_OVERFLOW = 240  #: 0x1019: the SYNC counter runs 1..240 (CiA 301 allows 2..240)
 
 _FrameCallback = Callable[[int, bytearray, float], None]
@@ -233,8 +234,12 @@ def interpolation_time_period(period_s: float) -> tuple[int, int]:
 class CanopenDriver:
     """:class:`~sea_hri.core.protocols.Driver` for CiA 402 SEA drives; see the module docstring."""
 
-    def __init__(self, config: CanopenDriverConfig, eds: str | Path = EDS_PATH) -> None:
+    def __init__(
+        self, config: CanopenDriverConfig, eds: str | Path = EDS_PATH, lockstep: Callable[[int], int] | None = None
+    ) -> None:
         self.config = config
+        self._lockstep = lockstep
+        self._syncs_sent = 0
         self.eds = str(eds)
         self.n = n = len(config.drives)
         self.cal = ArmCalibration([d.calibration for d in config.drives])
@@ -269,6 +274,8 @@ class CanopenDriver:
         self._frames_this_cycle = 0
         self._lock = threading.Lock()
         self._all_in = threading.Event()
+        self._frames_in = threading.Event()  # lock-step: every frame the emulator sent has arrived
+        self._frames_target = -1
         self._emcy: dict[int, int] = {}
         self._dq = DifferenceFilter(n, config.period_s, config.velocity_cutoff_hz)
         self._silent_cycles = 0
@@ -425,6 +432,8 @@ class CanopenDriver:
             a, b, c = st.unpack_from(data)
             with self._lock:
                 self._frames_this_cycle += 1
+                if self._frames_this_cycle == self._frames_target:
+                    self._frames_in.set()
                 if which == 0:
                     self._node_ok[j] = c == self._counter
                     if not self._node_ok[j]:
@@ -458,6 +467,8 @@ class CanopenDriver:
             return False
         try:
             self.network.send_message(cob, data)
+            if cob == 0x80:
+                self._syncs_sent += 1  # the lock-step barrier counts every SYNC on the bus
             return True
         except (can.CanError, OSError, RuntimeError) as exc:
             self._n_send_errors += 1
@@ -475,11 +486,16 @@ class CanopenDriver:
             self._counter = counter
             self._received = 0
             self._frames_this_cycle = 0
+            self._frames_target = -1
             self._all_in.clear()
+            self._frames_in.clear()
         if self.network is None or not self._send(0x80, bytes([counter])):
             h.fresh, h.bus_ok = False, False
             return None
-        complete = self._all_in.wait(timeout)
+        if self._lockstep is not None:
+            complete = self._wait_lockstep()
+        else:
+            complete = self._all_in.wait(timeout)
         self._n_cycles += 1
         with self._lock:
             frames = self._frames_this_cycle
@@ -518,6 +534,19 @@ class CanopenDriver:
         dq = self._dq.update(q, steps).copy()
         self._last_k = k
         return Measurement(k * self.config.period_s, q, dq, cal.theta(counts), cal.dtheta(vel), None, cal.tau_o(spring))
+
+    def _wait_lockstep(self) -> bool:
+        """Lock-step (emulated drives, virtual clock): wait for exactly the frames the emulator sent for
+        this SYNC, however long the machine takes; True when every expected TPDO is in."""
+        assert self._lockstep is not None
+        sent = self._lockstep(self._syncs_sent)
+        with self._lock:
+            self._frames_target = sent
+            if self._frames_this_cycle >= sent:
+                self._frames_in.set()
+        if not self._frames_in.wait(LOCKSTEP_TIMEOUT_S):
+            raise DriverError(f"lock-step: {sent} TPDOs sent by the emulator did not arrive in {LOCKSTEP_TIMEOUT_S} s")
+        return self._all_in.is_set()
 
     def write(self, tau: np.ndarray) -> None:
         if self.network is None:

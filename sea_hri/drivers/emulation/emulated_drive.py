@@ -101,6 +101,20 @@ class CommEvent:
     after: State
 
 
+def _default(node: canopen.LocalNode, index: int) -> int:
+    """The EDS default of a plain variable (0 when the object or its default is absent)."""
+    obj = node.object_dictionary.get(index)
+    return int(obj.default or 0) if isinstance(obj, canopen.objectdictionary.ODVariable) else 0
+
+
+def _stored(node: canopen.LocalNode, index: int, sub: int) -> int:
+    """The value a local node holds at ``index:sub`` (what the master wrote, else the default; 0 if absent)."""
+    obj = node.object_dictionary.get(index)
+    if not isinstance(obj, (canopen.objectdictionary.ODRecord, canopen.objectdictionary.ODArray)) or sub not in obj:
+        return 0
+    return int.from_bytes(node.get_data(index, sub), "little")
+
+
 def _maps(maps: PdoMaps | None) -> list[PdoMap]:
     """The PDO maps of a node's TPDO or RPDO set (none before the node has one)."""
     return [] if maps is None else list(maps.values())
@@ -136,9 +150,8 @@ class _Drive:
         self.rpdo_deadline_s = 0.0  # RPDO1 event timer (0x1400:5); 0: no deadline monitoring
         self.rpdo_lost = False
         self.target_raw = 0
-        odict = node.object_dictionary
-        self.abort_option = int(odict[0x6007].default or 0) if 0x6007 in odict else 0
-        self.fault_reaction = int(odict[0x605E].default or 0) if 0x605E in odict else 0
+        self.abort_option = _default(node, 0x6007)  # 0x6007 abort connection option code
+        self.fault_reaction = _default(node, 0x605E)  # 0x605E fault reaction option code
         self.brake_automation = False  # 0x2010
         self.digital_outputs = self.digital_mask = 0  # 0x60FE:1, :2
         self.hb_producer = 0  # 0x1016:1 bits 16-23
@@ -201,6 +214,8 @@ class EmulatedArm:
         self.plant: ElasticJointPlant | None = None
         self.drives: list[_Drive] = []
         self.lock = threading.RLock()
+        self._synced = threading.Condition(self.lock)  # notified after every SYNC's drive cycle
+        self._tx_frames: dict[int, int] = {}  # SYNC number (1, 2, ...) -> TPDO frames sent for it
         self.sync_count = 0
         self.cycles = 0
         self.k = -1  # period index of the current SYNC (0 at the first)
@@ -275,7 +290,7 @@ class EmulatedArm:
         self._update_hold()
         self._log_states()
         self.comm_events.append(
-            CommEvent(d.node.id, code, self.k, time.monotonic(), silent_s, d.abort_option, before, d.sm.state)
+            CommEvent(int(d.node.id or 0), code, self.k, time.monotonic(), silent_s, d.abort_option, before, d.sm.state)
         )
 
     def stop(self) -> None:
@@ -462,7 +477,7 @@ class EmulatedArm:
         d.node.tpdo.read()
         d.node.rpdo.read()
         d.tpdos = [_layout(d.node, m) for m in _maps(d.node.tpdo.map) if m.enabled and m.map]
-        d.rpdo_deadline_s = int(d.node.sdo[0x1400][5].raw) * 1e-3 if 0x1400 in d.node.object_dictionary else 0.0
+        d.rpdo_deadline_s = _stored(d.node, 0x1400, 5) * 1e-3
         d.last_rx_k, d.rpdo_lost = None, False
         for m in _maps(d.node.rpdo.map):
             if m.enabled and m.map:
@@ -490,6 +505,22 @@ class EmulatedArm:
                 self._sync(bytes(data))
         except BaseException as exc:
             self.exception = exc
+        finally:
+            with self._synced:
+                self._synced.notify_all()
+
+    def lockstep_barrier(self, sync_number: int, timeout_s: float = 30.0) -> int:
+        """Wait until the ``sync_number``-th SYNC (1, 2, ...) has been through the drive cycle; return how
+        many TPDO frames the drives sent for it (the master then waits for exactly those: a lock-step
+        run gives the same result under any machine load). Raises :class:`DriverError` after
+        ``timeout_s`` of wall time (the emulator is dead) or when the emulator failed."""
+        with self._synced:
+            ok = self._synced.wait_for(lambda: self.sync_count >= sync_number or self.exception, timeout_s)
+            if self.exception is not None:
+                raise DriverError(f"EmulatedArm failed: {self.exception!r}") from self.exception
+            if not ok:
+                raise DriverError(f"EmulatedArm: SYNC {sync_number} not processed after {timeout_s} s")
+            return self._tx_frames.pop(sync_number, 0)
 
     # --- the drive cycle ------------------------------------------------------------------------
     def _sync(self, data: bytes) -> None:
@@ -512,6 +543,7 @@ class EmulatedArm:
         self._sample()
         for d in self.drives:
             d.values[0x2003] = self._last_counter or 0
+        sent = 0
         if not self._cut:
             for j, d in enumerate(self.drives):
                 if self._drop_tpdos > 0 and self._drop_only in (None, j):
@@ -519,6 +551,10 @@ class EmulatedArm:
                 if self.network is not None and d.node.nmt.state == "OPERATIONAL":
                     for cob, st, idx in d.tpdos:
                         self.network.send_message(cob, st.pack(*(d.values.get(i, 0) for i in idx)))
+                        sent += 1
+        self._tx_frames[self.sync_count] = sent
+        if len(self._tx_frames) > 64:  # barriers not asked for (a master without lock-step)
+            self._tx_frames.pop(min(self._tx_frames))
         self._drop_tpdos -= 1
         for d in self.drives:  # latch the RPDOs received since the previous SYNC
             if d.rx_fresh:

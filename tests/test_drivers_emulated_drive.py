@@ -1,0 +1,280 @@
+"""The emulated CiA 402 drive does what a real one does, and only what it was configured to do.
+
+Loss of the master (heartbeat consumer 0x1016, RPDO deadline 0x1400:5, reaction 0x6007), the power stage
+per state (FAULT = power off, brake only if configured) and the start-up objects (0x1019, 0x60C2).
+"""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sea_hri import load_robot
+from sea_hri.core.errors import ConfigError
+from sea_hri.drivers import (
+    ArmCalibration,
+    CanBusConfig,
+    CanopenDriver,
+    CanopenDriverConfig,
+    DriveConfig,
+    EmulatedArm,
+    JointCalibration,
+    State,
+)
+from sea_hri.drivers.canopen.driver import interpolation_time_period
+from sea_hri.drivers.emulation.emulated_drive import EMCY_HEARTBEAT, EMCY_RPDO_TIMEOUT
+
+T = 1e-3
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def one_joint():
+    return load_robot("one_joint")
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return load_robot("two_link")
+
+
+def rig(robot, q0=None, **driver_kw):
+    ch = f"test-{uuid.uuid4().hex[:8]}"
+    ids = list(range(3, 3 + robot.n))
+    cal = ArmCalibration([JointCalibration()] * robot.n)
+    arm = EmulatedArm(robot, ids, cal, channel=ch, q0=q0).start()
+    kw = {"tpdo_timeout_s": 0.2, "heartbeat_timeout_s": 0.5} | driver_kw
+    cfg = CanopenDriverConfig(
+        CanBusConfig("virtual", ch), tuple(DriveConfig(j, i) for j, i in zip(robot.joint_names, ids)), **kw
+    )
+    return arm, CanopenDriver(cfg, lockstep=arm.lockstep_barrier)
+
+
+def sync(drv, k):
+    """A SYNC with no RPDO after it: a master whose loop is stuck but whose bus still works."""
+    drv._send(0x80, bytes([k % 240 + 1]))
+    time.sleep(0.002)
+
+
+def wait_for(cond, timeout_s=3.0):
+    t_end = time.monotonic() + timeout_s
+    while not cond() and time.monotonic() < t_end:
+        time.sleep(0.005)
+    return cond()
+
+
+# --- start-up objects -----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "period, expected",
+    [(1e-3, (1, -3)), (5e-4, (5, -4)), (2.5e-4, (25, -5)), (1e-2, (1, -2)), (0.2, (2, -1)), (4e-3, (4, -3))],
+)
+def test_interpolation_time_period_is_exact(period, expected):
+    v, i = interpolation_time_period(period)
+    assert (v, i) == expected and v * 10.0**i == pytest.approx(period, rel=1e-12)
+
+
+def test_a_period_without_an_exact_0x60C2_is_refused():
+    with pytest.raises(ConfigError, match="0x60C2"):
+        interpolation_time_period(1e-3 / 3)
+
+
+def test_startup_writes_heartbeat_consumer_deadline_brake_and_sync_overflow(one_joint):
+    arm, drv = rig(one_joint, period_s=5e-4, heartbeat_timeout_s=0.25)
+    try:
+        drv.open()
+        node = arm.drives[0].node
+        assert node.sdo[0x1016][1].raw == (127 << 16) | 250  # master node 127, 250 ms
+        assert node.sdo[0x1019].raw == 240 and node.sdo[0x1006].raw == 500
+        assert (node.sdo[0x60C2][1].raw, node.sdo[0x60C2][2].raw) == (5, -4)  # 0.5 ms, not rounded to 1 ms
+        assert node.sdo[0x1400][5].raw == 1  # 2 periods of 0.5 ms = 1 ms RPDO deadline
+        assert node.sdo[0x2010].raw == 1 and arm.drives[0].brake_automation
+        assert wait_for(lambda: arm.drives[0].hb_last_wall is not None)  # the master's heartbeat is heard
+    finally:
+        drv.close()
+        arm.stop()
+
+
+@pytest.mark.parametrize(
+    "kw, key",
+    [
+        ({"master_node_id": 3}, "master_node_id"),
+        ({"master_node_id": 0}, "master_node_id"),
+        ({"heartbeat_timeout_s": 0.015}, "heartbeat_timeout_s"),
+        ({"heartbeat_period_s": 0.0}, "heartbeat_period_s"),
+        ({"rpdo_deadline_periods": -1}, "rpdo_deadline_periods"),
+    ],
+)
+def test_bad_supervision_keys_are_named(kw, key):
+    with pytest.raises(ConfigError, match=key):
+        CanopenDriverConfig(CanBusConfig(), (DriveConfig("joint", 3),), **kw)
+
+
+# --- loss of the master ---------------------------------------------------------------------------------------------
+
+MASTER = textwrap.dedent(
+    """
+    import sys, time
+    import numpy as np
+    from sea_hri import load_robot
+    from sea_hri.drivers import CanBusConfig, CanopenDriver, CanopenDriverConfig, DriveConfig
+    robot = load_robot("two_link")
+    cfg = CanopenDriverConfig(
+        CanBusConfig("udp_multicast", sys.argv[1]),
+        (DriveConfig("joint1", 3), DriveConfig("joint2", 4)),
+        period_s=0.01, tpdo_timeout_s=0.5, heartbeat_period_s=0.02, heartbeat_timeout_s=float(sys.argv[2]),
+    )
+    drv = CanopenDriver(cfg)
+    m = drv.open()
+    k = 0
+    while True:
+        k += 1
+        m = drv.read(k) or m
+        drv.write(m.tau_o + 1.0)  # 1 N m beyond the spring torque: the motors move while the master lives
+        if k == 5:
+            print("running", flush=True)
+        time.sleep(0.01)
+    """
+)
+
+
+@pytest.mark.slow
+def test_killing_the_master_process_puts_every_drive_in_its_safe_state(two_link):
+    """SIGKILL of the master (another process, on a bus both reach): its heartbeat stops, and each drive
+    quick-stops by itself within its configured consumer time (0x1016), motor held (0x605A = 6)."""
+    timeout = 0.2
+    group = f"239.{random.randint(80, 250)}.{random.randint(0, 255)}.{random.randint(1, 254)}"
+    arm = EmulatedArm(
+        two_link, [3, 4], ArmCalibration([JointCalibration()] * 2), interface="udp_multicast", channel=group
+    ).start()
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(
+        [sys.executable, "-c", MASTER, group, str(timeout)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env
+    )
+    try:
+        line = proc.stdout.readline().decode()
+        assert line.strip() == "running", (line, proc.stderr.read().decode() if proc.poll() is not None else "")
+        time.sleep(0.3)
+        assert arm.states() == (State.OPERATION_ENABLED,) * 2 and not arm.comm_events
+        t_kill = time.monotonic()
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        assert wait_for(lambda: len(arm.comm_events) == 2)
+        for ev in arm.comm_events:
+            delay = ev.wall - t_kill
+            print(f"node {ev.node_id}: heartbeat lost {delay * 1e3:.0f} ms after SIGKILL (consumer time 200 ms)")
+            assert ev.code == EMCY_HEARTBEAT and ev.abort_option == 3
+            assert ev.before is State.OPERATION_ENABLED and ev.after is State.QUICK_STOP_ACTIVE
+            assert ev.silent_s >= timeout  # not before the configured time ...
+            assert delay <= timeout + 0.1  # ... and within it (+ one heartbeat period and the 2 ms check tick)
+        assert arm.states() == (State.QUICK_STOP_ACTIVE,) * 2 and arm.holding.all()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        arm.stop()
+    assert arm.exception is None
+
+
+def test_a_stuck_loop_is_caught_by_the_rpdo_deadline(one_joint):
+    """SYNC (and the heartbeat) go on but no RPDO comes: after the RPDO deadline (2 periods, SYNC time) the
+    drive reports EMCY 0x8250 and quick-stops (0x6007 = 3)."""
+    arm, drv = rig(one_joint, q0=np.array([0.3]))
+    try:
+        m = drv.open()
+        for k in range(1, 20):
+            m = drv.read(k)
+            drv.write(m.tau_o)
+        for k in range(20, 24):  # the RPDO sent after SYNC 19 is latched at SYNC 20; none after
+            sync(drv, k)
+        ev = arm.comm_events
+        assert [(e.code, e.k, e.after) for e in ev] == [(EMCY_RPDO_TIMEOUT, 22, State.QUICK_STOP_ACTIVE)]
+        assert arm.hold_since == [22] and arm.holding.all()
+    finally:
+        drv.close()
+        arm.stop()
+
+
+def test_an_unconfigured_drive_keeps_applying_its_last_torque(one_joint):
+    """No heartbeat consumer and no RPDO deadline configured: the master stops (heartbeat, RPDOs) and the
+    drive stays in OPERATION ENABLED with the last target torque, as a real drive in CST does."""
+    arm, drv = rig(one_joint, q0=np.array([0.3]), rpdo_deadline_periods=0)
+    try:
+        m = drv.open()
+        drv.network[3].sdo[0x1016][1].raw = 0  # what a drive left at its default monitors
+        for k in range(1, 20):
+            m = drv.read(k)
+            drv.write(m.tau_o + 2.0)
+        drv._heartbeat.stop()
+        for k in range(20, 60):
+            sync(drv, k)
+        time.sleep(0.6)  # beyond the heartbeat time the driver would have configured
+        assert arm.states() == (State.OPERATION_ENABLED,) and not arm.comm_events
+        expected = arm.cal.torque_from_raw(arm.cal.torque_raw(np.array([m.tau_o[0] + 2.0])))
+        np.testing.assert_allclose(arm._tau, expected)
+        assert not arm.holding.any() and not arm.free.any()
+    finally:
+        drv.close()
+        arm.stop()
+
+
+@pytest.mark.parametrize(
+    "option, state", [(1, State.FAULT), (2, State.SWITCH_ON_DISABLED), (3, State.QUICK_STOP_ACTIVE)]
+)
+def test_the_reaction_is_the_configured_abort_connection_option(one_joint, option, state):
+    arm, drv = rig(one_joint, q0=np.array([0.3]))
+    try:
+        m = drv.open()
+        drv.network[3].sdo[0x6007].raw = option
+        for k in range(1, 10):
+            m = drv.read(k)
+            drv.write(m.tau_o)
+        for k in range(10, 14):
+            sync(drv, k)
+        assert arm.states() == (state,) and arm.comm_events[0].abort_option == option
+        assert arm.holding.all()  # quick stop holds the motor; otherwise the brake (brake automation) does
+    finally:
+        drv.close()
+        arm.stop()
+
+
+# --- FAULT: the power stage is off -----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("brake", [True, False])
+def test_a_fault_cuts_the_power_stage_and_only_a_configured_brake_holds(one_joint, brake):
+    """FAULT turns the power stage off: without the brake (brake automation not written) the motor free-wheels
+    and the link falls under gravity; with brake automation the brake holds the motor and the link stays."""
+    q0 = np.array([0.5])
+    arm, drv = rig(one_joint, q0=q0, brake_automation=brake)
+    try:
+        m = drv.open()
+        for k in range(1, 20):
+            m = drv.read(k)
+            drv.write(m.tau_o)
+        arm.inject_fault("joint", 0x2310)
+        q_fault = m.q.copy()
+        for k in range(20, 320):  # 0.3 s: the master keeps cycling, the drive stays in FAULT
+            m = drv.read(k)
+            drv.write(m.tau_o)
+        assert arm.states() == (State.FAULT,)
+        moved = abs(arm.plant.q[0] - q_fault[0])
+        print(f"brake automation {brake}: link moved {moved * 1e3:.2f} mrad in 0.3 s of FAULT")
+        if brake:
+            assert arm.holding.all() and not arm.free.any()
+            assert moved < 2e-3
+        else:
+            assert arm.free.all() and not arm.holding.any()
+            assert moved > 0.05  # falls (the spring unloads through the free-wheeling ball screw)
+    finally:
+        drv.close()
+        arm.stop()
