@@ -38,8 +38,12 @@ def test_dry_run_end_to_end(tmp_path, capsys):
     )
     text = capsys.readouterr().out
     assert rc == 0, text
-    summary = json.loads((out / "summary.json").read_text())
+    def no_nan(name):
+        raise AssertionError(f"summary.json is not valid JSON: {name}")
+
+    summary = json.loads((out / "summary.json").read_text(), parse_constant=no_nan)
     assert summary["stopped"] is False and summary["records"] == 501
+    assert summary["tracking"]["max_abs_err_after_1s_rad"] is None  # a 0.5 s run has no "after 1 s": null
     log = read_blackbox(out / "blackbox.bin")
     assert log.records == 501 and log.meta["dry_run"] is True
     assert summary["tracking"]["max_abs_err_rad"] < 0.1

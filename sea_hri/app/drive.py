@@ -117,7 +117,7 @@ def run_drive(
         if emulator is not None:
             emulator.stop()
     summary = _summary(result, sup, read_blackbox(bb_path), asm)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2, allow_nan=False))
     return DriveRun(result, summary, bb_path, emulator)
 
 
@@ -183,6 +183,20 @@ def _summary(result: LoopResult, sup: SafetySupervisor, log: BlackBoxLog, asm: A
                 "rms_err_rad": float(np.sqrt(np.mean(err**2))),
             }
     return summary
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float (NaN, inf: "not measured") as ``None`` and numpy scalars as
+    Python numbers, so ``summary.json`` is valid JSON (RFC 8259 has no NaN)."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, (np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
 
 
 def _handler(args: argparse.Namespace) -> int:

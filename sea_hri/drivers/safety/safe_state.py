@@ -11,18 +11,17 @@ compliant (stiffness K, not rigid) without ever being driven by the controller a
 injects no energy beyond what holding needs. This is CiA 402 *quick stop* with quick stop option
 code 6 ("slow down on quick stop ramp and stay in QUICK STOP ACTIVE"), written to 0x605A at
 start-up by :class:`~sea_hri.drivers.canopen.driver.CanopenDriver`; the master commands it with
-the quick-stop controlword. On a drive fault the driver asks for a quick-stop ramp as the fault
-reaction (0x605E = 2); in FAULT itself CiA 402 switches the power stage off, so a real drive does
-not hold the motor there. The emulated drives hold the motor in every state but OPERATION ENABLED
-(FAULT included), and also when the master falls silent.
+the quick-stop controlword, and every drive also enters it by itself when it loses its master
+(heartbeat consumer 0x1016, RPDO deadline 0x1400:5, abort connection option 0x6007 = 3).
 
-What is NOT configured yet (a later change adds it): nothing makes a real drive *detect* that its
-master is gone. The driver writes abort connection option code 0x6007 = 3 (quick stop), but no
-heartbeat (producer 0x1017 / consumer 0x1016), no node guarding (0x100C / 0x100D) and no RPDO
-deadline (event timer) are set up, so a real drive that loses its master keeps its last target
-torque. The emulated drives (:class:`~sea_hri.drivers.emulation.emulated_drive.EmulatedArm`,
-:class:`~sea_hri.drivers.emulation.simulated.SimulatedDriver`) do quick-stop after a few cycles
-without a command; that models the intended behaviour, not what the hardware is told to do.
+In FAULT (and every state with the power stage off) CiA 402 drives apply no torque: the motor is
+held only by its holding brake, which the driver asks the drive to apply automatically whenever
+the power stage is off (brake automation); an actuator without a brake lets the link fall on a
+drive fault. The emulated CANopen drives model exactly this
+(:class:`~sea_hri.drivers.emulation.emulated_drive.EmulatedArm`); the design per event is in
+``docs/drivers.md``. :class:`~sea_hri.drivers.emulation.simulated.SimulatedDriver` (no CANopen)
+holds its motors in every stopped state and after a few missed commands: a model of the
+configured behaviour with a brake, not of a drive's object dictionary.
 
 The hold law the emulated drives run (:meth:`MotorHold.torque`, applied per joint by
 :class:`HeldMotors`) is a motor-side PD with spring feed-forward, at the drive's cycle:
