@@ -113,7 +113,8 @@ def canopen_stack(robot, period, clock, seconds, timeout=None, **lim):
             period_s=period,
             tpdo_timeout_s=timeout,
             bus_lost_after_cycles=10**6,
-        )
+        ),
+        lockstep=arm.lockstep_barrier if clock == "virtual" else None,
     )
     # motor PD stand-in; softer below 500 Hz (kp = 200 with one period of latency needs >= 500 Hz)
     kp, kd = (200.0, 10.0) if period <= 2e-3 else (20.0, 1.0)

@@ -144,7 +144,10 @@ def run_canopen(robot, ctrl, dtau_max=5000.0):
     ch = f"vb-{uuid.uuid4().hex[:8]}"
     arm = EmulatedArm(robot, [3], ArmCalibration([JointCalibration()]), channel=ch).start()
     drv = CanopenDriver(
-        CanopenDriverConfig(CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), period_s=T, tpdo_timeout_s=0.2)
+        CanopenDriverConfig(
+            CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), period_s=T, heartbeat_timeout_s=1.0
+        ),
+        lockstep=arm.lockstep_barrier,  # waits for each SYNC's TPDOs: the same result under any load
     )
     try:
         return run_loop(robot, ctrl, drv, dtau_max)

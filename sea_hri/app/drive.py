@@ -30,6 +30,7 @@ import numpy as np
 
 from ..core.errors import ConfigError, DriverError
 from ..drivers.calibration import ArmCalibration
+from ..drivers.canopen.busload import BusLoad
 from ..drivers.canopen.driver import CanBusConfig, CanopenDriver, CanopenDriverConfig
 from ..drivers.config import Assembly, DriveSystemConfig, assemble, load_drive_config
 from ..drivers.emulation.emulated_drive import EmulatedArm
@@ -116,7 +117,7 @@ def run_drive(
         bb.close()
         if emulator is not None:
             emulator.stop()
-    summary = _summary(result, sup, read_blackbox(bb_path), asm)
+    summary = _summary(result, sup, read_blackbox(bb_path), asm, driver_cfg.bus_load)
     (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2, allow_nan=False))
     return DriveRun(result, summary, bb_path, emulator)
 
@@ -150,7 +151,9 @@ def _start_emulator(
     ).start()
 
 
-def _summary(result: LoopResult, sup: SafetySupervisor, log: BlackBoxLog, asm: Assembly) -> dict[str, Any]:
+def _summary(
+    result: LoopResult, sup: SafetySupervisor, log: BlackBoxLog, asm: Assembly, bus: BusLoad
+) -> dict[str, Any]:
     """``summary.json`` of a drive run: loop figures, the stop, the weight factor and (joint task) tracking."""
     summary = {
         "loop": result.stats.summary(),
@@ -161,6 +164,7 @@ def _summary(result: LoopResult, sup: SafetySupervisor, log: BlackBoxLog, asm: A
         "records": log.records,
         "saturated_cycles": sup.state.saturated,
         "bridged_frames": sup.state.bridged,
+        "bus_load": {"worst_case": bus.worst_case, "nominal": bus.nominal, "bits_per_period": bus.bits_per_period},
     }
     w = log["w"][:, 0]
     if np.isfinite(w).any():
@@ -235,6 +239,10 @@ def _handler(args: argparse.Namespace) -> int:
             f"{head}, virtual clock: {lp['cycles']} cycles of {lp['period_us']:.0f} us in {lp['wall_s']:.2f} s "
             f"wall ({lp['wall_rate_hz']:.0f} cycles/s)"
         )
+    print(
+        f"bus load: {100 * s['bus_load']['worst_case']:.1f} % worst case, {100 * s['bus_load']['nominal']:.1f} % "
+        f"nominal of {cfg.driver.bus.bitrate} bit/s"
+    )
     if "tracking" in s:
         print(
             f"tracking: max |q - q_d| = {s['tracking']['max_abs_err_rad']:.4f} rad "

@@ -31,6 +31,7 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     heartbeat_timeout_s = 0.05       # consumer time on every drive (0x1016); virtual clock: >= 1 s
     rpdo_deadline_periods = 2        # RPDO1 event timer on every drive (0x1400:5), 0 = none
     brake_automation = true          # 0x2010 = 1: brake applied whenever the power stage is off
+    max_bus_load = 1.0               # refuse a worst-case bus load above this fraction of the bit rate
     [[drives]]                       # one per joint, in the robot's joint order
     joint = "joint"
     node_id = 3
@@ -370,6 +371,7 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
                 "enable_timeout_s",
                 "heartbeat_period_s",
                 "heartbeat_timeout_s",
+                "max_bus_load",
             ),
         )
         for key, minimum in (("bus_lost_after_cycles", 1), ("master_node_id", 1), ("rpdo_deadline_periods", 0)):

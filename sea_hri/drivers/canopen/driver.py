@@ -67,6 +67,7 @@ from ...core.measurement import Measurement
 from ...core.protocols import DriverHealth, DriverInfo
 from ..calibration import ArmCalibration, JointCalibration
 from ..filters import DifferenceFilter
+from .busload import BusLoad, bus_load
 from .cia402 import CW_ENABLE_OPERATION, CW_QUICK_STOP, MODE_CST, State, decode_state, enable_step
 from .od import EDS_PATH
 
@@ -146,6 +147,9 @@ class CanopenDriverConfig:
         rpdo_deadline_periods: RPDO deadline written to every drive (RPDO1 event timer 0x1400:5), in
             periods, rounded up to whole ms (0: none); catches a master whose heartbeat thread lives on
             while its loop is stuck.
+        max_bus_load: Largest worst-case bus load (fraction of the bit rate, stuff bits included) the
+            cyclic exchange may need (:mod:`~sea_hri.drivers.canopen.busload`); a configuration above it
+            is refused.
         brake_automation: Ask every drive to apply its holding brake whenever its power stage is off
             (0x2010 = 1 on the shipped drive; vendor-specific, see docs/drivers.md).
     """
@@ -163,6 +167,7 @@ class CanopenDriverConfig:
     heartbeat_timeout_s: float = 0.05
     rpdo_deadline_periods: int = 2
     brake_automation: bool = True
+    max_bus_load: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.drives:
@@ -197,6 +202,21 @@ class CanopenDriverConfig:
             raise ConfigError("driver config: key 'rpdo_deadline_periods' must be an int >= 0")
         if self.rpdo_deadline_ms > 65535:
             raise ConfigError("driver config: key 'rpdo_deadline_periods' gives more than 65535 ms")
+        if not (math.isfinite(self.max_bus_load) and 0 < self.max_bus_load <= 1):
+            raise ConfigError(f"driver config: key 'max_bus_load' must be in (0, 1], got {self.max_bus_load!r}")
+        load = self.bus_load
+        if load.worst_case > self.max_bus_load:
+            raise ConfigError(
+                f"driver config: {len(self.drives)} drives every {self.period_s * 1e3:g} ms need "
+                f"{load.bits_per_period:.0f} bits per period worst case ({100 * load.worst_case:.1f} % of "
+                f"bus.bitrate = {self.bus.bitrate} bit/s; nominal {100 * load.nominal:.1f} %), above "
+                f"max_bus_load = {self.max_bus_load:g}: lengthen period_s, raise the bit rate or split the bus"
+            )
+
+    @property
+    def bus_load(self) -> BusLoad:
+        """Load of the cyclic exchange on this bus."""
+        return bus_load(len(self.drives), self.period_s, self.bus.bitrate, self.heartbeat_period_s)
 
     @property
     def rpdo_deadline_ms(self) -> int:
