@@ -278,3 +278,50 @@ def test_a_fault_cuts_the_power_stage_and_only_a_configured_brake_holds(one_join
     finally:
         drv.close()
         arm.stop()
+
+
+# --- what the driver reads as a fault ---------------------------------------------------------------------------------
+
+
+def test_an_emcy_is_a_fault_named_by_its_code_even_in_operation_enabled(one_joint):
+    arm, drv = rig(one_joint, q0=np.array([0.3]))
+    try:
+        m = drv.open()
+        drv.write(m.tau_o)
+        assert drv.read(1) is not None and drv.health.faults == {}
+        arm.drives[0].node.emcy.send(0x4310, 0x08)  # excess temperature, the drive still runs
+        drv.write(m.tau_o)
+        drv.read(2)
+        assert arm.states() == (State.OPERATION_ENABLED,) and drv.health.faults == {"joint": 0x4310}
+    finally:
+        drv.close()
+        arm.stop()
+
+
+def test_a_potentiometer_at_its_adc_rail_is_a_fault(one_joint):
+    """The emulated spring pot is wired with its zero at the 5 V rail (a shorted wiper): reads 65535."""
+    ch = f"test-{uuid.uuid4().hex[:8]}"
+    arm = EmulatedArm(one_joint, [3], ArmCalibration([JointCalibration(spring_zero_V=5.0)]), channel=ch).start()
+    cfg = CanopenDriverConfig(CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), heartbeat_timeout_s=0.5)
+    drv = CanopenDriver(cfg, lockstep=arm.lockstep_barrier)
+    try:
+        drv.open()
+        assert drv.health.faults == {"joint": 0xFF10}
+    finally:
+        drv.close()
+        arm.stop()
+
+
+def test_the_warning_bit_is_reported_not_a_fault(one_joint):
+    arm, drv = rig(one_joint, q0=np.array([0.3]))
+    try:
+        m = drv.open()
+        arm.drives[0].sm.warning = True
+        for k in range(1, 6):
+            drv.write(m.tau_o)
+            m = drv.read(k)
+        assert drv.warnings == {"joint": 5} and drv.health.faults == {}
+        assert "warning bit" in drv.health.detail
+    finally:
+        drv.close()
+        arm.stop()

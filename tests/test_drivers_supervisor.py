@@ -224,3 +224,38 @@ def test_limit_to_safe_state_time(robot, which):
         f"motor held from {drv.hold_since_cycle}"
     )
     assert res.stop_cycle == first_bad and drv.hold_since_cycle == first_bad + 1
+
+
+# --- plausibility ----------------------------------------------------------------------------------------------------
+
+
+def spring_meas(theta, q, tau_o):
+    return Measurement(T, np.array([q]), np.zeros(1), np.array([theta]), np.zeros(1), None, np.array([tau_o]))
+
+
+def test_spring_torque_must_agree_with_the_encoder_and_the_joint_pot():
+    """tau_o (spring pot) vs K (theta - q) (encoder and joint pot): K = 50, 0.02 rad of deflection = 1 N m."""
+    lim = limits(K=[50.0], tau_o_tolerance_Nm=0.5)
+    s = SafetySupervisor(lim, T)
+    s.reset(meas(0.0))
+    assert s.check(1, T, spring_meas(0.12, 0.1, 1.0 + 0.45), DriverHealth())  # within 0.5 N m
+    assert not s.check(2, 2 * T, spring_meas(0.12, 0.1, 1.0 - 0.55), DriverHealth())
+    assert s.state.reason is StopReason.SENSOR_IMPLAUSIBLE and s.state.stop_cycle == 2
+    assert "joint 0" in s.state.detail and "0.450 N·m" in s.state.detail and "1.000 N·m" in s.state.detail
+
+
+def test_spring_deflection_limit():
+    s = SafetySupervisor(limits(max_deflection_rad=[0.2]), T)
+    s.reset(meas(0.0))
+    assert s.check(1, T, spring_meas(0.29, 0.1, 0.0), DriverHealth())  # 0.19 rad
+    assert not s.check(2, 2 * T, spring_meas(-0.11, 0.1, 0.0), DriverHealth())  # -0.21 rad
+    assert s.state.reason is StopReason.DEFLECTION_LIMIT and "-0.2100 rad" in s.state.detail
+
+
+def test_plausibility_keys_are_validated():
+    with pytest.raises(ConfigError, match="needs the spring stiffness K"):
+        limits(tau_o_tolerance_Nm=1.0)
+    with pytest.raises(ConfigError, match="max_deflection_rad"):
+        limits(max_deflection_rad=[0.0])
+    with pytest.raises(ConfigError, match="'K'"):
+        limits(K=[50.0, 50.0])

@@ -149,12 +149,30 @@ class ArmCalibration:
         self._joint_max = a(lambda j: (1 << j.joint_adc_bits) - 1)
         self._joint_zero = a(lambda j: j.joint_zero_V)
         self._joint_rad_per_V = a(lambda j: j.joint_gain_rad_per_V)
+        self._spring_range = a(
+            lambda j: (
+                abs(j.spring_gain_m_per_V)
+                * min(j.spring_zero_V, j.spring_adc_full_scale_V - j.spring_zero_V)
+                / j.drum_radius_m
+            )
+        )
         # joint torque [N·m] per per-mille unit of 0x6071: τ = τ_m / (d ρ), τ_m = raw/1000 · rated
         self._Nm_per_permille = a(lambda j: j.motor_rated_torque_Nm / 1000.0 / (j.motor_direction * j.rho))
         self._max_permille = a(lambda j: j.max_torque_per_mille)
         self.stiffness = a(lambda j: j.stiffness_Nm_per_rad)
 
     # --- raw -> SI (driver side) -------------------------------------------------------------
+    @property
+    def spring_range_rad(self) -> np.ndarray:
+        """Per joint: the spring deflection ``|θ − q|`` [rad] at which the spring potentiometer's ADC reaches
+        its nearer rail: ``g_s min(V_s0, V_fs − V_s0) / r`` (``δ = r (θ − q)``)."""
+        return self._spring_range.copy()
+
+    @property
+    def adc_max(self) -> tuple[np.ndarray, np.ndarray]:
+        """Largest raw count of the spring and the joint potentiometer ADCs (their upper rails)."""
+        return self._spring_max.copy(), self._joint_max.copy()
+
     def theta(self, counts: np.ndarray) -> np.ndarray:
         """Motor position reflected to the joint [rad] from encoder increments (0x6064)."""
         return (np.asarray(counts, dtype=float) - self._offset) * self._rad_per_count

@@ -45,6 +45,8 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     dtau_max_Nm_per_s = 5000.0
     max_age_s = 0.0015               # watchdog, default 1.5 period
     max_skipped_periods = 2
+    tau_o_tolerance_Nm = 2.0         # plausibility: |tau_o - K (theta - q)| (spring pot vs encoder - joint pot)
+    max_deflection_rad = 0.9         # spring deflection |theta - q|; default 90 % of the spring pot's range
     [controller]                     # when there is no scenario (an error next to one)
     kind = "proposed"                # proposed (HRIController) | pd (MotorPDController stand-in)
     kp_Nm_per_rad = 200.0            # pd only
@@ -88,7 +90,7 @@ from ..model.robot import SEARobot
 from ..scenario import build as build_scenario
 from ..scenario import load_scenario, resolve_scenario_path
 from ..scenario.reading import dataclass_from_table, read_gains, read_intent
-from .calibration import JointCalibration
+from .calibration import ArmCalibration, JointCalibration
 from .canopen.driver import CanBusConfig, CanopenDriverConfig, DriveConfig
 from .emulation.standin import MotorPDController
 from .rt.loop import LoopConfig
@@ -119,6 +121,8 @@ class LimitsSection:
     dtau_max_Nm_per_s: tuple[float, ...] | None = None
     max_age_s: float | None = None
     max_skipped_periods: int = 2
+    tau_o_tolerance_Nm: float | None = 2.0
+    max_deflection_rad: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -186,6 +190,10 @@ class DriveSystemConfig:
     plant_dt_s: float = 1e-4
     fsync_period_s: float = 0.2
 
+    def _spring_range(self) -> np.ndarray:
+        """Per joint: the spring deflection |θ − q| [rad] at which the spring potentiometer reaches a rail."""
+        return ArmCalibration([d.calibration for d in self.driver.drives]).spring_range_rad
+
     def safety_limits(self, robot: SEARobot) -> SafetyLimits:
         """Resolve ``[limits]`` against the robot (defaults: URDF limits, SEA ``tau_max``)."""
         n = robot.n
@@ -208,6 +216,9 @@ class DriveSystemConfig:
                 dtau_max=vec("dtau_max_Nm_per_s", lim.dtau_max_Nm_per_s, 5000.0),
                 max_age_s=lim.max_age_s,
                 max_skipped_periods=lim.max_skipped_periods,
+                K=np.asarray(robot.sea.K, dtype=float),
+                tau_o_tolerance_Nm=lim.tau_o_tolerance_Nm,
+                max_deflection_rad=vec("max_deflection_rad", lim.max_deflection_rad, self._spring_range() * 0.9),
             )
         except ConfigError as exc:
             raise ConfigError(f"{self.source}: {exc}", key=exc.key) from None
@@ -261,12 +272,13 @@ def _parse_drives(raw: Any) -> tuple[DriveConfig, ...]:
 def _parse_limits(t: Table) -> LimitsSection:
     vectors = {
         k: t.vector(k, allow_scalar=True)
-        for k in ("q_min_rad", "q_max_rad", "dq_max_rad_s", "tau_max_Nm", "dtau_max_Nm_per_s")
+        for k in ("q_min_rad", "q_max_rad", "dq_max_rad_s", "tau_max_Nm", "dtau_max_Nm_per_s", "max_deflection_rad")
     }
     section = LimitsSection(
         **vectors,
         max_age_s=t.number("max_age_s", minimum=0.0, strict_min=True),
         max_skipped_periods=t.integer("max_skipped_periods", 2),
+        tau_o_tolerance_Nm=t.number("tau_o_tolerance_Nm", 2.0, minimum=0.0, strict_min=True),
     )
     t.finish()
     return section

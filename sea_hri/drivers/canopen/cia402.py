@@ -39,6 +39,7 @@ CW_FAULT_RESET = 0x0080
 SW_VOLTAGE_ENABLED = 1 << 4
 SW_QUICK_STOP = 1 << 5
 SW_REMOTE = 1 << 9
+SW_WARNING = 1 << 7
 
 MODE_CST = 10  #: cyclic synchronous torque mode (0x6060)
 
@@ -122,6 +123,7 @@ class DriveStateMachine:
         self.state = State.SWITCH_ON_DISABLED
         self.quick_stop_option = quick_stop_option
         self.error_code = 0
+        self.warning = False  #: statusword bit 7 (a warning the drive reports without faulting)
         self._last_cw = 0
 
     @property
@@ -130,8 +132,8 @@ class DriveStateMachine:
         return self.state is State.OPERATION_ENABLED
 
     def statusword(self) -> int:
-        """Statusword (0x6041) of the current state, remote bit set."""
-        return _STATUS_BITS[self.state] | SW_REMOTE
+        """Statusword (0x6041) of the current state, remote bit set (and the warning bit 7 when set)."""
+        return _STATUS_BITS[self.state] | SW_REMOTE | (SW_WARNING if self.warning else 0)
 
     def fault(self, code: int) -> None:
         """Enter FAULT REACTION ACTIVE with error code ``code`` (0x603F)."""

@@ -34,9 +34,13 @@ filtered difference, θ and θ' from the motor encoder, τ_o from the spring pot
 send one RPDO per drive. TPDOs are paired with their SYNC by the counter echo in TPDO1 (and
 TPDO2 by following the accepted TPDO1 of the same node, CAN keeps a sender's frame order): a
 frame that answers an older SYNC (late) is discarded and counted, never taken for fresh data.
-Drive faults are read from the statusword and EMCY (0x80 + id); a drive that leaves OPERATION
-ENABLED on its own is reported as a fault (code 0xFF00), and so is a statusword that encodes no
-CiA 402 state (code 0xFF01). A drive that does not reach OPERATION ENABLED at start-up raises
+Drive faults are read from the statusword and EMCY (0x80 + id): any EMCY with a non-zero error
+code is a fault named by that code, whatever the state; a drive that leaves OPERATION ENABLED on
+its own is reported as a fault (code 0xFF00), and so is a statusword that encodes no CiA 402 state
+(code 0xFF01) and a potentiometer whose ADC reads a rail (0xFF10 spring, 0xFF11 joint: cable
+off, sensor short or spring at its end stop). The warning bit (statusword bit 7) is counted per
+joint in :attr:`CanopenDriver.warnings` and reported in ``health.detail`` when it first appears.
+A drive that does not reach OPERATION ENABLED at start-up raises
 :class:`~sea_hri.core.errors.DriveFaultError` (node, error code, state). No frame at all for
 ``bus_lost_after_cycles`` consecutive cycles, or a send error, means the bus is lost; missing
 frames of some drives only make the sample stale (the supervisor's watchdog decides).
@@ -68,7 +72,7 @@ from ...core.protocols import DriverHealth, DriverInfo
 from ..calibration import ArmCalibration, JointCalibration
 from ..filters import DifferenceFilter
 from .busload import BusLoad, bus_load
-from .cia402 import CW_ENABLE_OPERATION, CW_QUICK_STOP, MODE_CST, State, decode_state, enable_step
+from .cia402 import CW_ENABLE_OPERATION, CW_QUICK_STOP, MODE_CST, SW_WARNING, State, decode_state, enable_step
 from .od import EDS_PATH
 
 _RPDO = struct.Struct("<Hh")
@@ -77,6 +81,8 @@ _TPDO2 = struct.Struct("<iHH")
 FAULT_NOT_ENABLED = 0xFF00  #: pseudo error code: the drive left OPERATION ENABLED by itself
 FAULT_UNKNOWN_STATE = 0xFF01  #: pseudo error code: the statusword encodes no CiA 402 state
 LOCKSTEP_TIMEOUT_S = 30.0  #: lock-step: wall time after which the emulator is taken for dead [s]
+FAULT_SPRING_ADC_RAIL = 0xFF10  #: pseudo error code: the spring potentiometer's ADC reads a rail
+FAULT_JOINT_ADC_RAIL = 0xFF11  #: pseudo error code: the joint potentiometer's ADC reads a rail
 SYNC_COUNTER_OVERFLOW = 240  #: 0x1019: the SYNC counter runs 1..240 (CiA 301 allows 2..240)
 
 _FrameCallback = Callable[[int, bytearray, float], None]
@@ -297,6 +303,8 @@ class CanopenDriver:
         self._frames_in = threading.Event()  # lock-step: every frame the emulator sent has arrived
         self._frames_target = -1
         self._emcy: dict[int, int] = {}
+        self._spring_max, self._joint_max = self.cal.adc_max
+        self.warnings: dict[str, int] = {}  #: joint -> cycles in which its drive set the warning bit
         self._dq = DifferenceFilter(n, config.period_s, config.velocity_cutoff_hz)
         self._silent_cycles = 0
         self._stopping = False
@@ -343,6 +351,7 @@ class CanopenDriver:
             for j, node in enumerate(self.nodes):
                 node_id = self._node_ids[j]
                 self._enable(j, node)
+            self._emcy.clear()  # errors from before the fault reset of the enable sequence
         except (SdoError, DriverError) as exc:
             self.nodes = []
             self.close()
@@ -479,6 +488,8 @@ class CanopenDriver:
                 code = int.from_bytes(bytes(data[:2]), "little")
                 if code:
                     self._emcy[j] = code
+                else:  # 0x0000: error reset / no error
+                    self._emcy.pop(j, None)
 
         return cb
 
@@ -538,6 +549,21 @@ class CanopenDriver:
         for j, d in enumerate(self.config.drives):
             state = decode_state(int(status[j]))
             self._enabled[j] = state is State.OPERATION_ENABLED
+            if status[j] & SW_WARNING:
+                if d.joint not in self.warnings:
+                    h.detail = (
+                        f"cycle {k}: drive of joint {d.joint!r} sets its warning bit (statusword 0x{status[j]:04X})"
+                    )
+                self.warnings[d.joint] = self.warnings.get(d.joint, 0) + 1
+            if j in self._emcy:  # an EMCY (error code != 0) is a fault, named by its code, whatever the state
+                faults[d.joint] = self._emcy[j]
+                continue
+            if spring[j] <= 0 or spring[j] >= self._spring_max[j]:
+                faults[d.joint] = FAULT_SPRING_ADC_RAIL
+                continue
+            if joint[j] <= 0 or joint[j] >= self._joint_max[j]:
+                faults[d.joint] = FAULT_JOINT_ADC_RAIL
+                continue
             if state in (State.FAULT, State.FAULT_REACTION_ACTIVE):
                 faults[d.joint] = self._emcy.get(j, 0xFFFF)
             elif state is State.UNKNOWN:

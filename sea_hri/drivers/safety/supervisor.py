@@ -10,8 +10,14 @@ supervisor
   a measurement older than ``max_age_s`` (watchdog; default 1.5 T, so one dropped frame is bridged by
   holding the last command and the second consecutive one stops: the stop command goes out one period
   after the first missing sample and the drives hold from the next SYNC, two periods after it);
-  NaN or infinite values in the measurement or the command; a drive fault; loss of the bus; the
-  emergency-stop input (:class:`EStop`); more than ``max_skipped_periods`` periods skipped by the loop.
+  NaN or infinite values in the measurement or the command; a drive fault (the driver names the
+  error code: an EMCY, a FAULT statusword, a sensor at its ADC rail); loss of the bus; the
+  emergency-stop input (:class:`EStop`); more than ``max_skipped_periods`` periods skipped by the loop;
+* **checks plausibility** (stops with ``SENSOR_IMPLAUSIBLE`` / ``DEFLECTION_LIMIT``): the spring torque
+  measured by the spring potentiometer against the one the motor encoder and the joint potentiometer
+  give, ``|τ_o − K (θ − q)| ≤ tau_o_tolerance_Nm`` (two independent sensor paths of eq. (1)'s
+  ``τ_o = K (θ − q)``: a slipped encoder, a loose potentiometer or a wrong encoder offset fails it), and
+  the spring deflection ``|θ − q| ≤ max_deflection_rad`` (the spring's travel).
 
 The safe state is **motor hold** (CiA 402 quick stop, option code 6): see
 :mod:`sea_hri.drivers.safety.safe_state` for what it does to an arm under gravity and why it was chosen
@@ -51,6 +57,8 @@ class StopReason(enum.IntEnum):
     LOOP_OVERRUN = 9
     CONTROLLER_ERROR = 10
     DRIVER_ERROR = 11
+    SENSOR_IMPLAUSIBLE = 12
+    DEFLECTION_LIMIT = 13
 
 
 @dataclass(frozen=True)
@@ -64,6 +72,9 @@ class SafetyLimits:
         dtau_max: Motor torque rate saturation [N·m/s].
         max_age_s: Watchdog on the measurement age (None: 1.5 period).
         max_skipped_periods: Loop periods that may be skipped in a row before a stop.
+        K: Spring stiffness per joint [N·m/rad] for the plausibility check (None: no check).
+        tau_o_tolerance_Nm: Largest ``|τ_o − K (θ − q)|`` accepted [N·m] (None: no check).
+        max_deflection_rad: Largest spring deflection ``|θ − q|`` per joint [rad] (None: no check).
     """
 
     q_min: np.ndarray
@@ -73,6 +84,9 @@ class SafetyLimits:
     dtau_max: np.ndarray
     max_age_s: float | None = None
     max_skipped_periods: int = 2
+    K: np.ndarray | None = None
+    tau_o_tolerance_Nm: float | None = None
+    max_deflection_rad: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = None
@@ -97,6 +111,20 @@ class SafetyLimits:
             raise ConfigError("limits key 'max_age_s' must be > 0")
         if not isinstance(self.max_skipped_periods, int) or self.max_skipped_periods < 0:
             raise ConfigError("limits key 'max_skipped_periods' must be an int >= 0")
+        for key in ("K", "max_deflection_rad"):
+            raw = getattr(self, key)
+            if raw is None:
+                continue
+            value = np.array(raw, dtype=float).reshape(-1)
+            if value.shape[0] != n or not (np.isfinite(value).all() and (value > 0).all()):
+                raise ConfigError(f"limits key {key!r} must be {n} finite values > 0, got {raw!r}")
+            value.setflags(write=False)
+            object.__setattr__(self, key, value)
+        if self.tau_o_tolerance_Nm is not None:
+            if not (math.isfinite(self.tau_o_tolerance_Nm) and self.tau_o_tolerance_Nm > 0):
+                raise ConfigError(f"limits key 'tau_o_tolerance_Nm' must be > 0, got {self.tau_o_tolerance_Nm!r}")
+            if self.K is None:
+                raise ConfigError("limits key 'tau_o_tolerance_Nm' needs the spring stiffness K")
 
     @property
     def n(self) -> int:
@@ -112,8 +140,11 @@ class SafetyLimits:
         dtau_max: float = 5000.0,
         max_age_s: float | None = None,
         max_skipped_periods: int = 2,
+        tau_o_tolerance_Nm: float | None = None,
+        max_deflection_rad: float | None = None,
     ) -> SafetyLimits:
-        """Limits from the robot's joint limits (shrunk by ``margin_rad``) and SEA ``tau_max``."""
+        """Limits from the robot's joint limits (shrunk by ``margin_rad``) and SEA ``tau_max``; the
+        plausibility check uses the robot's ``K`` when ``tau_o_tolerance_Nm`` is given."""
         lo, hi = np.asarray(robot.lower_limits, dtype=float), np.asarray(robot.upper_limits, dtype=float)
         n = robot.n
         return cls(
@@ -124,6 +155,9 @@ class SafetyLimits:
             np.full(n, dtau_max),
             max_age_s,
             max_skipped_periods,
+            np.asarray(robot.sea.K, dtype=float),
+            tau_o_tolerance_Nm,
+            None if max_deflection_rad is None else np.full(n, max_deflection_rad),
         )
 
 
@@ -193,6 +227,8 @@ class SafetySupervisor:
         self._absdq = np.zeros(self.n)
         self._neg_tau_max = -limits.tau_max
         self._step = limits.dtau_max * period_s
+        self._defl = np.zeros(self.n)
+        self._mismatch = np.zeros(self.n)
         self._last_fresh_t = 0.0
 
     def reset(self, measurement: Measurement, tau0: np.ndarray | None = None) -> None:
@@ -246,6 +282,8 @@ class SafetySupervisor:
                 if (self._absdq > lim.dq_max).any():
                     j = int(np.flatnonzero(self._absdq > lim.dq_max)[0])
                     self.stop(StopReason.VELOCITY_LIMIT, f"joint {j} at q' = {m.dq[j]:.3f} rad/s", k, t)
+                if lim.max_deflection_rad is not None or lim.tau_o_tolerance_Nm is not None:
+                    self._plausible(k, t, m)
         age = t - self._last_fresh_t
         if m is None and age > self.max_age_s + 1e-12:
             detail = f"last fresh measurement {age * 1e3:.2f} ms old"
@@ -255,6 +293,35 @@ class SafetySupervisor:
             s.bridged += 1
             s.flags |= 4
         return m is not None and not s.stopped
+
+    def _plausible(self, k: int, t: float, m: Measurement) -> None:
+        """Spring deflection limit and ``|τ_o − K (θ − q)| ≤ tol`` (no allocation)."""
+        lim, defl = self.limits, self._defl
+        np.subtract(m.theta, m.q, out=defl)
+        if lim.max_deflection_rad is not None:
+            np.abs(defl, out=self._mismatch)
+            if (self._mismatch > lim.max_deflection_rad).any():
+                j = int(np.flatnonzero(self._mismatch > lim.max_deflection_rad)[0])
+                self.stop(
+                    StopReason.DEFLECTION_LIMIT,
+                    f"joint {j}: spring deflection theta - q = {defl[j]:.4f} rad beyond "
+                    f"{lim.max_deflection_rad[j]:.4f} rad",
+                    k,
+                    t,
+                )
+        if lim.tau_o_tolerance_Nm is not None and lim.K is not None and m.tau_o is not None:
+            np.multiply(lim.K, defl, out=self._mismatch)
+            np.subtract(m.tau_o, self._mismatch, out=self._mismatch)
+            np.abs(self._mismatch, out=self._mismatch)
+            if (self._mismatch > lim.tau_o_tolerance_Nm).any():
+                j = int(np.flatnonzero(self._mismatch > lim.tau_o_tolerance_Nm)[0])
+                self.stop(
+                    StopReason.SENSOR_IMPLAUSIBLE,
+                    f"joint {j}: spring pot tau_o = {m.tau_o[j]:.3f} N·m but K (theta - q) = "
+                    f"{lim.K[j] * defl[j]:.3f} N·m (tolerance {lim.tau_o_tolerance_Nm:g} N·m)",
+                    k,
+                    t,
+                )
 
     def filter(self, k: int, t: float, tau: np.ndarray | None) -> np.ndarray | None:
         """Saturated command to send, or ``None`` when stopped (the caller then calls ``safe_stop``).
