@@ -351,3 +351,26 @@ def test_send_error_is_bus_loss(one_joint):
         assert [e.code for e in arm.comm_events] == [0x8130]  # heartbeat event, not an RPDO deadline
     finally:
         arm.stop()
+
+
+@pytest.mark.parametrize("name, q0, bound", [("one_joint", [0.5], 6e-6), ("two_link", [0.4, 0.9], 5e-8)])
+def test_bumpless_start_up(name, q0, bound):
+    """Drives enter CST with the torque their spring carries (tau_o read over SDO before enabling, the first
+    RPDO too): over open() and 20 cycles of that torque the link moves 3.0 urad (one joint) and 0.018 urad (two
+    links) where the former zero-torque start moved it 48.9 and 7.7 urad (issue target: < 1 mrad)."""
+    robot = load_robot(name)
+    arm, drv = rig(robot, q0=np.array(q0))
+    try:
+        m = drv.open()
+        node = arm.drives[0]
+        assert node.target_raw != 0  # the feed-forward was written before the enable
+        worst = 0.0
+        for k in range(1, 21):
+            m = drv.read(k)
+            drv.write(m.tau_o)
+            worst = max(worst, float(np.abs(arm.plant.q - np.array(q0)).max()))
+        print(f"{name}: start-up moved the link {worst * 1e6:.3f} urad")
+        assert worst < bound
+    finally:
+        drv.close()
+        arm.stop()

@@ -348,8 +348,12 @@ class CanopenDriver:
                 net.subscribe(0x280 + nid, self._make_tpdo_cb(j, 1))
                 net.subscribe(0x80 + nid, self._make_emcy_cb(j))
                 node.nmt.state = "OPERATIONAL"
+            tau_ff = self._spring_torque()
             for j, node in enumerate(self.nodes):
                 node_id = self._node_ids[j]
+                # bumpless: the drive enters CST with the torque its spring carries now (gravity feed-forward
+                # from the current estimate), not zero: with the motor held (brake) up to here, nothing moves
+                node.sdo[0x6071].raw = int(self.cal.torque_raw(tau_ff)[j])
                 self._enable(j, node)
             self._emcy.clear()  # errors from before the fault reset of the enable sequence
         except (SdoError, DriverError) as exc:
@@ -358,7 +362,7 @@ class CanopenDriver:
             if isinstance(exc, DriverError):
                 raise
             raise DriverError(f"SDO error during start-up (node {node_id}): {exc}", node=node_id) from exc
-        self.write(np.zeros(self.n))
+        self.write(tau_ff)
         m = None
         for _ in range(5):  # first cycle: not time-critical, wait up to 50 ms per try
             m = self.read(0, timeout_s=max(self.config.timeout_s, 0.05))
@@ -368,6 +372,11 @@ class CanopenDriver:
             self.close()
             raise DriverError(f"no cyclic data from the drives after start-up ({self.health.detail})")
         return m
+
+    def _spring_torque(self) -> np.ndarray:
+        """τ_o of every joint [N·m], read over SDO (spring potentiometer 0x2001) before the drives are enabled."""
+        raw = np.array([node.sdo[0x2001].raw for node in self.nodes], dtype=np.int64)
+        return self.cal.tau_o(raw)
 
     def _configure(self, d: DriveConfig, node: canopen.RemoteNode) -> None:
         where = f"drive of joint {d.joint!r} (node {d.node_id})"
