@@ -193,3 +193,24 @@ def test_driver_exception_is_a_stop_not_a_crash():
     res = RealTimeLoop(drv, Zero(), sup(T), LoopConfig(T, clock="virtual")).run(0.05)
     assert res.reason is StopReason.DRIVER_ERROR and "unplugged" in res.detail and res.stop_cycle == 5
     assert drv.stopped > 0
+
+
+def test_real_clock_runs_with_the_gc_frozen_and_reports_what_was_granted():
+    import gc
+
+    T = 2e-3
+    seen = []
+
+    class Probe(FakeDriver):
+        def read(self, k):
+            seen.append(gc.isenabled())
+            return super().read(k)
+
+    res = RealTimeLoop(Probe(T), Zero(), sup(T, max_skipped_periods=10**6), LoopConfig(T, cpus=(0,))).run(0.02)
+    h = res.stats.hygiene
+    assert seen and not any(seen) and gc.isenabled()  # disabled in the cycles, enabled again after
+    assert h.startswith("gc frozen") and ("mlockall granted" in h or "mlockall refused" in h)
+    assert "affinity CPUs [0]" in h or "affinity refused" in h
+    assert res.stats.summary()["hygiene"] == h
+    with pytest.raises(ConfigError, match="cpus"):
+        LoopConfig(T, cpus=(-1,))

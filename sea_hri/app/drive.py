@@ -224,8 +224,8 @@ def _handler(args: argparse.Namespace) -> int:
         print(f"sea-hri drive: {exc}", file=sys.stderr)
         return 2
     s = run.summary
-    if s["loop"]["clock"] == "real" and s["loop"]["scheduling"] != "SCHED_OTHER":
-        print(f"scheduling: {s['loop']['scheduling']}")
+    if s["loop"]["clock"] == "real":
+        print(f"scheduling: {s['loop']['scheduling']}; {s['loop']['hygiene']}")
     lp = s["loop"]
     head = "dry run (emulated CiA 402 drives)" if args.dry_run else "drives"
     if lp["clock"] == "real":

@@ -23,7 +23,10 @@ frames up to 5 ms late.
 ``rt_priority = N`` runs the loop thread under ``SCHED_FIFO`` priority N (Linux, needs
 CAP_SYS_NICE; threads it creates afterwards, such as the CAN notifier started by
 ``driver.open()``, inherit it; the kernel's RT throttling keeps 5 % of each core for others).
-Whether it was applied is reported in :attr:`LoopStats.scheduling`.
+Whether it was applied is reported in :attr:`LoopStats.scheduling`. With the real clock the
+cycles also run inside :class:`~sea_hri.drivers.rt.hygiene.Hygiene` (garbage collector frozen and
+disabled, ``mlockall`` tried, CPU affinity when ``cpus`` is given); what was granted is in
+:attr:`LoopStats.hygiene`.
 
 ``clock = "virtual"`` runs the same cycles without sleeping, with ``t_k = k T`` exactly (tests
 and dry runs that must be deterministic); jitter is then not measured (reported as zero).
@@ -40,6 +43,7 @@ import os
 import sys
 import time
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -50,12 +54,14 @@ from ...core.measurement import Measurement
 from ...core.protocols import Controller, Driver
 from ..safety.supervisor import SafetySupervisor, StopReason
 from .blackbox import BlackBox
+from .hygiene import Hygiene
 
 
 @dataclass(frozen=True)
 class LoopConfig:
     """Loop timing: ``period_s`` [s], ``clock`` ("real" | "virtual"), busy-wait ``spin_s`` [s],
-    ``linger_after_stop_s`` [s] of safe-state cycles after a stop."""
+    ``linger_after_stop_s`` [s] of safe-state cycles after a stop; real clock only: ``rt_priority``
+    (SCHED_FIFO), ``cpus`` (CPU affinity), ``lock_memory`` (try ``mlockall``)."""
 
     period_s: float = 1e-3
     clock: str = "real"
@@ -63,6 +69,8 @@ class LoopConfig:
     linger_after_stop_s: float = 0.02
     switch_interval_s: float = 5e-5
     rt_priority: int | None = None
+    cpus: tuple[int, ...] | None = None
+    lock_memory: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.period_s, (int, float)) and math.isfinite(self.period_s) and self.period_s > 0):
@@ -75,6 +83,10 @@ class LoopConfig:
             raise ConfigError("loop key 'linger_after_stop_s' must be >= 0")
         if not self.switch_interval_s > 0:
             raise ConfigError("loop key 'switch_interval_s' must be > 0")
+        if self.cpus is not None and not (
+            self.cpus and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in self.cpus)
+        ):
+            raise ConfigError(f"loop key 'cpus' must list CPU numbers >= 0, got {self.cpus!r}")
         if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
             raise ConfigError(f"loop key 'rt_priority' must be an int 1..99, got {self.rt_priority!r}")
 
@@ -93,6 +105,7 @@ class LoopStats:
     wall_s: float = 0.0
     t0: float = 0.0
     scheduling: str = "SCHED_OTHER"
+    hygiene: str = "none (virtual clock)"
     late_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     compute_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
@@ -117,6 +130,7 @@ class LoopStats:
             "skipped_periods": self.skipped_periods,
             "max_consecutive_skipped": self.max_consecutive_skipped,
             "scheduling": self.scheduling,
+            "hygiene": self.hygiene,
             "duration_s": self.duration_s,
             "wall_s": self.wall_s,
             "achieved_rate_hz": rate,
@@ -274,10 +288,14 @@ class RealTimeLoop:
             raise
         try:
             self._reset(m0)
-            t0 = time.perf_counter()
-            stats.t0 = t0
-            run = _Run(n_cycles, cfg.clock == "real", t0, stats, late, compute, last_tau)
-            self._cycles(run, m0)
+            hygiene = Hygiene(lock_memory=cfg.lock_memory, cpus=cfg.cpus) if cfg.clock == "real" else None
+            with hygiene if hygiene is not None else nullcontext():  # set up (mlockall takes time) before t0
+                if hygiene is not None:
+                    stats.hygiene = hygiene.summary()
+                t0 = time.perf_counter()
+                stats.t0 = t0
+                run = _Run(n_cycles, cfg.clock == "real", t0, stats, late, compute, last_tau)
+                self._cycles(run, m0)
         finally:
             try:
                 drv.close()
