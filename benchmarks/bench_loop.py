@@ -163,10 +163,11 @@ def main() -> int:
         f"{'0. plain sleep-until-deadline loop, no work, 1 kHz':58s} late p50/p99/max {np.percentile(late, 50):6.1f}/"
         f"{np.percentile(late, 99):7.1f}/{late.max():8.1f} us"
     )
-    report(
+    s1 = report(
         "1. bare loop, 1 kHz",
         RealTimeLoop(NullDriver(T), NullController(), SafetySupervisor(limits(robot), T), LoopConfig(T)).run(a.seconds),
     )
+    print(f"   every real-clock run: {s1['hygiene']}")
     plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
     drv = SimulatedDriver(
         plant, robot.joint_names, robot.sea.K, SimulatedDriverConfig(period_s=T), ArmCalibration([JointCalibration()])

@@ -43,7 +43,7 @@ def test_dry_run_end_to_end(tmp_path, capsys):
 
     summary = json.loads((out / "summary.json").read_text(), parse_constant=no_nan)
     assert summary["stopped"] is False and summary["records"] == 501
-    assert summary["tracking"]["max_abs_err_after_1s_rad"] is None  # a 0.5 s run has no "after 1 s": null
+    assert summary["tracking"]["max_abs_err_after_1s_rad"] == "nan"  # a 0.5 s run has no "after 1 s"
     log = read_blackbox(out / "blackbox.bin")
     assert log.records == 501 and log.meta["dry_run"] is True
     assert summary["tracking"]["max_abs_err_rad"] < 0.1

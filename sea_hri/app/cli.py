@@ -27,7 +27,7 @@ from ..scenario import (
     load_scenario,
     shipped_scenarios_dir,
 )
-from . import drive
+from . import drive, replay
 from .run import default_out_dir, run_scenario
 from .summary import format_summary, json_safe
 
@@ -288,6 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     # the subparsers make _Parser objects, which are ArgumentParsers (the type parameter is invariant)
     drive.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
+    replay.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     return parser
 
 

@@ -39,6 +39,7 @@ from ..drivers.rt.loop import LoopResult, OnCycle, RealTimeLoop, blackbox_fields
 from ..drivers.safety.supervisor import EStop, SafetySupervisor
 from ..model.kinematics import TaskKinematics
 from ..sim.plant import ElasticJointPlant, PlantConfig
+from .summary import json_safe
 
 LOCKSTEP_HEARTBEAT_TIMEOUT_S = 1.0  #: heartbeat consumer time of a virtual-clock run [s] (wall time)
 
@@ -102,14 +103,14 @@ def run_drive(
     sup = SafetySupervisor(limits, cfg.loop.period_s, estop)
     bb_path = out / "blackbox.bin"
     meta = {
-        "config": str(cfg.source),
+        "config": str(Path(cfg.source).resolve()),
         "robot": robot.name,
         "joints": list(robot.joint_names),
         "period_s": cfg.loop.period_s,
         "clock": cfg.loop.clock,
         "dry_run": dry_run,
     }
-    bb = BlackBox(bb_path, blackbox_fields(robot.n), meta, cfg.fsync_period_s)
+    bb = BlackBox(bb_path, blackbox_fields(robot.n) + driver.blackbox_fields, meta, cfg.fsync_period_s)
     try:
         loop = RealTimeLoop(driver, asm.controller, sup, cfg.loop, bb, on_cycle)
         result = loop.run(duration)
@@ -118,7 +119,7 @@ def run_drive(
         if emulator is not None:
             emulator.stop()
     summary = _summary(result, sup, read_blackbox(bb_path), asm, driver_cfg.bus_load)
-    (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2, allow_nan=False))
+    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False))
     return DriveRun(result, summary, bb_path, emulator)
 
 
@@ -187,20 +188,6 @@ def _summary(
                 "rms_err_rad": float(np.sqrt(np.mean(err**2))),
             }
     return summary
-
-
-def _json_safe(value: Any) -> Any:
-    """``value`` with every non-finite float (NaN, inf: "not measured") as ``None`` and numpy scalars as
-    Python numbers, so ``summary.json`` is valid JSON (RFC 8259 has no NaN)."""
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, (np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
 
 
 def _handler(args: argparse.Namespace) -> int:

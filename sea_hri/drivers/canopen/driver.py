@@ -80,6 +80,9 @@ _TPDO1 = struct.Struct("<HiB")
 _TPDO2 = struct.Struct("<iHH")
 FAULT_NOT_ENABLED = 0xFF00  #: pseudo error code: the drive left OPERATION ENABLED by itself
 FAULT_UNKNOWN_STATE = 0xFF01  #: pseudo error code: the statusword encodes no CiA 402 state
+#: raw objects of each drive logged every cycle: statusword 0x6041, position 0x6064 [inc], velocity 0x606C,
+#: spring and joint potentiometer ADC counts (0x2001, 0x2002), last EMCY error code (0: none)
+RAW_FIELDS = ("raw_statusword", "raw_position", "raw_velocity", "raw_spring", "raw_joint", "raw_emcy")
 LOCKSTEP_TIMEOUT_S = 30.0  #: lock-step: wall time after which the emulator is taken for dead [s]
 FAULT_SPRING_ADC_RAIL = 0xFF10  #: pseudo error code: the spring potentiometer's ADC reads a rail
 FAULT_JOINT_ADC_RAIL = 0xFF11  #: pseudo error code: the joint potentiometer's ADC reads a rail
@@ -305,6 +308,7 @@ class CanopenDriver:
         self._emcy: dict[int, int] = {}
         self._spring_max, self._joint_max = self.cal.adc_max
         self.warnings: dict[str, int] = {}  #: joint -> cycles in which its drive set the warning bit
+        self._raw = np.zeros((len(RAW_FIELDS), n))  # this cycle's raw objects, rows in RAW_FIELDS order
         self._dq = DifferenceFilter(n, config.period_s, config.velocity_cutoff_hz)
         self._silent_cycles = 0
         self._stopping = False
@@ -541,6 +545,10 @@ class CanopenDriver:
             frames = self._frames_this_cycle
             status, counts = self._status.copy(), self._counts.copy()
             vel, spring, joint = self._vel.copy(), self._spring.copy(), self._joint.copy()
+        raw = self._raw
+        raw[0], raw[1], raw[2], raw[3], raw[4] = status, counts, vel, spring, joint
+        for j in range(self.n):
+            raw[5, j] = self._emcy.get(j, 0)
         if frames == 0:
             self._silent_cycles += 1
         else:
@@ -589,6 +597,17 @@ class CanopenDriver:
         dq = self._dq.update(q, steps).copy()
         self._last_k = k
         return Measurement(k * self.config.period_s, q, dq, cal.theta(counts), cal.dtheta(vel), None, cal.tau_o(spring))
+
+    @property
+    def blackbox_fields(self) -> list[tuple[str, int]]:
+        """Raw per-drive fields this driver adds to every black-box record (:data:`RAW_FIELDS`)."""
+        return [(name, self.n) for name in RAW_FIELDS]
+
+    def record(self, set_field: Callable[[str, np.ndarray], None]) -> None:
+        """Put the raw objects of the last :meth:`read` (as received: the last frames when a TPDO was
+        missing) into the black box: ``set_field(name, values)``."""
+        for name, row in zip(RAW_FIELDS, self._raw):
+            set_field(name, row)
 
     def _wait_lockstep(self) -> bool:
         """Lock-step (emulated drives, virtual clock): wait for exactly the frames the emulator sent for

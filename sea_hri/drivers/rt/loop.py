@@ -246,7 +246,8 @@ class RealTimeLoop:
         controller: A :class:`~sea_hri.core.protocols.Controller`.
         supervisor: The safety supervisor.
         config: Timing.
-        blackbox: Optional log, fields :func:`blackbox_fields`.
+        blackbox: Optional log, fields :func:`blackbox_fields` (plus the driver's ``blackbox_fields``, filled
+            by its ``record(set)`` every cycle, when the driver has them and the black box was made with them).
         on_cycle: ``f(k, measurement | None, tau_out | None)`` after each cycle (tests inject faults here).
     """
 
@@ -265,6 +266,11 @@ class RealTimeLoop:
         self.on_cycle = on_cycle
         self.n = supervisor.n
         self._nan = np.full(self.n, np.nan)
+        # a driver that logs raw data (CanopenDriver: statuswords, counts, EMCY) when the black box has its fields
+        rec = getattr(driver, "record", None)
+        names = {name for name, _ in blackbox.fields} if blackbox is not None else set()
+        fields = getattr(driver, "blackbox_fields", [])
+        self._driver_record = rec if callable(rec) and fields and all(f in names for f, _ in fields) else None
 
     def run(self, duration_s: float) -> LoopResult:
         """Open the driver, run for ``duration_s`` [s] of loop time (or until a stop + linger), close."""
@@ -434,6 +440,8 @@ class RealTimeLoop:
             if sig is not None:
                 w = sig.get("w", nan[0])
         bb.set("w", w)
+        if self._driver_record is not None:
+            self._driver_record(bb.set)
         bb.set("compute", (time.perf_counter() - wake) if run.real else 0.0)
         bb.write()
 
