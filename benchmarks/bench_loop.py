@@ -8,7 +8,8 @@ overruns and skipped periods (policy: skip to the next period, see sea_hri.drive
 1. bare loop (a driver and controller that do nothing) at 1 kHz, real clock;
 2. SimulatedDriver over the one-joint plant + motor PD stand-in at 1 kHz, real clock;
 3. CANopen driver + emulated CiA 402 drive (same process, python-can virtual bus), real clock, at
-   1000 / 500 / 200 / 100 Hz, with the watchdog relaxed (1 s) so that the run is not stopped: the
+   1000 / 500 / 200 / 100 Hz, with the watchdog relaxed (1 s) and the drive's heartbeat consumer time
+   too (0.5 s: the drive shares the master's process and cores) so that the run is not stopped: the
    figure of merit is the number of cycles whose TPDOs did not arrive within 0.6 T ("incomplete";
    with the normal 1.5 T watchdog two in a row stop the robot);
 4. the same CANopen stack on the virtual clock (lock-step, no sleeping): cycles per second it sustains;
@@ -113,6 +114,7 @@ def canopen_stack(robot, period, clock, seconds, timeout=None, **lim):
             period_s=period,
             tpdo_timeout_s=timeout,
             bus_lost_after_cycles=10**6,
+            heartbeat_timeout_s=0.5,  # relaxed like the watchdog: the drive shares the process and its cores
         ),
         lockstep=arm.lockstep_barrier if clock == "virtual" else None,
     )
@@ -226,6 +228,7 @@ def main() -> int:
                 (DriveConfig("joint", 3),),
                 period_s=T,
                 bus_lost_after_cycles=10**6,
+                heartbeat_timeout_s=0.5,
             )
         )
         ctrl = MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi))

@@ -175,7 +175,7 @@ def test_killing_the_master_process_puts_every_drive_in_its_safe_state(two_link)
             assert ev.code == EMCY_HEARTBEAT and ev.abort_option == 3
             assert ev.before is State.OPERATION_ENABLED and ev.after is State.QUICK_STOP_ACTIVE
             assert ev.silent_s >= timeout  # not before the configured time ...
-            assert delay <= timeout + 0.1  # ... and within it (+ one heartbeat period and the 2 ms check tick)
+            assert delay <= timeout + 0.1  # ... and within it (+ one heartbeat period and the 10 ms check tick)
         assert arm.states() == (State.QUICK_STOP_ACTIVE,) * 2 and arm.holding.all()
     finally:
         if proc.poll() is None:

@@ -26,7 +26,8 @@ slower than real time. Fault injection: :meth:`inject_fault`, :meth:`cut_bus`, :
 
 Loss of the master (CiA 301 heartbeat consumer): a node whose 0x1016:1 names a producer (bits
 16-23) and a time (bits 0-15, ms) starts monitoring at the first heartbeat (COB-ID 0x700 + id)
-it hears; no heartbeat for that long *of wall time* (a watchdog thread, as on a drive's own
+it hears; no heartbeat for that long *of wall time* (a watchdog thread checking every tenth of
+the consumer time, at most every 10 ms, as on a drive's own
 clock: physics stops with the SYNCs, the drive's monitoring does not) is a heartbeat event:
 EMCY 0x8130 and the 0x6007 reaction (0 none, 1 fault, 2 disable voltage, 3 quick stop). A node
 that was not configured does **nothing**: it keeps applying its last target torque, as a real
@@ -76,7 +77,7 @@ _FrameCallback = Callable[[int, bytearray, float], None]
 EMCY_HEARTBEAT = 0x8130  #: CiA 301 EMCY: life guard error or heartbeat error
 EMCY_RPDO_TIMEOUT = 0x8250  #: CiA 301 EMCY: RPDO timeout
 DOUT_BRAKE = 0x1  #: CiA 402 0x60FE:1 bit 0: set brake
-HEARTBEAT_TICK_S = 0.002  #: period of the heartbeat consumers' check [s] (wall time)
+HEARTBEAT_TICK_S = 0.01  #: longest period of the heartbeat consumers' check [s] (wall time)
 
 
 @dataclass(frozen=True)
@@ -266,7 +267,7 @@ class EmulatedArm:
 
     def _heartbeat_watchdog(self) -> None:
         """Heartbeat consumers of every node, on wall time (the drive's own clock)."""
-        while not self._stop_watchdog.wait(HEARTBEAT_TICK_S):
+        while not self._stop_watchdog.wait(self._heartbeat_tick()):
             now = time.monotonic()
             with self.lock:
                 for d in self.drives:
@@ -274,6 +275,11 @@ class EmulatedArm:
                         if now - d.hb_last_wall > d.hb_timeout_s:
                             d.hb_lost = True
                             self._abort_connection(d, EMCY_HEARTBEAT, now - d.hb_last_wall)
+
+    def _heartbeat_tick(self) -> float:
+        """Check period of the consumers [s]: a tenth of the shortest consumer time, at most HEARTBEAT_TICK_S."""
+        times = [d.hb_timeout_s for d in self.drives if d.hb_timeout_s > 0]
+        return min([HEARTBEAT_TICK_S] + [t / 10 for t in times])
 
     def _abort_connection(self, d: _Drive, code: int, silent_s: float) -> None:
         """The node lost its master (``code``: EMCY 0x8130 heartbeat, 0x8250 RPDO timeout): EMCY, then

@@ -283,30 +283,32 @@ class RealTimeLoop:
         last_tau = np.zeros(self.n)
         old_switch = sys.getswitchinterval()
         old_sched = None
-        if cfg.clock == "real":
-            sys.setswitchinterval(cfg.switch_interval_s)
-            if cfg.rt_priority is not None:
-                old_sched = _set_fifo(cfg.rt_priority, stats)
-        try:
-            m0 = drv.open()
-        except BaseException:
-            _restore_scheduling(old_switch, old_sched)
-            raise
-        try:
-            self._reset(m0)
-            hygiene = Hygiene(lock_memory=cfg.lock_memory, cpus=cfg.cpus) if cfg.clock == "real" else None
-            with hygiene if hygiene is not None else nullcontext():  # set up (mlockall takes time) before t0
-                if hygiene is not None:
-                    stats.hygiene = hygiene.summary()
+        # before the driver opens: the set-up (gc.collect, mlockall of the whole process) stalls every thread of
+        # the process for tens of ms, which must not happen once the drives consume the master's heartbeat
+        hygiene = Hygiene(lock_memory=cfg.lock_memory, cpus=cfg.cpus) if cfg.clock == "real" else None
+        with hygiene if hygiene is not None else nullcontext():
+            if hygiene is not None:
+                stats.hygiene = hygiene.summary()
+            if cfg.clock == "real":
+                sys.setswitchinterval(cfg.switch_interval_s)
+                if cfg.rt_priority is not None:
+                    old_sched = _set_fifo(cfg.rt_priority, stats)
+            try:
+                m0 = drv.open()
+            except BaseException:
+                _restore_scheduling(old_switch, old_sched)
+                raise
+            try:
+                self._reset(m0)
                 t0 = time.perf_counter()
                 stats.t0 = t0
                 run = _Run(n_cycles, cfg.clock == "real", t0, stats, late, compute, last_tau)
                 self._cycles(run, m0)
-        finally:
-            try:
-                drv.close()
             finally:
-                _restore_scheduling(old_switch, old_sched)
+                try:
+                    drv.close()
+                finally:
+                    _restore_scheduling(old_switch, old_sched)
         i = run.i
         stats.cycles = i
         stats.late_s = late[:i] if cfg.clock == "real" else np.zeros(0)
