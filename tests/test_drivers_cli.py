@@ -115,3 +115,19 @@ def test_sigterm_is_the_emergency_stop(tmp_path):
     log = read_blackbox(bb)
     stop = int(summary["stop_cycle"])
     assert log["stopped"][stop, 0] == 1 and log["stopped"][stop - 1, 0] == 0
+
+
+def test_calibrate_writes_a_calibration_the_config_takes(tmp_path, capsys):
+    import tomllib
+
+    from sea_hri.drivers.calibration import JointCalibration
+
+    rc = main(["drive", str(ROOT / "drives" / "two_link_pd_emulated.toml"), "--dry-run", "--calibrate", "--out",
+               str(tmp_path)])  # fmt: skip
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert text.count("ok   ") == 6 and "FAIL" not in text  # 3 checks x 2 joints
+    doc = tomllib.loads((tmp_path / "calibration.toml").read_text())
+    cals = [JointCalibration.from_mapping(d["calibration"]) for d in doc["drives"]]
+    assert [d["joint"] for d in doc["drives"]] == ["joint1", "joint2"]
+    assert all(abs(c.encoder_offset_counts) <= 5 for c in cals)  # the emulator's encoders read offset 0

@@ -22,7 +22,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +34,7 @@ from ..drivers.canopen.busload import BusLoad
 from ..drivers.canopen.driver import CanBusConfig, CanopenDriver, CanopenDriverConfig
 from ..drivers.config import Assembly, DriveSystemConfig, assemble, load_drive_config
 from ..drivers.emulation.emulated_drive import EmulatedArm
+from ..drivers.homing import JointHoming, home, homed_calibrations
 from ..drivers.rt.blackbox import BlackBox, BlackBoxLog, read_blackbox
 from ..drivers.rt.loop import LoopResult, OnCycle, RealTimeLoop, blackbox_fields
 from ..drivers.safety.supervisor import EStop, SafetySupervisor
@@ -72,34 +73,13 @@ def run_drive(
     clock = clock or ("virtual" if dry_run else cfg.loop.clock)
     if clock != cfg.loop.clock:
         cfg = replace(cfg, loop=replace(cfg.loop, clock=clock))
-    asm = assemble(cfg)
+    asm, driver, emulator = _bring_up(cfg, dry_run, channel)
     robot = asm.robot
     limits = cfg.safety_limits(robot)
-    cal = ArmCalibration([d.calibration for d in cfg.driver.drives])
-    cal.check_stiffness(robot.sea.K, robot.joint_names)
     duration = cfg.duration_s if duration_s is None else float(duration_s)
     out = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="sea-hri-drive-"))
     out.mkdir(parents=True, exist_ok=True)
-    driver_cfg = cfg.driver
-    if cfg.loop.clock == "virtual":
-        # lock-step: the TPDO wait is not a real-time budget (0.6 T of wall time is too short for Python),
-        # and neither is the heartbeat: its consumer time is raised to a wall time no machine load reaches
-        driver_cfg = replace(
-            driver_cfg,
-            tpdo_timeout_s=0.1 if driver_cfg.tpdo_timeout_s is None else driver_cfg.tpdo_timeout_s,
-            heartbeat_timeout_s=max(driver_cfg.heartbeat_timeout_s, LOCKSTEP_HEARTBEAT_TIMEOUT_S),
-        )
-    emulator = None
-    if dry_run:
-        driver_cfg = replace(
-            driver_cfg,
-            bus=CanBusConfig("virtual", channel or f"sea-hri-dry-{os.getpid()}-{id(cfg)}", driver_cfg.bus.bitrate),
-        )
-        emulator = _start_emulator(cfg, asm, cal, driver_cfg)
-    # a dry run on the virtual clock is lock-step: the driver waits for exactly the TPDOs the emulated
-    # drives sent for each SYNC, so the run is the same under any machine load
-    lockstep = emulator.lockstep_barrier if emulator is not None and cfg.loop.clock == "virtual" else None
-    driver = CanopenDriver(driver_cfg, lockstep=lockstep)
+    driver_cfg = driver.config
     sup = SafetySupervisor(limits, cfg.loop.period_s, estop)
     bb_path = out / "blackbox.bin"
     meta = {
@@ -121,6 +101,63 @@ def run_drive(
     summary = _summary(result, sup, read_blackbox(bb_path), asm, driver_cfg.bus_load)
     (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False))
     return DriveRun(result, summary, bb_path, emulator)
+
+
+def _bring_up(
+    cfg: DriveSystemConfig, dry_run: bool, channel: str | None
+) -> tuple[Assembly, CanopenDriver, EmulatedArm | None]:
+    """The assembly, the (unopened) driver and, for a dry run, the started emulator of ``cfg``."""
+    asm = assemble(cfg)
+    robot = asm.robot
+    cal = ArmCalibration([d.calibration for d in cfg.driver.drives])
+    cal.check_stiffness(robot.sea.K, robot.joint_names)
+    driver_cfg = cfg.driver
+    if cfg.loop.clock == "virtual":
+        # lock-step: the TPDO wait is not a real-time budget (0.6 T of wall time is too short for Python),
+        # and neither is the heartbeat: its consumer time is raised to a wall time no machine load reaches
+        driver_cfg = replace(
+            driver_cfg,
+            tpdo_timeout_s=0.1 if driver_cfg.tpdo_timeout_s is None else driver_cfg.tpdo_timeout_s,
+            heartbeat_timeout_s=max(driver_cfg.heartbeat_timeout_s, LOCKSTEP_HEARTBEAT_TIMEOUT_S),
+        )
+    emulator = None
+    if dry_run:
+        driver_cfg = replace(
+            driver_cfg,
+            bus=CanBusConfig("virtual", channel or f"sea-hri-dry-{os.getpid()}-{id(cfg)}", driver_cfg.bus.bitrate),
+        )
+        emulator = _start_emulator(cfg, asm, cal, driver_cfg)
+    # a dry run on the virtual clock is lock-step: the driver waits for exactly the TPDOs the emulated
+    # drives sent for each SYNC, so the run is the same under any machine load
+    lockstep = emulator.lockstep_barrier if emulator is not None and cfg.loop.clock == "virtual" else None
+    return asm, CanopenDriver(driver_cfg, lockstep=lockstep), emulator
+
+
+def calibrate_drives(
+    cfg: DriveSystemConfig, *, dry_run: bool, out_dir: str | Path | None = None, channel: str | None = None
+) -> tuple[list[JointHoming], Path | None]:
+    """Home the encoders (:func:`sea_hri.drivers.homing.home`); when every check passes, write
+    ``calibration.toml`` (the ``[[drives]]`` tables with the offsets found) into ``out_dir``."""
+    if dry_run:  # lock-step against the emulated drives
+        cfg = replace(cfg, loop=replace(cfg.loop, clock="virtual"))
+    asm, driver, emulator = _bring_up(cfg, dry_run, channel)
+    try:
+        results = home(driver, asm.robot, paced=cfg.loop.clock == "real")
+    finally:
+        if emulator is not None:
+            emulator.stop()
+    if not all(r.ok for r in results):
+        return results, None
+    cals = homed_calibrations([d.calibration for d in cfg.driver.drives], results)
+    out = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="sea-hri-calibrate-"))
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [f"# sea-hri drive {cfg.source} --calibrate: paste these [[drives]] tables into the configuration"]
+    for d, c in zip(cfg.driver.drives, cals):
+        lines += ["", "[[drives]]", f'joint = "{d.joint}"', f"node_id = {d.node_id}", "[drives.calibration]"]
+        lines += [f"{f.name} = {getattr(c, f.name)!r}" for f in fields(c)]
+    path = out / "calibration.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return results, path
 
 
 def _start_emulator(
@@ -201,6 +238,8 @@ def _handler(args: argparse.Namespace) -> int:
         estop.install_signal_handlers()
     except ValueError:  # not in the main thread
         pass
+    if args.calibrate:
+        return _calibrate(cfg, args)
     try:
         if args.rt_priority is not None:
             cfg = replace(cfg, loop=replace(cfg.loop, rt_priority=args.rt_priority))
@@ -247,6 +286,23 @@ def _handler(args: argparse.Namespace) -> int:
     return 0 if stop is None else 1
 
 
+def _calibrate(cfg: DriveSystemConfig, args: argparse.Namespace) -> int:
+    try:
+        results, path = calibrate_drives(cfg, dry_run=args.dry_run, out_dir=args.out)
+    except (ConfigError, DriverError) as exc:
+        print(f"sea-hri drive --calibrate: {exc}", file=sys.stderr)
+        return 2
+    for r in results:
+        print(f"{r.joint}: encoder offset {r.encoder_offset_counts} counts (theta0 = {r.theta0_rad:.5f} rad)")
+        for name, (ok, detail) in r.checks.items():
+            print(f"  {'ok  ' if ok else 'FAIL'} {name}: {detail}")
+    if path is None:
+        print("calibration NOT written: a check failed")
+        return 1
+    print(f"calibration: {path}")
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> argparse.ArgumentParser:
     """Add the ``drive`` subcommand to an argparse ``subparsers`` object; returns its parser."""
     p = subparsers.add_parser(
@@ -270,6 +326,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         default=None,
         metavar="N",
         help="run the loop thread under SCHED_FIFO priority N (Linux, needs CAP_SYS_NICE)",
+    )
+    p.add_argument(
+        "--calibrate",
+        action="store_true",
+        help="home the encoders from the potentiometers (checks direction, spring zero, torque sign) and write "
+        "calibration.toml instead of running the controller",
     )
     p.add_argument("--estop-file", default=None, metavar="PATH", help="a file whose appearance presses the e-stop")
     p.set_defaults(func=_handler, handler=_handler)

@@ -603,6 +603,10 @@ class CanopenDriver:
         """Raw per-drive fields this driver adds to every black-box record (:data:`RAW_FIELDS`)."""
         return [(name, self.n) for name in RAW_FIELDS]
 
+    def raw(self, name: str) -> np.ndarray:
+        """The raw object ``name`` (one of :data:`RAW_FIELDS`) of every drive from the last :meth:`read` (a view)."""
+        return self._raw[RAW_FIELDS.index(name)]
+
     def record(self, set_field: Callable[[str, np.ndarray], None]) -> None:
         """Put the raw objects of the last :meth:`read` (as received: the last frames when a TPDO was
         missing) into the black box: ``set_field(name, values)``."""
