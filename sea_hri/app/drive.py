@@ -34,6 +34,9 @@ from ..drivers.canopen.busload import BusLoad
 from ..drivers.canopen.driver import CanBusConfig, CanopenDriver, CanopenDriverConfig
 from ..drivers.config import Assembly, DriveSystemConfig, assemble, load_drive_config
 from ..drivers.emulation.emulated_drive import EmulatedArm
+from ..drivers.emulation.netft_emulator import EmulatedNetFT
+from ..drivers.ftsensor.netft import NetFTSensor
+from ..drivers.ftsensor.task_force import TaskForce
 from ..drivers.homing import JointHoming, home, homed_calibrations
 from ..drivers.rt.blackbox import BlackBox, BlackBoxLog, read_blackbox
 from ..drivers.rt.loop import LoopResult, OnCycle, RealTimeLoop, blackbox_fields
@@ -121,16 +124,33 @@ def _bring_up(
             heartbeat_timeout_s=max(driver_cfg.heartbeat_timeout_s, LOCKSTEP_HEARTBEAT_TIMEOUT_S),
         )
     emulator = None
+    force = None
+    force_lockstep: Callable[[int], int | None] | None = None
+    ft_emulator: EmulatedNetFT | None = None
     if dry_run:
         driver_cfg = replace(
             driver_cfg,
             bus=CanBusConfig("virtual", channel or f"sea-hri-dry-{os.getpid()}-{id(cfg)}", driver_cfg.bus.bitrate),
         )
-        emulator = _start_emulator(cfg, asm, cal, driver_cfg)
+        if cfg.force_sensor is not None:  # an emulated Net F/T on loopback, one record per SYNC
+            ft_emulator = EmulatedNetFT(
+                rate_hz=None if cfg.loop.clock == "virtual" else 1.0 / cfg.loop.period_s,
+                counts_per_force=cfg.force_sensor.counts_per_force,
+                counts_per_torque=cfg.force_sensor.counts_per_torque,
+            )
+            host, port = ft_emulator.address
+            force = TaskForce(NetFTSensor(replace(cfg.force_sensor, host=host, port=port)), cfg.force_axes)
+        ft_records: dict[int, int | None] = {}  # SYNC number -> sequence number of its force record
+        emulator = _start_emulator(cfg, asm, cal, driver_cfg, force, ft_emulator, ft_records)
+        if ft_emulator is not None and cfg.loop.clock == "virtual":
+            force_lockstep = lambda s: ft_records.pop(s, None)  # noqa: E731
+    elif cfg.force_sensor is not None:
+        force = TaskForce(NetFTSensor(cfg.force_sensor), cfg.force_axes)
     # a dry run on the virtual clock is lock-step: the driver waits for exactly the TPDOs the emulated
     # drives sent for each SYNC, so the run is the same under any machine load
     lockstep = emulator.lockstep_barrier if emulator is not None and cfg.loop.clock == "virtual" else None
-    return asm, CanopenDriver(driver_cfg, lockstep=lockstep), emulator
+    driver = CanopenDriver(driver_cfg, lockstep=lockstep, force=force, force_lockstep=force_lockstep)
+    return asm, driver, emulator
 
 
 def calibrate_drives(
@@ -161,22 +181,41 @@ def calibrate_drives(
 
 
 def _start_emulator(
-    cfg: DriveSystemConfig, asm: Assembly, cal: ArmCalibration, driver_cfg: CanopenDriverConfig
+    cfg: DriveSystemConfig,
+    asm: Assembly,
+    cal: ArmCalibration,
+    driver_cfg: CanopenDriverConfig,
+    force: TaskForce | None = None,
+    ft_emulator: EmulatedNetFT | None = None,
+    ft_records: dict[int, int | None] | None = None,
 ) -> EmulatedArm:
     """Emulated CiA 402 drives on ``driver_cfg``'s virtual bus, one plant behind them; the scenario's
-    human (if any) pushes the emulated arm."""
+    human (if any) pushes the emulated arm, and an emulated force sensor (if any) measures that push:
+    at every SYNC it sends the force the human applies at that instant (clocked), or streams it."""
     robot = asm.robot
     ext: Callable[[float, ElasticJointPlant], np.ndarray | None] | None = None
     human = asm.human
+    kin = TaskKinematics(robot)
     if human is not None:
-        kin = TaskKinematics(robot)
 
         def ext(t: float, plant: ElasticJointPlant) -> np.ndarray | None:
             q, dq = plant.q, plant.dq
             kin.update(q, dq)
             return human.force(t, kin.x, kin.J @ dq)
 
-    return EmulatedArm(
+    on_sample: Callable[[int, ElasticJointPlant], None] | None = None
+    if force is not None and ft_emulator is not None:
+        clocked = ft_records is not None and cfg.loop.clock == "virtual"
+
+        def on_sample(sync: int, plant: ElasticJointPlant) -> None:
+            f = ext(plant.t, plant) if ext is not None else None
+            wrench = force.wrench_for(np.zeros(force.m) if f is None else f)
+            if clocked and ft_records is not None:
+                ft_records[sync] = ft_emulator.send(wrench)
+            else:
+                ft_emulator.wrench = lambda t: wrench
+
+    arm = EmulatedArm(
         robot,
         [d.node_id for d in driver_cfg.drives],
         cal,
@@ -186,7 +225,11 @@ def _start_emulator(
         q0=asm.q0,
         hold=cfg.hold,
         external_force=ext,
+        on_sample=on_sample,
     ).start()
+    if ft_emulator is not None:
+        arm.on_stop.append(ft_emulator.close)
+    return arm
 
 
 def _summary(

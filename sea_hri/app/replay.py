@@ -11,8 +11,9 @@ Converts the black box of ``sea-hri drive`` (:mod:`sea_hri.drivers.rt.blackbox`)
   the PD stand-in through the task kinematics);
 * ``w``: the controller's weight factor, forward-filled over cycles without one (1 before the first: a
   controller without a weight factor is always in charge);
-* ``f_e``: **zeros** — no force sensor is logged by the drive run (the emulated human pushes the
-  plant, not a sensor); ``theta_d``, ``e_o``: NaN (controller internals not in the black box).
+* ``f_e``: the force sensor's task force when the run had one (``[force_sensor]``), else **zeros** (the
+  emulated human pushes the plant, no sensor measured it); ``theta_d``, ``e_o``: NaN (controller
+  internals are not in the black box).
 
 The raw per-drive objects of the black box (``raw_statusword``, ``raw_position``, ``raw_velocity``,
 ``raw_spring``, ``raw_joint``, ``raw_emcy``) are copied into the ``.npz`` as they are.
@@ -88,10 +89,11 @@ def blackbox_to_log(path: str | Path, config: str | Path | None = None) -> dict[
         "e_o": nan.copy(),
         "x": x,
         "x_d": x_d,
-        "f_e": np.zeros((len(t), robot.m)),
+        "f_e": bb["f_e"][fresh] if "f_e" in bb.data else np.zeros((len(t), robot.m)),
         "w": w[fresh],
     }
     assert set(log) == set(NPZ_KEYS)
+    log["f_e_measured"] = np.array("f_e" in bb.data)
     for name in bb.data:
         if name.startswith("raw_"):
             log[name] = bb[name][fresh]
@@ -107,7 +109,11 @@ def _handler(args: argparse.Namespace) -> int:
     bb_path = Path(args.blackbox)
     out = Path(args.out) if args.out else bb_path.with_name("log.npz")
     np.savez_compressed(out, **log)  # type: ignore[arg-type]  # numpy's stub wants **kwds: ArrayLike
-    print(f"log: {out} ({len(log['t'])} rows; f_e not measured: zeros)")
+    measured = bool(log["f_e_measured"])
+    print(
+        f"log: {out} ({len(log['t'])} rows; "
+        + ("f_e from the force sensor)" if measured else "f_e not measured: zeros)")
+    )
     if args.html or args.plot:
         cfg = load_drive_config(args.config or read_blackbox(bb_path).meta["config"])
         robot = assemble(cfg).robot

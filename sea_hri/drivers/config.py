@@ -47,6 +47,16 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     max_skipped_periods = 2
     tau_o_tolerance_Nm = 2.0         # plausibility: |tau_o - K (theta - q)| (spring pot vs encoder - joint pot)
     max_deflection_rad = 0.9         # spring deflection |theta - q|; default 90 % of the spring pot's range
+    [force_sensor]                   # optional: ATI Net F/T (RDT over UDP) giving f_e (force intent, paper V-A)
+    kind = "netft"
+    host = "192.168.1.1"
+    port = 49152
+    counts_per_force = 1e6           # the sensor's calibration (cfgcpf / cfgcpt)
+    counts_per_torque = 1e6
+    force_limit_N = 500.0            # overload: a fault of "force_sensor"
+    torque_limit_Nm = 10.0
+    stale_after_s = 0.01
+    axes = [0, 1]                    # f_e = (R F)[axes]; R = rotation (3x3 rows, default identity)
     [controller]                     # when there is no scenario (an error next to one)
     kind = "proposed"                # proposed (HRIController) | pd (MotorPDController stand-in)
     kp_Nm_per_rad = 200.0            # pd only
@@ -93,6 +103,8 @@ from ..scenario.reading import dataclass_from_table, read_gains, read_intent
 from .calibration import ArmCalibration, JointCalibration
 from .canopen.driver import CanBusConfig, CanopenDriverConfig, DriveConfig
 from .emulation.standin import MotorPDController
+from .ftsensor.netft import NetFTConfig
+from .ftsensor.task_force import TaskForceConfig
 from .rt.loop import LoopConfig
 from .safety.safe_state import MotorHold
 from .safety.supervisor import SafetyLimits
@@ -189,6 +201,8 @@ class DriveSystemConfig:
     hold: MotorHold = field(default_factory=MotorHold)
     plant_dt_s: float = 1e-4
     fsync_period_s: float = 0.2
+    force_sensor: NetFTConfig | None = None
+    force_axes: TaskForceConfig = field(default_factory=TaskForceConfig)
 
     def _spring_range(self) -> np.ndarray:
         """Per joint: the spring deflection |θ − q| [rad] at which the spring potentiometer reaches a rail."""
@@ -410,6 +424,9 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         hold = MotorHold(stiffness, damping)
         plant_dt = emu.number("plant_dt_s", 1e-4, minimum=0.0, strict_min=True)
         emu.finish()
+        force_sensor, force_axes = (
+            _parse_force_sensor(top.table("force_sensor")) if top.has("force_sensor") else (None, TaskForceConfig())
+        )
         bb = top.table("blackbox")
         fsync = bb.number("fsync_period_s", 0.2, minimum=0.0)
         bb.finish()
@@ -430,7 +447,34 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         hold=hold,
         plant_dt_s=plant_dt,
         fsync_period_s=fsync,
+        force_sensor=force_sensor,
+        force_axes=force_axes,
     )
+
+
+def _parse_force_sensor(t: Table) -> tuple[NetFTConfig, TaskForceConfig]:
+    """``[force_sensor]``: an ATI Net F/T (RDT) and the task axes of its force (see the module docstring)."""
+    kind = t.string("kind", "netft", choices=("netft",))
+    assert kind == "netft"
+    kw: dict[str, Any] = _numbers(
+        t, ("counts_per_force", "counts_per_torque", "force_limit_N", "torque_limit_Nm", "stale_after_s")
+    )
+    host = t.string("host", "192.168.1.1")
+    port = t.integer("port", 49152, minimum=1)
+    raw_axes = t.vector("axes", allow_scalar=True) or (0, 1)
+    if any(a != int(a) for a in raw_axes):
+        raise ConfigError(f"force_sensor.axes must be integers 0, 1, 2, got {list(raw_axes)}", key="force_sensor.axes")
+    axes = tuple(int(a) for a in raw_axes)
+    rotation = t.raw("rotation") if t.has("rotation") else None
+    t.finish()
+    sensor = NetFTConfig(host=host, port=port, **kw)
+    if rotation is None:
+        return sensor, TaskForceConfig(axes)
+    try:
+        rows = tuple(tuple(float(v) for v in row) for row in rotation)
+    except (TypeError, ValueError):
+        raise ConfigError("force_sensor.rotation must be 3 rows of 3 numbers", key="force_sensor.rotation") from None
+    return sensor, TaskForceConfig(axes, rows)
 
 
 def load_drive_config(path: str | Path) -> DriveSystemConfig:

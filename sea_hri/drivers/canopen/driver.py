@@ -46,8 +46,12 @@ A drive that does not reach OPERATION ENABLED at start-up raises
 frames of some drives only make the sample stale (the supervisor's watchdog decides).
 
 Units at the interface: ``write(tau)`` takes motor torques reflected to the joint [N·m]; the
-measurement is SI (rad, rad/s, N·m) with ``t = k T`` [s]. No force sensor: ``f_e`` is ``None``
-(a controller with a force intent needs another sensor driver).
+measurement is SI (rad, rad/s, N·m) with ``t = k T`` [s]. ``f_e`` is ``None`` unless a force
+sensor is given (``force``, a :class:`~sea_hri.drivers.ftsensor.task_force.TaskForce`): it is opened
+and tared on the sensor (command 0x42, arm at rest, nobody touching it) before the drives come up,
+and each cycle, once the TPDOs of SYNC k are in, its latest sample becomes ``f_e``; the sample's age
+at the SYNC (``ft_age`` in the black box) says how well the two are aligned; a stale sample
+(0xFF21) or an overload (0xFF20) is a fault of ``"force_sensor"``.
 """
 
 from __future__ import annotations
@@ -71,6 +75,7 @@ from ...core.measurement import Measurement
 from ...core.protocols import DriverHealth, DriverInfo
 from ..calibration import ArmCalibration, JointCalibration
 from ..filters import DifferenceFilter
+from ..ftsensor.task_force import TaskForce
 from .busload import BusLoad, bus_load
 from .cia402 import CW_ENABLE_OPERATION, CW_QUICK_STOP, MODE_CST, SW_WARNING, State, decode_state, enable_step
 from .od import EDS_PATH
@@ -84,6 +89,9 @@ FAULT_UNKNOWN_STATE = 0xFF01  #: pseudo error code: the statusword encodes no Ci
 #: spring and joint potentiometer ADC counts (0x2001, 0x2002), last EMCY error code (0: none)
 RAW_FIELDS = ("raw_statusword", "raw_position", "raw_velocity", "raw_spring", "raw_joint", "raw_emcy")
 LOCKSTEP_TIMEOUT_S = 30.0  #: lock-step: wall time after which the emulator is taken for dead [s]
+FAULT_FT_OVERLOAD = 0xFF20  #: pseudo error code: the force sensor is overloaded (or reports an error)
+FAULT_FT_STALE = 0xFF21  #: pseudo error code: the force sensor's latest sample is too old
+FORCE_SENSOR = "force_sensor"  #: the name of the force sensor in ``health.faults``
 FAULT_SPRING_ADC_RAIL = 0xFF10  #: pseudo error code: the spring potentiometer's ADC reads a rail
 FAULT_JOINT_ADC_RAIL = 0xFF11  #: pseudo error code: the joint potentiometer's ADC reads a rail
 SYNC_COUNTER_OVERFLOW = 240  #: 0x1019: the SYNC counter runs 1..240 (CiA 301 allows 2..240)
@@ -264,10 +272,23 @@ class CanopenDriver:
     """:class:`~sea_hri.core.protocols.Driver` for CiA 402 SEA drives; see the module docstring."""
 
     def __init__(
-        self, config: CanopenDriverConfig, eds: str | Path = EDS_PATH, lockstep: Callable[[int], int] | None = None
+        self,
+        config: CanopenDriverConfig,
+        eds: str | Path = EDS_PATH,
+        lockstep: Callable[[int], int] | None = None,
+        force: TaskForce | None = None,
+        force_lockstep: Callable[[int], int | None] | None = None,
     ) -> None:
+        """``lockstep``: the emulator's barrier (TPDO frames sent for SYNC number s); ``force``: a force
+        sensor read beside the drives; ``force_lockstep``: the emulated sensor's record number for SYNC s
+        (None: none sent), waited for in lock-step."""
         self.config = config
         self._lockstep = lockstep
+        self.force = force
+        self._force_lockstep = force_lockstep
+        self.ft_age_s = math.nan  #: age of the force sample at the last SYNC [s]
+        self._last_f_e = np.full(force.m if force is not None else 0, np.nan)
+        self._sync_wall = 0.0
         self._syncs_sent = 0
         self.eds = str(eds)
         self.n = n = len(config.drives)
@@ -324,6 +345,9 @@ class CanopenDriver:
     # --- start-up -------------------------------------------------------------------------------
     def open(self) -> Measurement:
         cfg = self.config
+        if self.force is not None:
+            self.force.sensor.open(wait=self._force_lockstep is None)
+            self.force.sensor.tare(on_sensor=True, wait=self._force_lockstep is None)
         net = canopen.Network()
         kwargs: dict[str, Any] = {"interface": cfg.bus.interface, "channel": cfg.bus.channel}
         if cfg.bus.interface in ("virtual", "udp_multicast"):  # software buses: no bit rate
@@ -533,6 +557,7 @@ class CanopenDriver:
             self._frames_target = -1
             self._all_in.clear()
             self._frames_in.clear()
+        self._sync_wall = time.monotonic()
         if self.network is None or not self._send(0x80, bytes([counter])):
             h.fresh, h.bus_ok = False, False
             return None
@@ -587,6 +612,9 @@ class CanopenDriver:
                 faults[d.joint] = FAULT_UNKNOWN_STATE
             elif state is not State.OPERATION_ENABLED and not self._stopping:
                 faults[d.joint] = FAULT_NOT_ENABLED
+        f_e = self._read_force(faults)
+        if f_e is not None:
+            self._last_f_e = f_e
         h.faults = faults
         h.fresh = True
         cal = self.cal
@@ -596,12 +624,35 @@ class CanopenDriver:
             self._dq.reset(q)
         dq = self._dq.update(q, steps).copy()
         self._last_k = k
-        return Measurement(k * self.config.period_s, q, dq, cal.theta(counts), cal.dtheta(vel), None, cal.tau_o(spring))
+        return Measurement(k * self.config.period_s, q, dq, cal.theta(counts), cal.dtheta(vel), f_e, cal.tau_o(spring))
+
+    def _read_force(self, faults: dict[str, int]) -> np.ndarray | None:
+        """The task force of this cycle's force sample (None without a sensor); stale / overload -> ``faults``."""
+        if self.force is None:
+            return None
+        expected: int | None = None
+        if self._force_lockstep is not None:  # lock-step: wait for exactly the record of this SYNC, if sent
+            expected = self._force_lockstep(self._syncs_sent)
+            if expected is not None and not self.force.sensor.wait_for_sequence(expected, LOCKSTEP_TIMEOUT_S):
+                raise DriverError(f"lock-step: force record {expected} did not arrive in {LOCKSTEP_TIMEOUT_S} s")
+        f_e, sample = self.force.read()
+        self.ft_age_s = self._sync_wall - sample.t
+        if self._force_lockstep is not None:
+            stale = expected is None or sample.sequence < expected
+        else:
+            stale = sample.stale
+        if stale:
+            faults[FORCE_SENSOR] = FAULT_FT_STALE
+        elif sample.overload:
+            faults[FORCE_SENSOR] = FAULT_FT_OVERLOAD
+        return f_e
 
     @property
     def blackbox_fields(self) -> list[tuple[str, int]]:
-        """Raw per-drive fields this driver adds to every black-box record (:data:`RAW_FIELDS`)."""
-        return [(name, self.n) for name in RAW_FIELDS]
+        """Raw per-drive fields this driver adds to every black-box record (:data:`RAW_FIELDS`), and with a
+        force sensor ``f_e`` (m) and ``ft_age`` (1) [s]."""
+        extra = [("f_e", self.force.m), ("ft_age", 1)] if self.force is not None else []
+        return [(name, self.n) for name in RAW_FIELDS] + extra
 
     def raw(self, name: str) -> np.ndarray:
         """The raw object ``name`` (one of :data:`RAW_FIELDS`) of every drive from the last :meth:`read` (a view)."""
@@ -612,6 +663,9 @@ class CanopenDriver:
         missing) into the black box: ``set_field(name, values)``."""
         for name, row in zip(RAW_FIELDS, self._raw):
             set_field(name, row)
+        if self.force is not None:
+            set_field("f_e", self._last_f_e)
+            set_field("ft_age", np.array([self.ft_age_s]))
 
     def _wait_lockstep(self) -> bool:
         """Lock-step (emulated drives, virtual clock): wait for exactly the frames the emulator sent for
@@ -649,6 +703,8 @@ class CanopenDriver:
                 self.safe_stop()
                 self._send(0x80, bytes([(self._last_k or 0) % SYNC_COUNTER_OVERFLOW + 2]))  # drives latch it
         finally:
+            if self.force is not None:
+                self.force.sensor.close()
             if self._heartbeat is not None:
                 try:
                     self._heartbeat.stop()

@@ -179,6 +179,8 @@ class EmulatedArm:
         hold: Motor hold gains (safe state).
         external_force: ``f(t, plant) -> f_e`` (a human) or None.
         brake: The actuators have a holding brake (applied only as configured: 0x2010, 0x60FE).
+        on_sample: ``f(sync_number, plant)`` at every SYNC when the sensors are sampled, before the TPDOs
+            go out (an emulated force sensor sends its record of the same instant).
     """
 
     def __init__(
@@ -196,6 +198,7 @@ class EmulatedArm:
         external_force: Callable[[float, ElasticJointPlant], np.ndarray | None] | None = None,
         eds: str | Path = EDS_PATH,
         brake: bool = True,
+        on_sample: Callable[[int, ElasticJointPlant], None] | None = None,
     ) -> None:
         if len(node_ids) != robot.n:
             raise ConfigError(f"EmulatedArm: {len(node_ids)} node ids for {robot.n} joints")
@@ -209,6 +212,8 @@ class EmulatedArm:
         self._plant_config = plant_config or PlantConfig()
         self._q0 = robot.q0 if q0 is None else np.asarray(q0, dtype=float)
         self.brake = brake
+        self.on_sample = on_sample
+        self.on_stop: list[Callable[[], None]] = []  #: called by :meth:`stop` (attached emulators)
         self.external_force = external_force
         self.eds = str(eds)
         self.network: canopen.Network | None = None
@@ -300,7 +305,10 @@ class EmulatedArm:
         )
 
     def stop(self) -> None:
-        """Stop the SYNC watchdog and disconnect from the bus."""
+        """Stop the heartbeat watchdog and what is attached (:attr:`on_stop`), disconnect from the bus."""
+        for f in self.on_stop:
+            f()
+        self.on_stop.clear()
         self._stop_watchdog.set()
         if self._watchdog is not None:
             self._watchdog.join()
@@ -549,6 +557,8 @@ class EmulatedArm:
         self._sample()
         for d in self.drives:
             d.values[0x2003] = self._last_counter or 0
+        if self.on_sample is not None:
+            self.on_sample(self.sync_count, self._plant())
         sent = 0
         if not self._cut:
             for j, d in enumerate(self.drives):

@@ -4,7 +4,9 @@
 waits for RDT requests (:mod:`sea_hri.drivers.ftsensor.netft`) and, after "start streaming", sends one
 36-byte record every ``1 / rate_hz`` seconds to the requester: the wrench ``wrench(t)`` [N, N·m] plus
 the sensor's own ``offset`` (what a tare removes) minus its on-sensor bias (command 0x42), quantised
-with the counts per force / torque, and the status word :attr:`status`. Fault injection:
+with the counts per force / torque, and the status word :attr:`status`. ``rate_hz=None`` is the
+clocked mode of lock-step runs: no timer, one record per :meth:`send` call (the emulated drives send
+one at every SYNC, with the force the emulated human applies then). Fault injection:
 :meth:`pause` (no record: stale at the master), :attr:`status` (error bits), :meth:`skip` (a gap in
 ``rdt_sequence``).
 """
@@ -29,7 +31,7 @@ class EmulatedNetFT:
         wrench: Callable[[float], np.ndarray] | None = None,
         *,
         offset: np.ndarray | None = None,
-        rate_hz: float = 1000.0,
+        rate_hz: float | None = 1000.0,
         counts_per_force: float = 1e6,
         counts_per_torque: float = 1e6,
         host: str = "127.0.0.1",
@@ -37,7 +39,7 @@ class EmulatedNetFT:
     ) -> None:
         self.wrench = wrench or (lambda t: np.zeros(6))
         self.offset = np.zeros(6) if offset is None else np.asarray(offset, dtype=float)
-        self.period = 1.0 / rate_hz
+        self.period = 1.0 / rate_hz if rate_hz is not None else 0.002  # clocked: no timer, see send()
         self._cpc = np.array([counts_per_force] * 3 + [counts_per_torque] * 3)
         self.status = 0
         self.sent = 0
@@ -50,6 +52,8 @@ class EmulatedNetFT:
         self._t0 = 0.0
         self._seq = 0
         self._paused = False
+        self._clocked = rate_hz is None
+        self._last = np.zeros(6)
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._run, daemon=True, name="emulated-netft")
@@ -64,8 +68,23 @@ class EmulatedNetFT:
         with self._lock:
             self._seq += n
 
+    def send(self, wrench: np.ndarray) -> int | None:
+        """Clocked mode (``rate_hz=None``): send one record of ``wrench`` [N, N·m] now; its sequence number,
+        or None when not streaming or paused. The emulated drives call it at every SYNC."""
+        self._last = np.asarray(wrench, dtype=float)
+        peer = self._peer
+        if peer is None or self._paused:
+            return None
+        with self._lock:
+            self._seq += 1
+            seq = self._seq
+        self._sock.sendto(RECORD.pack(seq, seq, self.status, *(int(c) for c in self._counts(0.0))), peer)
+        self.sent += 1
+        return seq
+
     def _counts(self, t: float) -> np.ndarray:
-        w = np.asarray(self.wrench(t), dtype=float) + self.offset - self._sensor_bias
+        load = self._last if self._clocked else np.asarray(self.wrench(t), dtype=float)
+        w = load + self.offset - self._sensor_bias
         return np.clip(np.round(w * self._cpc), -(2**31), 2**31 - 1).astype(np.int64)
 
     def _run(self) -> None:
@@ -84,7 +103,7 @@ class EmulatedNetFT:
                 if self._stop.is_set():
                     return
             now = time.monotonic()
-            while self._peer is not None and now >= next_t:
+            while not self._clocked and self._peer is not None and now >= next_t:
                 if not self._paused:
                     with self._lock:
                         self._seq += 1

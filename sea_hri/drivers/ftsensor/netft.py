@@ -99,8 +99,9 @@ class NetFTSensor:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
 
-    def open(self) -> FTSample:
-        """Start streaming and return the first reading (raises :class:`DriverError` if none comes)."""
+    def open(self, *, wait: bool = True) -> FTSample | None:
+        """Start streaming and return the first reading (raises :class:`DriverError` if none comes;
+        ``wait=False``: return None at once, for a sensor that streams only when clocked)."""
         c = self.config
         try:
             sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -113,6 +114,8 @@ class NetFTSensor:
         self._thread = threading.Thread(target=self._receive, daemon=True, name="netft-rdt")
         self._thread.start()
         self._command(CMD_START)
+        if not wait:
+            return None
         if not self.wait_for_records(1, c.open_timeout_s):
             self.close()
             raise DriverError(f"Net F/T {c.host}:{c.port}: no RDT record within {c.open_timeout_s} s")
@@ -152,6 +155,11 @@ class NetFTSensor:
                 self.received += 1
                 self._new.notify_all()
 
+    def wait_for_sequence(self, sequence: int, timeout_s: float) -> bool:
+        """Wait until the record numbered ``sequence`` (or a later one) has arrived; False after ``timeout_s``."""
+        with self._new:
+            return self._new.wait_for(lambda: (self._seq or 0) >= sequence, timeout_s)
+
     def wait_for_records(self, n: int, timeout_s: float) -> bool:
         """Wait until ``n`` more records have arrived; False after ``timeout_s``."""
         with self._new:
@@ -167,14 +175,14 @@ class NetFTSensor:
         overload = bool(status) or bool((np.abs(raw) > self._limit).any())
         return FTSample(raw - self.bias, t, age, status, age > self.config.stale_after_s, overload, seq)
 
-    def tare(self, n: int = 100, *, on_sensor: bool = False, timeout_s: float = 2.0) -> np.ndarray:
+    def tare(self, n: int = 100, *, on_sensor: bool = False, timeout_s: float = 2.0, wait: bool = True) -> np.ndarray:
         """Zero the sensor under its present load: the mean of ``n`` fresh records becomes the bias
-        (``on_sensor``: command 0x42, the sensor biases itself, and the master bias is cleared).
-        Returns the master-side bias [N, N·m] (6,)."""
+        (``on_sensor``: command 0x42, the sensor biases itself, and the master bias is cleared; ``wait``:
+        for two records after it). Returns the master-side bias [N, N·m] (6,)."""
         if on_sensor:
             self._command(CMD_BIAS)
             self.bias = np.zeros(6)
-            if not self.wait_for_records(2, timeout_s):
+            if wait and not self.wait_for_records(2, timeout_s):
                 raise DriverError("Net F/T: no record after the bias command")
             return self.bias
         acc = np.zeros(6)
