@@ -263,9 +263,10 @@ def test_real_clock_protocol_run_at_100_hz(one_joint):
     cores (1 kHz it does not, reliably: see benchmarks/bench_loop.py). The drive's cycle follows 0x1006."""
     P = 0.01
     arm, drv = rig(one_joint, timeout=None, period=P, lockstep=False)
-    # a protocol test on the real clock, not a watchdog test: bridge up to 3 late samples on a loaded machine
+    # a protocol test on the real clock, not a watchdog test: the watchdog and the skip limit are relaxed so
+    # that a loaded machine (a CPU hog beside it: compute p99 27 ms once) cannot decide the outcome
     sup = SafetySupervisor(
-        SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=3, max_age_s=3.5 * P), P
+        SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=10**6, max_age_s=1.0), P
     )
     ctrl = MotorPDController(one_joint, JointTrajectory([0.28], math.pi, [0.0]), kp=20.0, kd=1.0)  # soft at 100 Hz
     try:
@@ -281,7 +282,9 @@ def test_real_clock_protocol_run_at_100_hz(one_joint):
     assert not res.stopped, (res.reason, res.detail)
     assert st.cycles + st.skipped_periods == 51
     assert arm.period_s == P  # 0x1006 written by the master set the drive cycle
-    assert arm.k >= 50  # physics clocked by the SYNC counter, skipped periods included
+    # physics clocked by the SYNC counter, skipped periods included: the drive is at the period of the last
+    # SYNC, the one close() sends after the last cycle the loop ran
+    assert arm.k == drv._last_k + 1 and drv._last_k >= st.cycles - 1
 
 
 def test_skipped_periods_still_run_the_physics(one_joint):
