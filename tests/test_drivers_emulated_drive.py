@@ -12,13 +12,14 @@ import sys
 import textwrap
 import time
 import uuid
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sea_hri import load_robot
-from sea_hri.core.errors import ConfigError
+from sea_hri.core.errors import ConfigError, DriverError
 from sea_hri.drivers import (
     ArmCalibration,
     CanBusConfig,
@@ -324,4 +325,30 @@ def test_the_warning_bit_is_reported_not_a_fault(one_joint):
         assert "warning bit" in drv.health.detail
     finally:
         drv.close()
+        arm.stop()
+
+
+def test_a_drive_without_an_object_the_driver_configures_is_a_clear_error(one_joint, tmp_path):
+    """The master's object dictionary of the drive lacks 0x2010 (a drive with its own brake management)."""
+    import re
+
+    from sea_hri.drivers.canopen.od import EDS_PATH
+
+    text = EDS_PATH.read_text()
+    text = re.sub(r"\[2010\]\n(?:[^\[]*\n)", "", text)  # the object's section
+    text = re.sub(r"\n\d+=0x2010", "", text).replace("SupportedObjects=4\n", "SupportedObjects=3\n", 1)
+    eds = tmp_path / "no_brake.eds"
+    eds.write_text(text)
+    ch = f"test-{uuid.uuid4().hex[:8]}"
+    arm = EmulatedArm(one_joint, [3], ArmCalibration([JointCalibration()]), channel=ch).start()
+    try:
+        cfg = CanopenDriverConfig(CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), heartbeat_timeout_s=0.5)
+        with pytest.raises(DriverError, match="0x2010|8208|Brake") as err:
+            CanopenDriver(cfg, eds=eds).open()
+        assert err.value.node == 3 and "brake_automation = false" in str(err.value)
+        drv = CanopenDriver(replace(cfg, brake_automation=False), eds=eds, lockstep=arm.lockstep_barrier)
+        drv.open()  # without brake automation the same drive comes up
+        drv.close()
+        assert not arm.drives[0].brake_automation
+    finally:
         arm.stop()

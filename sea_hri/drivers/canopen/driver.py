@@ -384,11 +384,17 @@ class CanopenDriver:
                 node.sdo[0x6071].raw = int(self.cal.torque_raw(tau_ff)[j])
                 self._enable(j, node)
             self._emcy.clear()  # errors from before the fault reset of the enable sequence
-        except (SdoError, DriverError) as exc:
+        except (SdoError, DriverError, KeyError) as exc:
             self.nodes = []
             self.close()
             if isinstance(exc, DriverError):
                 raise
+            if isinstance(exc, KeyError):  # canopen: an object the drive's EDS does not have
+                raise DriverError(
+                    f"node {node_id}: {exc.args[0] if exc.args else exc} (EDS {self.eds}); an object this driver "
+                    "configures is missing: see docs/drivers.md (brake_automation = false skips 0x2010)",
+                    node=node_id,
+                ) from exc
             raise DriverError(f"SDO error during start-up (node {node_id}): {exc}", node=node_id) from exc
         self.write(tau_ff)
         m = None
