@@ -64,7 +64,8 @@ class JointTrajectory:
         )
 
 
-def rig(robot, ids=None, q0=None, timeout=0.2, period=T):
+def rig(robot, ids=None, q0=None, timeout=0.2, period=T, lockstep=True):
+    """Emulated arm + driver; ``lockstep``: the driver waits for each SYNC's TPDOs (virtual-clock runs)."""
     ch = f"test-{uuid.uuid4().hex[:8]}"
     ids = ids or list(range(3, 3 + robot.n))
     cal = ArmCalibration([JointCalibration()] * robot.n)
@@ -74,8 +75,9 @@ def rig(robot, ids=None, q0=None, timeout=0.2, period=T):
         tuple(DriveConfig(j, i) for j, i in zip(robot.joint_names, ids)),
         period_s=period,
         tpdo_timeout_s=timeout,
+        heartbeat_timeout_s=0.5,  # lock-step runs: a wall-time budget that no machine load reaches
     )
-    return arm, CanopenDriver(cfg)
+    return arm, CanopenDriver(cfg, lockstep=arm.lockstep_barrier if lockstep else None)
 
 
 def test_shipped_eds_is_what_the_builder_writes(tmp_path):
@@ -260,10 +262,11 @@ def test_real_clock_protocol_run_at_100_hz(one_joint):
     """Real clock, default TPDO timeout (0.6 T): the emulated stack in Python keeps 100 Hz on 2 shared
     cores (1 kHz it does not, reliably: see benchmarks/bench_loop.py). The drive's cycle follows 0x1006."""
     P = 0.01
-    arm, drv = rig(one_joint, timeout=None, period=P)
-    # a protocol test on the real clock, not a watchdog test: bridge up to 3 late samples on a loaded machine
+    arm, drv = rig(one_joint, timeout=None, period=P, lockstep=False)
+    # a protocol test on the real clock, not a watchdog test: the watchdog and the skip limit are relaxed so
+    # that a loaded machine (a CPU hog beside it: compute p99 27 ms once) cannot decide the outcome
     sup = SafetySupervisor(
-        SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=3, max_age_s=3.5 * P), P
+        SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=10**6, max_age_s=1.0), P
     )
     ctrl = MotorPDController(one_joint, JointTrajectory([0.28], math.pi, [0.0]), kp=20.0, kd=1.0)  # soft at 100 Hz
     try:
@@ -279,7 +282,9 @@ def test_real_clock_protocol_run_at_100_hz(one_joint):
     assert not res.stopped, (res.reason, res.detail)
     assert st.cycles + st.skipped_periods == 51
     assert arm.period_s == P  # 0x1006 written by the master set the drive cycle
-    assert arm.k >= 50  # physics clocked by the SYNC counter, skipped periods included
+    # physics clocked by the SYNC counter, skipped periods included: the drive is at the period of the last
+    # SYNC, the one close() sends after the last cycle the loop ran
+    assert arm.k == drv._last_k + 1 and drv._last_k >= st.cycles - 1
 
 
 def test_skipped_periods_still_run_the_physics(one_joint):
@@ -325,8 +330,8 @@ def test_velocity_estimate_from_the_joint_pot(one_joint):
 
 
 def test_send_error_is_bus_loss(one_joint):
-    """The CAN adapter fails (python-can raises on send, as on bus-off): BUS_LOST in that cycle; the drives,
-    hearing no SYNC, quick-stop by themselves (SYNC watchdog, 0.5 s of wall time in the emulator)."""
+    """The CAN adapter fails (python-can raises on send, as on bus-off): BUS_LOST in that cycle; the master's
+    heartbeat stops with the bus, and the drive quick-stops by itself after its consumer time (0x1016)."""
     arm, drv = rig(one_joint, timeout=0.05)
     sup = SafetySupervisor(SafetyLimits.for_robot(one_joint, margin_rad=0.1), T)
     ctrl = MotorPDController(one_joint, JointTrajectory([0.28], math.pi, [0.0]))
@@ -346,5 +351,29 @@ def test_send_error_is_bus_loss(one_joint):
         while not arm.holding.all() and time.monotonic() < t_end:
             time.sleep(0.01)
         assert arm.holding.all() and arm.states() == (State.QUICK_STOP_ACTIVE,)
+        assert [e.code for e in arm.comm_events] == [0x8130]  # heartbeat event, not an RPDO deadline
     finally:
+        arm.stop()
+
+
+@pytest.mark.parametrize("name, q0, bound", [("one_joint", [0.5], 6e-6), ("two_link", [0.4, 0.9], 5e-8)])
+def test_bumpless_start_up(name, q0, bound):
+    """Drives enter CST with the torque their spring carries (tau_o read over SDO before enabling, the first
+    RPDO too): over open() and 20 cycles of that torque the link moves 3.0 urad (one joint) and 0.018 urad (two
+    links) where the former zero-torque start moved it 48.9 and 7.7 urad (issue target: < 1 mrad)."""
+    robot = load_robot(name)
+    arm, drv = rig(robot, q0=np.array(q0))
+    try:
+        m = drv.open()
+        node = arm.drives[0]
+        assert node.target_raw != 0  # the feed-forward was written before the enable
+        worst = 0.0
+        for k in range(1, 21):
+            m = drv.read(k)
+            drv.write(m.tau_o)
+            worst = max(worst, float(np.abs(arm.plant.q - np.array(q0)).max()))
+        print(f"{name}: start-up moved the link {worst * 1e6:.3f} urad")
+        assert worst < bound
+    finally:
+        drv.close()
         arm.stop()

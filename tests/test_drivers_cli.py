@@ -38,8 +38,12 @@ def test_dry_run_end_to_end(tmp_path, capsys):
     )
     text = capsys.readouterr().out
     assert rc == 0, text
-    summary = json.loads((out / "summary.json").read_text())
+    def no_nan(name):
+        raise AssertionError(f"summary.json is not valid JSON: {name}")
+
+    summary = json.loads((out / "summary.json").read_text(), parse_constant=no_nan)
     assert summary["stopped"] is False and summary["records"] == 501
+    assert summary["tracking"]["max_abs_err_after_1s_rad"] == "nan"  # a 0.5 s run has no "after 1 s"
     log = read_blackbox(out / "blackbox.bin")
     assert log.records == 501 and log.meta["dry_run"] is True
     assert summary["tracking"]["max_abs_err_rad"] < 0.1
@@ -111,3 +115,19 @@ def test_sigterm_is_the_emergency_stop(tmp_path):
     log = read_blackbox(bb)
     stop = int(summary["stop_cycle"])
     assert log["stopped"][stop, 0] == 1 and log["stopped"][stop - 1, 0] == 0
+
+
+def test_calibrate_writes_a_calibration_the_config_takes(tmp_path, capsys):
+    import tomllib
+
+    from sea_hri.drivers.calibration import JointCalibration
+
+    rc = main(["drive", str(ROOT / "drives" / "two_link_pd_emulated.toml"), "--dry-run", "--calibrate", "--out",
+               str(tmp_path)])  # fmt: skip
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert text.count("ok   ") == 6 and "FAIL" not in text  # 3 checks x 2 joints
+    doc = tomllib.loads((tmp_path / "calibration.toml").read_text())
+    cals = [JointCalibration.from_mapping(d["calibration"]) for d in doc["drives"]]
+    assert [d["joint"] for d in doc["drives"]] == ["joint1", "joint2"]
+    assert all(abs(c.encoder_offset_counts) <= 5 for c in cals)  # the emulator's encoders read offset 0

@@ -29,7 +29,7 @@ from ..scenario import (
     load_scenario,
     shipped_scenarios_dir,
 )
-from . import drive, sweep, tune
+from . import drive, replay, sweep, tune
 from .run import StopOnSigint, default_out_dir, run_scenario
 from .summary import format_summary, json_safe
 
@@ -359,6 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     drive.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     tune.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     sweep.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
+    replay.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     return parser
 
 

@@ -22,7 +22,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,14 +30,22 @@ import numpy as np
 
 from ..core.errors import ConfigError, DriverError
 from ..drivers.calibration import ArmCalibration
+from ..drivers.canopen.busload import BusLoad
 from ..drivers.canopen.driver import CanBusConfig, CanopenDriver, CanopenDriverConfig
 from ..drivers.config import Assembly, DriveSystemConfig, assemble, load_drive_config
 from ..drivers.emulation.emulated_drive import EmulatedArm
+from ..drivers.emulation.netft_emulator import EmulatedNetFT
+from ..drivers.ftsensor.netft import NetFTSensor
+from ..drivers.ftsensor.task_force import TaskForce
+from ..drivers.homing import JointHoming, home, homed_calibrations
 from ..drivers.rt.blackbox import BlackBox, BlackBoxLog, read_blackbox
 from ..drivers.rt.loop import LoopResult, OnCycle, RealTimeLoop, blackbox_fields
 from ..drivers.safety.supervisor import EStop, SafetySupervisor
 from ..model.kinematics import TaskKinematics
 from ..sim.plant import ElasticJointPlant, PlantConfig
+from .summary import json_safe
+
+LOCKSTEP_HEARTBEAT_TIMEOUT_S = 1.0  #: heartbeat consumer time of a virtual-clock run [s] (wall time)
 
 
 @dataclass
@@ -68,37 +76,24 @@ def run_drive(
     clock = clock or ("virtual" if dry_run else cfg.loop.clock)
     if clock != cfg.loop.clock:
         cfg = replace(cfg, loop=replace(cfg.loop, clock=clock))
-    asm = assemble(cfg)
+    asm, driver, emulator = _bring_up(cfg, dry_run, channel)
     robot = asm.robot
     limits = cfg.safety_limits(robot)
-    cal = ArmCalibration([d.calibration for d in cfg.driver.drives])
-    cal.check_stiffness(robot.sea.K, robot.joint_names)
     duration = cfg.duration_s if duration_s is None else float(duration_s)
     out = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="sea-hri-drive-"))
     out.mkdir(parents=True, exist_ok=True)
-    driver_cfg = cfg.driver
-    if cfg.loop.clock == "virtual" and driver_cfg.tpdo_timeout_s is None:
-        # lock-step: the TPDO wait is not a real-time budget; 0.6 T of wall time is too short for Python
-        driver_cfg = replace(driver_cfg, tpdo_timeout_s=0.1)
-    emulator = None
-    if dry_run:
-        driver_cfg = replace(
-            driver_cfg,
-            bus=CanBusConfig("virtual", channel or f"sea-hri-dry-{os.getpid()}-{id(cfg)}", driver_cfg.bus.bitrate),
-        )
-        emulator = _start_emulator(cfg, asm, cal, driver_cfg)
-    driver = CanopenDriver(driver_cfg)
+    driver_cfg = driver.config
     sup = SafetySupervisor(limits, cfg.loop.period_s, estop)
     bb_path = out / "blackbox.bin"
     meta = {
-        "config": str(cfg.source),
+        "config": str(Path(cfg.source).resolve()),
         "robot": robot.name,
         "joints": list(robot.joint_names),
         "period_s": cfg.loop.period_s,
         "clock": cfg.loop.clock,
         "dry_run": dry_run,
     }
-    bb = BlackBox(bb_path, blackbox_fields(robot.n), meta, cfg.fsync_period_s)
+    bb = BlackBox(bb_path, blackbox_fields(robot.n) + driver.blackbox_fields, meta, cfg.fsync_period_s)
     try:
         loop = RealTimeLoop(driver, asm.controller, sup, cfg.loop, bb, on_cycle)
         result = loop.run(duration)
@@ -106,28 +101,121 @@ def run_drive(
         bb.close()
         if emulator is not None:
             emulator.stop()
-    summary = _summary(result, sup, read_blackbox(bb_path), asm)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    summary = _summary(result, sup, read_blackbox(bb_path), asm, driver_cfg.bus_load)
+    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False))
     return DriveRun(result, summary, bb_path, emulator)
 
 
+def _bring_up(
+    cfg: DriveSystemConfig, dry_run: bool, channel: str | None
+) -> tuple[Assembly, CanopenDriver, EmulatedArm | None]:
+    """The assembly, the (unopened) driver and, for a dry run, the started emulator of ``cfg``."""
+    asm = assemble(cfg)
+    robot = asm.robot
+    cal = ArmCalibration([d.calibration for d in cfg.driver.drives])
+    cal.check_stiffness(robot.sea.K, robot.joint_names)
+    driver_cfg = cfg.driver
+    if cfg.loop.clock == "virtual":
+        # lock-step: the TPDO wait is not a real-time budget (0.6 T of wall time is too short for Python),
+        # and neither is the heartbeat: its consumer time is raised to a wall time no machine load reaches
+        driver_cfg = replace(
+            driver_cfg,
+            tpdo_timeout_s=0.1 if driver_cfg.tpdo_timeout_s is None else driver_cfg.tpdo_timeout_s,
+            heartbeat_timeout_s=max(driver_cfg.heartbeat_timeout_s, LOCKSTEP_HEARTBEAT_TIMEOUT_S),
+        )
+    emulator = None
+    force = None
+    force_lockstep: Callable[[int], int | None] | None = None
+    ft_emulator: EmulatedNetFT | None = None
+    if dry_run:
+        driver_cfg = replace(
+            driver_cfg,
+            bus=CanBusConfig("virtual", channel or f"sea-hri-dry-{os.getpid()}-{id(cfg)}", driver_cfg.bus.bitrate),
+        )
+        if cfg.force_sensor is not None:  # an emulated Net F/T on loopback, one record per SYNC
+            ft_emulator = EmulatedNetFT(
+                rate_hz=None if cfg.loop.clock == "virtual" else 1.0 / cfg.loop.period_s,
+                counts_per_force=cfg.force_sensor.counts_per_force,
+                counts_per_torque=cfg.force_sensor.counts_per_torque,
+            )
+            host, port = ft_emulator.address
+            force = TaskForce(NetFTSensor(replace(cfg.force_sensor, host=host, port=port)), cfg.force_axes)
+        ft_records: dict[int, int | None] = {}  # SYNC number -> sequence number of its force record
+        emulator = _start_emulator(cfg, asm, cal, driver_cfg, force, ft_emulator, ft_records)
+        if ft_emulator is not None and cfg.loop.clock == "virtual":
+            force_lockstep = lambda s: ft_records.pop(s, None)  # noqa: E731
+    elif cfg.force_sensor is not None:
+        force = TaskForce(NetFTSensor(cfg.force_sensor), cfg.force_axes)
+    # a dry run on the virtual clock is lock-step: the driver waits for exactly the TPDOs the emulated
+    # drives sent for each SYNC, so the run is the same under any machine load
+    lockstep = emulator.lockstep_barrier if emulator is not None and cfg.loop.clock == "virtual" else None
+    driver = CanopenDriver(driver_cfg, lockstep=lockstep, force=force, force_lockstep=force_lockstep)
+    return asm, driver, emulator
+
+
+def calibrate_drives(
+    cfg: DriveSystemConfig, *, dry_run: bool, out_dir: str | Path | None = None, channel: str | None = None
+) -> tuple[list[JointHoming], Path | None]:
+    """Home the encoders (:func:`sea_hri.drivers.homing.home`); when every check passes, write
+    ``calibration.toml`` (the ``[[drives]]`` tables with the offsets found) into ``out_dir``."""
+    if dry_run:  # lock-step against the emulated drives
+        cfg = replace(cfg, loop=replace(cfg.loop, clock="virtual"))
+    asm, driver, emulator = _bring_up(cfg, dry_run, channel)
+    try:
+        results = home(driver, asm.robot, paced=cfg.loop.clock == "real")
+    finally:
+        if emulator is not None:
+            emulator.stop()
+    if not all(r.ok for r in results):
+        return results, None
+    cals = homed_calibrations([d.calibration for d in cfg.driver.drives], results)
+    out = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="sea-hri-calibrate-"))
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [f"# sea-hri drive {cfg.source} --calibrate: paste these [[drives]] tables into the configuration"]
+    for d, c in zip(cfg.driver.drives, cals):
+        lines += ["", "[[drives]]", f'joint = "{d.joint}"', f"node_id = {d.node_id}", "[drives.calibration]"]
+        lines += [f"{f.name} = {getattr(c, f.name)!r}" for f in fields(c)]
+    path = out / "calibration.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return results, path
+
+
 def _start_emulator(
-    cfg: DriveSystemConfig, asm: Assembly, cal: ArmCalibration, driver_cfg: CanopenDriverConfig
+    cfg: DriveSystemConfig,
+    asm: Assembly,
+    cal: ArmCalibration,
+    driver_cfg: CanopenDriverConfig,
+    force: TaskForce | None = None,
+    ft_emulator: EmulatedNetFT | None = None,
+    ft_records: dict[int, int | None] | None = None,
 ) -> EmulatedArm:
     """Emulated CiA 402 drives on ``driver_cfg``'s virtual bus, one plant behind them; the scenario's
-    human (if any) pushes the emulated arm."""
+    human (if any) pushes the emulated arm, and an emulated force sensor (if any) measures that push:
+    at every SYNC it sends the force the human applies at that instant (clocked), or streams it."""
     robot = asm.robot
     ext: Callable[[float, ElasticJointPlant], np.ndarray | None] | None = None
     human = asm.human
+    kin = TaskKinematics(robot)
     if human is not None:
-        kin = TaskKinematics(robot)
 
         def ext(t: float, plant: ElasticJointPlant) -> np.ndarray | None:
             q, dq = plant.q, plant.dq
             kin.update(q, dq)
             return human.force(t, kin.x, kin.J @ dq)
 
-    return EmulatedArm(
+    on_sample: Callable[[int, ElasticJointPlant], None] | None = None
+    if force is not None and ft_emulator is not None:
+        clocked = ft_records is not None and cfg.loop.clock == "virtual"
+
+        def on_sample(sync: int, plant: ElasticJointPlant) -> None:
+            f = ext(plant.t, plant) if ext is not None else None
+            wrench = force.wrench_for(np.zeros(force.m) if f is None else f)
+            if clocked and ft_records is not None:
+                ft_records[sync] = ft_emulator.send(wrench)
+            else:
+                ft_emulator.wrench = lambda t: wrench
+
+    arm = EmulatedArm(
         robot,
         [d.node_id for d in driver_cfg.drives],
         cal,
@@ -137,10 +225,16 @@ def _start_emulator(
         q0=asm.q0,
         hold=cfg.hold,
         external_force=ext,
+        on_sample=on_sample,
     ).start()
+    if ft_emulator is not None:
+        arm.on_stop.append(ft_emulator.close)
+    return arm
 
 
-def _summary(result: LoopResult, sup: SafetySupervisor, log: BlackBoxLog, asm: Assembly) -> dict[str, Any]:
+def _summary(
+    result: LoopResult, sup: SafetySupervisor, log: BlackBoxLog, asm: Assembly, bus: BusLoad
+) -> dict[str, Any]:
     """``summary.json`` of a drive run: loop figures, the stop, the weight factor and (joint task) tracking."""
     summary = {
         "loop": result.stats.summary(),
@@ -151,6 +245,7 @@ def _summary(result: LoopResult, sup: SafetySupervisor, log: BlackBoxLog, asm: A
         "records": log.records,
         "saturated_cycles": sup.state.saturated,
         "bridged_frames": sup.state.bridged,
+        "bus_load": {"worst_case": bus.worst_case, "nominal": bus.nominal, "bits_per_period": bus.bits_per_period},
     }
     w = log["w"][:, 0]
     if np.isfinite(w).any():
@@ -186,6 +281,8 @@ def _handler(args: argparse.Namespace) -> int:
         estop.install_signal_handlers()
     except ValueError:  # not in the main thread
         pass
+    if args.calibrate:
+        return _calibrate(cfg, args)
     try:
         if args.rt_priority is not None:
             cfg = replace(cfg, loop=replace(cfg.loop, rt_priority=args.rt_priority))
@@ -196,8 +293,8 @@ def _handler(args: argparse.Namespace) -> int:
         print(f"sea-hri drive: {exc}", file=sys.stderr)
         return 2
     s = run.summary
-    if s["loop"]["clock"] == "real" and s["loop"]["scheduling"] != "SCHED_OTHER":
-        print(f"scheduling: {s['loop']['scheduling']}")
+    if s["loop"]["clock"] == "real":
+        print(f"scheduling: {s['loop']['scheduling']}; {s['loop']['hygiene']}")
     lp = s["loop"]
     head = "dry run (emulated CiA 402 drives)" if args.dry_run else "drives"
     if lp["clock"] == "real":
@@ -211,6 +308,10 @@ def _handler(args: argparse.Namespace) -> int:
             f"{head}, virtual clock: {lp['cycles']} cycles of {lp['period_us']:.0f} us in {lp['wall_s']:.2f} s "
             f"wall ({lp['wall_rate_hz']:.0f} cycles/s)"
         )
+    print(
+        f"bus load: {100 * s['bus_load']['worst_case']:.1f} % worst case, {100 * s['bus_load']['nominal']:.1f} % "
+        f"nominal of {cfg.driver.bus.bitrate} bit/s"
+    )
     if "tracking" in s:
         print(
             f"tracking: max |q - q_d| = {s['tracking']['max_abs_err_rad']:.4f} rad "
@@ -226,6 +327,23 @@ def _handler(args: argparse.Namespace) -> int:
     print(f"supervisor: {'no stop' if stop is None else f'STOPPED ({stop.reason}: {run.result.detail})'}")
     print(f"log: {run.blackbox_path} ({s['records']} records)")
     return 0 if stop is None else 1
+
+
+def _calibrate(cfg: DriveSystemConfig, args: argparse.Namespace) -> int:
+    try:
+        results, path = calibrate_drives(cfg, dry_run=args.dry_run, out_dir=args.out)
+    except (ConfigError, DriverError) as exc:
+        print(f"sea-hri drive --calibrate: {exc}", file=sys.stderr)
+        return 2
+    for r in results:
+        print(f"{r.joint}: encoder offset {r.encoder_offset_counts} counts (theta0 = {r.theta0_rad:.5f} rad)")
+        for name, (ok, detail) in r.checks.items():
+            print(f"  {'ok  ' if ok else 'FAIL'} {name}: {detail}")
+    if path is None:
+        print("calibration NOT written: a check failed")
+        return 1
+    print(f"calibration: {path}")
+    return 0
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> argparse.ArgumentParser:
@@ -251,6 +369,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         default=None,
         metavar="N",
         help="run the loop thread under SCHED_FIFO priority N (Linux, needs CAP_SYS_NICE)",
+    )
+    p.add_argument(
+        "--calibrate",
+        action="store_true",
+        help="home the encoders from the potentiometers (checks direction, spring zero, torque sign) and write "
+        "calibration.toml instead of running the controller",
     )
     p.add_argument("--estop-file", default=None, metavar="PATH", help="a file whose appearance presses the e-stop")
     p.set_defaults(func=_handler, handler=_handler)

@@ -26,6 +26,12 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     velocity_cutoff_hz = 30.0
     sdo_timeout_s = 0.5
     enable_timeout_s = 2.0
+    master_node_id = 127             # the master's heartbeat: COB-ID 0x700 + 127
+    heartbeat_period_s = 0.01        # master heartbeat producer period
+    heartbeat_timeout_s = 0.05       # consumer time on every drive (0x1016); virtual clock: >= 1 s
+    rpdo_deadline_periods = 2        # RPDO1 event timer on every drive (0x1400:5), 0 = none
+    brake_automation = true          # 0x2010 = 1: brake applied whenever the power stage is off
+    max_bus_load = 1.0               # refuse a worst-case bus load above this fraction of the bit rate
     [[drives]]                       # one per joint, in the robot's joint order
     joint = "joint"
     node_id = 3
@@ -39,6 +45,18 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     dtau_max_Nm_per_s = 5000.0
     max_age_s = 0.0015               # watchdog, default 1.5 period
     max_skipped_periods = 2
+    tau_o_tolerance_Nm = 2.0         # plausibility: |tau_o - K (theta - q)| (spring pot vs encoder - joint pot)
+    max_deflection_rad = 0.9         # spring deflection |theta - q|; default 90 % of the spring pot's range
+    [force_sensor]                   # optional: ATI Net F/T (RDT over UDP) giving f_e (force intent, paper V-A)
+    kind = "netft"
+    host = "192.168.1.1"
+    port = 49152
+    counts_per_force = 1e6           # the sensor's calibration (cfgcpf / cfgcpt)
+    counts_per_torque = 1e6
+    force_limit_N = 500.0            # overload: a fault of "force_sensor"
+    torque_limit_Nm = 10.0
+    stale_after_s = 0.01
+    axes = [0, 1]                    # f_e = (R F)[axes]; R = rotation (3x3 rows, default identity)
     [controller]                     # when there is no scenario (an error next to one)
     kind = "proposed"                # proposed (HRIController) | pd (MotorPDController stand-in)
     kp_Nm_per_rad = 200.0            # pd only
@@ -82,9 +100,11 @@ from ..model.robot import SEARobot
 from ..scenario import build as build_scenario
 from ..scenario import load_scenario, resolve_scenario_path
 from ..scenario.reading import dataclass_from_table, read_gains, read_intent
-from .calibration import JointCalibration
+from .calibration import ArmCalibration, JointCalibration
 from .canopen.driver import CanBusConfig, CanopenDriverConfig, DriveConfig
 from .emulation.standin import MotorPDController
+from .ftsensor.netft import NetFTConfig
+from .ftsensor.task_force import TaskForceConfig
 from .rt.loop import LoopConfig
 from .safety.safe_state import MotorHold
 from .safety.supervisor import SafetyLimits
@@ -113,6 +133,8 @@ class LimitsSection:
     dtau_max_Nm_per_s: tuple[float, ...] | None = None
     max_age_s: float | None = None
     max_skipped_periods: int = 2
+    tau_o_tolerance_Nm: float | None = 2.0
+    max_deflection_rad: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -179,6 +201,12 @@ class DriveSystemConfig:
     hold: MotorHold = field(default_factory=MotorHold)
     plant_dt_s: float = 1e-4
     fsync_period_s: float = 0.2
+    force_sensor: NetFTConfig | None = None
+    force_axes: TaskForceConfig = field(default_factory=TaskForceConfig)
+
+    def _spring_range(self) -> np.ndarray:
+        """Per joint: the spring deflection |θ − q| [rad] at which the spring potentiometer reaches a rail."""
+        return ArmCalibration([d.calibration for d in self.driver.drives]).spring_range_rad
 
     def safety_limits(self, robot: SEARobot) -> SafetyLimits:
         """Resolve ``[limits]`` against the robot (defaults: URDF limits, SEA ``tau_max``)."""
@@ -202,6 +230,9 @@ class DriveSystemConfig:
                 dtau_max=vec("dtau_max_Nm_per_s", lim.dtau_max_Nm_per_s, 5000.0),
                 max_age_s=lim.max_age_s,
                 max_skipped_periods=lim.max_skipped_periods,
+                K=np.asarray(robot.sea.K, dtype=float),
+                tau_o_tolerance_Nm=lim.tau_o_tolerance_Nm,
+                max_deflection_rad=vec("max_deflection_rad", lim.max_deflection_rad, self._spring_range() * 0.9),
             )
         except ConfigError as exc:
             raise ConfigError(f"{self.source}: {exc}", key=exc.key) from None
@@ -255,12 +286,13 @@ def _parse_drives(raw: Any) -> tuple[DriveConfig, ...]:
 def _parse_limits(t: Table) -> LimitsSection:
     vectors = {
         k: t.vector(k, allow_scalar=True)
-        for k in ("q_min_rad", "q_max_rad", "dq_max_rad_s", "tau_max_Nm", "dtau_max_Nm_per_s")
+        for k in ("q_min_rad", "q_max_rad", "dq_max_rad_s", "tau_max_Nm", "dtau_max_Nm_per_s", "max_deflection_rad")
     }
     section = LimitsSection(
         **vectors,
         max_age_s=t.number("max_age_s", minimum=0.0, strict_min=True),
         max_skipped_periods=t.integer("max_skipped_periods", 2),
+        tau_o_tolerance_Nm=t.number("tau_o_tolerance_Nm", 2.0, minimum=0.0, strict_min=True),
     )
     t.finish()
     return section
@@ -357,10 +389,22 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         bus = _parse_bus(top.table("bus"))
         driver_t = top.table("driver")
         driver_kw: dict[str, Any] = _numbers(
-            driver_t, ("tpdo_timeout_s", "velocity_cutoff_hz", "sdo_timeout_s", "enable_timeout_s")
+            driver_t,
+            (
+                "tpdo_timeout_s",
+                "velocity_cutoff_hz",
+                "sdo_timeout_s",
+                "enable_timeout_s",
+                "heartbeat_period_s",
+                "heartbeat_timeout_s",
+                "max_bus_load",
+            ),
         )
-        if driver_t.has("bus_lost_after_cycles"):
-            driver_kw["bus_lost_after_cycles"] = driver_t.integer("bus_lost_after_cycles", 0, minimum=1)
+        for key, minimum in (("bus_lost_after_cycles", 1), ("master_node_id", 1), ("rpdo_deadline_periods", 0)):
+            if driver_t.has(key):
+                driver_kw[key] = driver_t.integer(key, 0, minimum=minimum)
+        if driver_t.has("brake_automation"):
+            driver_kw["brake_automation"] = driver_t.boolean("brake_automation", True)
         driver_t.finish()
         drives = _parse_drives(top.raw("drives"))
         driver = CanopenDriverConfig(bus, drives, period_s=loop.period_s, **driver_kw)
@@ -380,6 +424,9 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         hold = MotorHold(stiffness, damping)
         plant_dt = emu.number("plant_dt_s", 1e-4, minimum=0.0, strict_min=True)
         emu.finish()
+        force_sensor, force_axes = (
+            _parse_force_sensor(top.table("force_sensor")) if top.has("force_sensor") else (None, TaskForceConfig())
+        )
         bb = top.table("blackbox")
         fsync = bb.number("fsync_period_s", 0.2, minimum=0.0)
         bb.finish()
@@ -400,7 +447,34 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         hold=hold,
         plant_dt_s=plant_dt,
         fsync_period_s=fsync,
+        force_sensor=force_sensor,
+        force_axes=force_axes,
     )
+
+
+def _parse_force_sensor(t: Table) -> tuple[NetFTConfig, TaskForceConfig]:
+    """``[force_sensor]``: an ATI Net F/T (RDT) and the task axes of its force (see the module docstring)."""
+    kind = t.string("kind", "netft", choices=("netft",))
+    assert kind == "netft"
+    kw: dict[str, Any] = _numbers(
+        t, ("counts_per_force", "counts_per_torque", "force_limit_N", "torque_limit_Nm", "stale_after_s")
+    )
+    host = t.string("host", "192.168.1.1")
+    port = t.integer("port", 49152, minimum=1)
+    raw_axes = t.vector("axes", allow_scalar=True) or (0, 1)
+    if any(a != int(a) for a in raw_axes):
+        raise ConfigError(f"force_sensor.axes must be integers 0, 1, 2, got {list(raw_axes)}", key="force_sensor.axes")
+    axes = tuple(int(a) for a in raw_axes)
+    rotation = t.raw("rotation") if t.has("rotation") else None
+    t.finish()
+    sensor = NetFTConfig(host=host, port=port, **kw)
+    if rotation is None:
+        return sensor, TaskForceConfig(axes)
+    try:
+        rows = tuple(tuple(float(v) for v in row) for row in rotation)
+    except (TypeError, ValueError):
+        raise ConfigError("force_sensor.rotation must be 3 rows of 3 numbers", key="force_sensor.rotation") from None
+    return sensor, TaskForceConfig(axes, rows)
 
 
 def load_drive_config(path: str | Path) -> DriveSystemConfig:

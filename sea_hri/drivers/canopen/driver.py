@@ -5,14 +5,20 @@ Built on ``canopen`` (NMT, SDO, PDO configuration) and ``python-can`` (the bus).
 
 1. NMT PRE-OPERATIONAL; identify the device over SDO (0x1000 must be a CiA 402 device, 0x6502
    must list CST);
-2. SDO configuration: 0x6060 = 10 (CST), 0x1006 = period [µs], 0x60C2 = period [ms, index −3],
+2. SDO configuration: 0x6060 = 10 (CST), 0x1019 = 240 (SYNC counter overflow, written while
+   0x1006 = 0), 0x1006 = period [µs], 0x60C2 = the period exactly (:func:`interpolation_time_period`),
    0x605A = 6 (quick stop then stay in QUICK STOP ACTIVE: motor hold), 0x605E = 2 (fault reaction:
-   quick stop ramp, not a free-wheeling motor), 0x6007 = 3 (abort connection option: quick stop),
-   0x6072 (max torque, per mille) from the calibration; 0x6076 (motor rated torque, mN·m, the unit
-   of every torque object) is read and must match the calibration. Not configured yet: anything
-   that makes a drive *detect* the loss of its master (no heartbeat 0x1016/0x1017, no node
-   guarding, no RPDO deadline), so 0x6007 never fires on a real drive (see
-   :mod:`sea_hri.drivers.safety.safe_state`);
+   quick stop ramp), 0x6007 = 3 (abort connection option: quick stop), 0x2010 = 1 (brake automation:
+   the holding brake is applied whenever the power stage is off, FAULT included), 0x1016:1 =
+   heartbeat consumer of the master (node ``master_node_id``, ``heartbeat_timeout_s``), RPDO1 event
+   timer 0x1400:5 = the RPDO deadline, 0x6072 (max torque, per mille) from the calibration; 0x6076
+   (motor rated torque, mN·m, the unit of every torque object) is read and must match the
+   calibration. The master's heartbeat (COB-ID 0x700 + ``master_node_id``) is produced by
+   python-can's periodic task from the start of :meth:`~CanopenDriver.open` to the end of
+   :meth:`~CanopenDriver.close`: a master that dies (or loses the bus) stops it, and every drive
+   quick-stops within ``heartbeat_timeout_s``; a master whose loop is stuck but whose heartbeat
+   lives on stops sending RPDOs, and every drive quick-stops after the RPDO deadline (see
+   ``docs/drivers.md`` for what the arm does on each event);
 3. PDO mapping for the cyclic exchange, all synchronous (transmission type 1):
    RPDO1 (0x200 + id) = controlword 0x6040 (U16) + target torque 0x6071 (I16);
    TPDO1 (0x180 + id) = statusword 0x6041 (U16) + position actual 0x6064 (I32, motor encoder) +
@@ -28,16 +34,24 @@ filtered difference, θ and θ' from the motor encoder, τ_o from the spring pot
 send one RPDO per drive. TPDOs are paired with their SYNC by the counter echo in TPDO1 (and
 TPDO2 by following the accepted TPDO1 of the same node, CAN keeps a sender's frame order): a
 frame that answers an older SYNC (late) is discarded and counted, never taken for fresh data.
-Drive faults are read from the statusword and EMCY (0x80 + id); a drive that leaves OPERATION
-ENABLED on its own is reported as a fault (code 0xFF00), and so is a statusword that encodes no
-CiA 402 state (code 0xFF01). A drive that does not reach OPERATION ENABLED at start-up raises
+Drive faults are read from the statusword and EMCY (0x80 + id): any EMCY with a non-zero error
+code is a fault named by that code, whatever the state; a drive that leaves OPERATION ENABLED on
+its own is reported as a fault (code 0xFF00), and so is a statusword that encodes no CiA 402 state
+(code 0xFF01) and a potentiometer whose ADC reads a rail (0xFF10 spring, 0xFF11 joint: cable
+off, sensor short or spring at its end stop). The warning bit (statusword bit 7) is counted per
+joint in :attr:`CanopenDriver.warnings` and reported in ``health.detail`` when it first appears.
+A drive that does not reach OPERATION ENABLED at start-up raises
 :class:`~sea_hri.core.errors.DriveFaultError` (node, error code, state). No frame at all for
 ``bus_lost_after_cycles`` consecutive cycles, or a send error, means the bus is lost; missing
 frames of some drives only make the sample stale (the supervisor's watchdog decides).
 
 Units at the interface: ``write(tau)`` takes motor torques reflected to the joint [N·m]; the
-measurement is SI (rad, rad/s, N·m) with ``t = k T`` [s]. No force sensor: ``f_e`` is ``None``
-(a controller with a force intent needs another sensor driver).
+measurement is SI (rad, rad/s, N·m) with ``t = k T`` [s]. ``f_e`` is ``None`` unless a force
+sensor is given (``force``, a :class:`~sea_hri.drivers.ftsensor.task_force.TaskForce`): it is opened
+and tared on the sensor (command 0x42, arm at rest, nobody touching it) before the drives come up,
+and each cycle, once the TPDOs of SYNC k are in, its latest sample becomes ``f_e``; the sample's age
+at the SYNC (``ft_age`` in the black box) says how well the two are aligned; a stale sample
+(0xFF21) or an overload (0xFF20) is a fault of ``"force_sensor"``.
 """
 
 from __future__ import annotations
@@ -61,7 +75,9 @@ from ...core.measurement import Measurement
 from ...core.protocols import DriverHealth, DriverInfo
 from ..calibration import ArmCalibration, JointCalibration
 from ..filters import DifferenceFilter
-from .cia402 import CW_ENABLE_OPERATION, CW_QUICK_STOP, MODE_CST, State, decode_state, enable_step
+from ..ftsensor.task_force import TaskForce
+from .busload import BusLoad, bus_load
+from .cia402 import CW_ENABLE_OPERATION, CW_QUICK_STOP, MODE_CST, SW_WARNING, State, decode_state, enable_step
 from .od import EDS_PATH
 
 _RPDO = struct.Struct("<Hh")
@@ -69,6 +85,16 @@ _TPDO1 = struct.Struct("<HiB")
 _TPDO2 = struct.Struct("<iHH")
 FAULT_NOT_ENABLED = 0xFF00  #: pseudo error code: the drive left OPERATION ENABLED by itself
 FAULT_UNKNOWN_STATE = 0xFF01  #: pseudo error code: the statusword encodes no CiA 402 state
+#: raw objects of each drive logged every cycle: statusword 0x6041, position 0x6064 [inc], velocity 0x606C,
+#: spring and joint potentiometer ADC counts (0x2001, 0x2002), last EMCY error code (0: none)
+RAW_FIELDS = ("raw_statusword", "raw_position", "raw_velocity", "raw_spring", "raw_joint", "raw_emcy")
+LOCKSTEP_TIMEOUT_S = 30.0  #: lock-step: wall time after which the emulator is taken for dead [s]
+FAULT_FT_OVERLOAD = 0xFF20  #: pseudo error code: the force sensor is overloaded (or reports an error)
+FAULT_FT_STALE = 0xFF21  #: pseudo error code: the force sensor's latest sample is too old
+FORCE_SENSOR = "force_sensor"  #: the name of the force sensor in ``health.faults``
+FAULT_SPRING_ADC_RAIL = 0xFF10  #: pseudo error code: the spring potentiometer's ADC reads a rail
+FAULT_JOINT_ADC_RAIL = 0xFF11  #: pseudo error code: the joint potentiometer's ADC reads a rail
+SYNC_COUNTER_OVERFLOW = 240  #: 0x1019: the SYNC counter runs 1..240 (CiA 301 allows 2..240)
 
 _FrameCallback = Callable[[int, bytearray, float], None]
 
@@ -131,6 +157,18 @@ class CanopenDriverConfig:
         velocity_cutoff_hz: Cut-off of the q' estimate (filtered difference of the joint pot).
         sdo_timeout_s: SDO response timeout during start-up.
         enable_timeout_s: Time allowed to reach OPERATION ENABLED.
+        master_node_id: Node id of the master's heartbeat (COB-ID 0x700 + id), not a drive's.
+        heartbeat_period_s: Master heartbeat producer period [s] (python-can periodic task).
+        heartbeat_timeout_s: Consumer heartbeat time written to every drive (0x1016:1) [s]; the drive
+            reacts as 0x6007 says when the master's heartbeat is silent that long. At least 2 periods.
+        rpdo_deadline_periods: RPDO deadline written to every drive (RPDO1 event timer 0x1400:5), in
+            periods, rounded up to whole ms (0: none); catches a master whose heartbeat thread lives on
+            while its loop is stuck.
+        max_bus_load: Largest worst-case bus load (fraction of the bit rate, stuff bits included) the
+            cyclic exchange may need (:mod:`~sea_hri.drivers.canopen.busload`); a configuration above it
+            is refused.
+        brake_automation: Ask every drive to apply its holding brake whenever its power stage is off
+            (0x2010 = 1 on the shipped drive; vendor-specific, see docs/drivers.md).
     """
 
     bus: CanBusConfig
@@ -141,6 +179,12 @@ class CanopenDriverConfig:
     velocity_cutoff_hz: float = 30.0
     sdo_timeout_s: float = 0.5
     enable_timeout_s: float = 2.0
+    master_node_id: int = 127
+    heartbeat_period_s: float = 0.01
+    heartbeat_timeout_s: float = 0.05
+    rpdo_deadline_periods: int = 2
+    brake_automation: bool = True
+    max_bus_load: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.drives:
@@ -157,6 +201,51 @@ class CanopenDriverConfig:
             raise ConfigError("driver config: key 'tpdo_timeout_s' must be positive")
         if not isinstance(self.bus_lost_after_cycles, int) or self.bus_lost_after_cycles < 1:
             raise ConfigError("driver config: key 'bus_lost_after_cycles' must be an int >= 1")
+        if not isinstance(self.master_node_id, int) or not 1 <= self.master_node_id <= 127:
+            raise ConfigError(f"driver config: key 'master_node_id' must be 1..127, got {self.master_node_id!r}")
+        if self.master_node_id in ids:
+            raise ConfigError(f"driver config: key 'master_node_id' = {self.master_node_id} is a drive's node id")
+        if not (math.isfinite(self.heartbeat_period_s) and 1e-3 <= self.heartbeat_period_s <= 60.0):
+            raise ConfigError(
+                f"driver config: key 'heartbeat_period_s' must be in [0.001, 60], got {self.heartbeat_period_s!r}"
+            )
+        hb_ms = self.heartbeat_timeout_s * 1e3
+        if not (math.isfinite(hb_ms) and self.heartbeat_timeout_s >= 2 * self.heartbeat_period_s and hb_ms <= 65535):
+            raise ConfigError(
+                "driver config: key 'heartbeat_timeout_s' must be >= 2 heartbeat periods and <= 65.535 s, "
+                f"got {self.heartbeat_timeout_s!r}"
+            )
+        if not isinstance(self.rpdo_deadline_periods, int) or self.rpdo_deadline_periods < 0:
+            raise ConfigError("driver config: key 'rpdo_deadline_periods' must be an int >= 0")
+        if self.rpdo_deadline_ms > 65535:
+            raise ConfigError("driver config: key 'rpdo_deadline_periods' gives more than 65535 ms")
+        if not (math.isfinite(self.max_bus_load) and 0 < self.max_bus_load <= 1):
+            raise ConfigError(f"driver config: key 'max_bus_load' must be in (0, 1], got {self.max_bus_load!r}")
+        load = self.bus_load
+        if load.worst_case > self.max_bus_load:
+            raise ConfigError(
+                f"driver config: {len(self.drives)} drives every {self.period_s * 1e3:g} ms need "
+                f"{load.bits_per_period:.0f} bits per period worst case ({100 * load.worst_case:.1f} % of "
+                f"bus.bitrate = {self.bus.bitrate} bit/s; nominal {100 * load.nominal:.1f} %), above "
+                f"max_bus_load = {self.max_bus_load:g}: lengthen period_s, raise the bit rate or split the bus"
+            )
+
+    @property
+    def bus_load(self) -> BusLoad:
+        """Load of the cyclic exchange on this bus."""
+        return bus_load(len(self.drives), self.period_s, self.bus.bitrate, self.heartbeat_period_s)
+
+    @property
+    def rpdo_deadline_ms(self) -> int:
+        """RPDO1 event timer written to the drives [ms] (0: no deadline)."""
+        if self.rpdo_deadline_periods == 0:
+            return 0
+        return max(1, math.ceil(self.rpdo_deadline_periods * self.period_s * 1e3 - 1e-9))
+
+    @property
+    def heartbeat_consumer(self) -> int:
+        """The 0x1016:1 value: master node id in bits 16-23, timeout [ms] in bits 0-15."""
+        return (self.master_node_id << 16) | int(round(self.heartbeat_timeout_s * 1e3))
 
     @property
     def timeout_s(self) -> float:
@@ -164,11 +253,43 @@ class CanopenDriverConfig:
         return self.tpdo_timeout_s if self.tpdo_timeout_s is not None else 0.6 * self.period_s
 
 
+def interpolation_time_period(period_s: float) -> tuple[int, int]:
+    """0x60C2 (value, index) with ``value · 10^index = period_s`` exactly, value in 1..255 (CiA 402).
+
+    The coarsest exact index from 10^0 down to 10^-6 s is taken (1 ms -> (1, -3), 0.5 ms -> (5, -4),
+    250 µs -> (25, -5)). Raises :class:`~sea_hri.core.errors.ConfigError` for a period that has no such
+    representation (e.g. 0.3333 ms).
+    """
+    for index in range(0, -7, -1):
+        value = period_s * 10.0 ** (-index)
+        v = round(value)
+        if 1 <= v <= 255 and abs(value - v) <= 1e-6 * v:
+            return v, index
+    raise ConfigError(f"driver config: period_s = {period_s!r} s has no exact 0x60C2 form (1..255 x 10^-k s)")
+
+
 class CanopenDriver:
     """:class:`~sea_hri.core.protocols.Driver` for CiA 402 SEA drives; see the module docstring."""
 
-    def __init__(self, config: CanopenDriverConfig, eds: str | Path = EDS_PATH) -> None:
+    def __init__(
+        self,
+        config: CanopenDriverConfig,
+        eds: str | Path = EDS_PATH,
+        lockstep: Callable[[int], int] | None = None,
+        force: TaskForce | None = None,
+        force_lockstep: Callable[[int], int | None] | None = None,
+    ) -> None:
+        """``lockstep``: the emulator's barrier (TPDO frames sent for SYNC number s); ``force``: a force
+        sensor read beside the drives; ``force_lockstep``: the emulated sensor's record number for SYNC s
+        (None: none sent), waited for in lock-step."""
         self.config = config
+        self._lockstep = lockstep
+        self.force = force
+        self._force_lockstep = force_lockstep
+        self.ft_age_s = math.nan  #: age of the force sample at the last SYNC [s]
+        self._last_f_e = np.full(force.m if force is not None else 0, np.nan)
+        self._sync_wall = 0.0
+        self._syncs_sent = 0
         self.eds = str(eds)
         self.n = n = len(config.drives)
         self.cal = ArmCalibration([d.calibration for d in config.drives])
@@ -195,6 +316,7 @@ class CanopenDriver:
         self._joint = np.zeros(n, dtype=np.int64)
         self._torque = np.zeros(n, dtype=np.int64)
         self._got = np.zeros((n, 2), dtype=bool)
+        self._enabled = np.ones(n, dtype=bool)  # last statusword of each drive said OPERATION ENABLED
         self._counter = -1  # counter byte of the SYNC of the current cycle
         self._node_ok = np.zeros(n, dtype=bool)  # TPDO1 of this node answered the current SYNC
         self._expected = 2 * n
@@ -202,12 +324,18 @@ class CanopenDriver:
         self._frames_this_cycle = 0
         self._lock = threading.Lock()
         self._all_in = threading.Event()
+        self._frames_in = threading.Event()  # lock-step: every frame the emulator sent has arrived
+        self._frames_target = -1
         self._emcy: dict[int, int] = {}
+        self._spring_max, self._joint_max = self.cal.adc_max
+        self.warnings: dict[str, int] = {}  #: joint -> cycles in which its drive set the warning bit
+        self._raw = np.zeros((len(RAW_FIELDS), n))  # this cycle's raw objects, rows in RAW_FIELDS order
         self._dq = DifferenceFilter(n, config.period_s, config.velocity_cutoff_hz)
         self._silent_cycles = 0
         self._stopping = False
         self._last_k: int | None = None
         self._n_cycles = self._n_incomplete = self._n_send_errors = self._n_late_frames = 0
+        self._heartbeat: canopen.network.PeriodicMessageTask | None = None
 
     @property
     def stats(self) -> CanopenDriverStats:
@@ -217,6 +345,9 @@ class CanopenDriver:
     # --- start-up -------------------------------------------------------------------------------
     def open(self) -> Measurement:
         cfg = self.config
+        if self.force is not None:
+            self.force.sensor.open(wait=self._force_lockstep is None)
+            self.force.sensor.tare(on_sensor=True, wait=self._force_lockstep is None)
         net = canopen.Network()
         kwargs: dict[str, Any] = {"interface": cfg.bus.interface, "channel": cfg.bus.channel}
         if cfg.bus.interface in ("virtual", "udp_multicast"):  # software buses: no bit rate
@@ -230,6 +361,9 @@ class CanopenDriver:
         self.network = net
         node_id: int | None = None  # the node being brought up, for the error
         try:
+            # master heartbeat producer (NMT state byte 0x05: operational), from python-can's periodic
+            # task (a thread, or the kernel's broadcast manager on socketcan): the drives consume it
+            self._heartbeat = net.send_periodic(0x700 + cfg.master_node_id, bytes([0x05]), cfg.heartbeat_period_s)
             for d in cfg.drives:
                 node_id = d.node_id
                 node = net.add_node(d.node_id, self.eds)
@@ -242,16 +376,27 @@ class CanopenDriver:
                 net.subscribe(0x280 + nid, self._make_tpdo_cb(j, 1))
                 net.subscribe(0x80 + nid, self._make_emcy_cb(j))
                 node.nmt.state = "OPERATIONAL"
+            tau_ff = self._spring_torque()
             for j, node in enumerate(self.nodes):
                 node_id = self._node_ids[j]
+                # bumpless: the drive enters CST with the torque its spring carries now (gravity feed-forward
+                # from the current estimate), not zero: with the motor held (brake) up to here, nothing moves
+                node.sdo[0x6071].raw = int(self.cal.torque_raw(tau_ff)[j])
                 self._enable(j, node)
-        except (SdoError, DriverError) as exc:
+            self._emcy.clear()  # errors from before the fault reset of the enable sequence
+        except (SdoError, DriverError, KeyError) as exc:
             self.nodes = []
             self.close()
             if isinstance(exc, DriverError):
                 raise
+            if isinstance(exc, KeyError):  # canopen: an object the drive's EDS does not have
+                raise DriverError(
+                    f"node {node_id}: {exc.args[0] if exc.args else exc} (EDS {self.eds}); an object this driver "
+                    "configures is missing: see docs/drivers.md (brake_automation = false skips 0x2010)",
+                    node=node_id,
+                ) from exc
             raise DriverError(f"SDO error during start-up (node {node_id}): {exc}", node=node_id) from exc
-        self.write(np.zeros(self.n))
+        self.write(tau_ff)
         m = None
         for _ in range(5):  # first cycle: not time-critical, wait up to 50 ms per try
             m = self.read(0, timeout_s=max(self.config.timeout_s, 0.05))
@@ -261,6 +406,11 @@ class CanopenDriver:
             self.close()
             raise DriverError(f"no cyclic data from the drives after start-up ({self.health.detail})")
         return m
+
+    def _spring_torque(self) -> np.ndarray:
+        """τ_o of every joint [N·m], read over SDO (spring potentiometer 0x2001) before the drives are enabled."""
+        raw = np.array([node.sdo[0x2001].raw for node in self.nodes], dtype=np.int64)
+        return self.cal.tau_o(raw)
 
     def _configure(self, d: DriveConfig, node: canopen.RemoteNode) -> None:
         where = f"drive of joint {d.joint!r} (node {d.node_id})"
@@ -273,14 +423,21 @@ class CanopenDriver:
             raise DriverError(f"{where} is not a CiA 402 drive (0x1000 = 0x{device_type:08X})", node=d.node_id)
         if not node.sdo[0x6502].raw & (1 << 9):
             raise DriverError(f"{where} does not support cyclic synchronous torque mode (0x6502)", node=d.node_id)
-        period_us = int(round(self.config.period_s * 1e6))
+        cfg = self.config
+        period_us = int(round(cfg.period_s * 1e6))
+        ip_value, ip_index = interpolation_time_period(cfg.period_s)
         node.sdo[0x6060].raw = MODE_CST
+        node.sdo[0x1006].raw = 0  # 0x1019 may only change while the cycle period is 0 (CiA 301)
+        node.sdo[0x1019].raw = SYNC_COUNTER_OVERFLOW
         node.sdo[0x1006].raw = period_us
-        node.sdo[0x60C2][1].raw = max(1, min(255, int(round(self.config.period_s * 1e3))))
-        node.sdo[0x60C2][2].raw = -3
-        node.sdo[0x605A].raw = 6
+        node.sdo[0x60C2][1].raw = ip_value
+        node.sdo[0x60C2][2].raw = ip_index
+        node.sdo[0x605A].raw = 6  # quick stop: stop, then stay in QUICK STOP ACTIVE (power on, motor held)
         node.sdo[0x605E].raw = 2  # fault reaction: quick stop ramp, not "disable drive" (free-wheeling motor)
-        node.sdo[0x6007].raw = 3
+        node.sdo[0x6007].raw = 3  # abort connection (heartbeat / RPDO deadline): quick stop
+        if cfg.brake_automation:
+            node.sdo[0x2010].raw = 1  # holding brake applied whenever the power stage is off (FAULT, ...)
+        node.sdo[0x1016][1].raw = cfg.heartbeat_consumer
         rated = node.sdo[0x6076].raw * 1e-3
         if abs(rated - d.calibration.motor_rated_torque_Nm) > 5e-3 * d.calibration.motor_rated_torque_Nm:
             raise DriverError(
@@ -296,6 +453,7 @@ class CanopenDriver:
         rp.add_variable(0x6040)
         rp.add_variable(0x6071)
         rp.cob_id, rp.trans_type, rp.enabled = 0x200 + d.node_id, 1, True
+        rp.event_timer = cfg.rpdo_deadline_ms  # RPDO deadline monitoring (0x1400:5)
         node.rpdo[2].cob_id, node.rpdo[2].enabled = 0x300 + d.node_id, False
         for k, objs in ((1, (0x6041, 0x6064, 0x2003)), (2, (0x606C, 0x2001, 0x2002))):
             tp = node.tpdo[k]
@@ -346,6 +504,8 @@ class CanopenDriver:
             a, b, c = st.unpack_from(data)
             with self._lock:
                 self._frames_this_cycle += 1
+                if self._frames_this_cycle == self._frames_target:
+                    self._frames_in.set()
                 if which == 0:
                     self._node_ok[j] = c == self._counter
                     if not self._node_ok[j]:
@@ -371,6 +531,8 @@ class CanopenDriver:
                 code = int.from_bytes(bytes(data[:2]), "little")
                 if code:
                     self._emcy[j] = code
+                else:  # 0x0000: error reset / no error
+                    self._emcy.pop(j, None)
 
         return cb
 
@@ -379,6 +541,8 @@ class CanopenDriver:
             return False
         try:
             self.network.send_message(cob, data)
+            if cob == 0x80:
+                self._syncs_sent += 1  # the lock-step barrier counts every SYNC on the bus
             return True
         except (can.CanError, OSError, RuntimeError) as exc:
             self._n_send_errors += 1
@@ -389,23 +553,33 @@ class CanopenDriver:
     def read(self, k: int, timeout_s: float | None = None) -> Measurement | None:
         h = self.health
         timeout = self.config.timeout_s if timeout_s is None else timeout_s
-        counter = k % 240 + 1
+        counter = k % SYNC_COUNTER_OVERFLOW + 1
         with self._lock:
             self._got[:] = False
             self._node_ok[:] = False
             self._counter = counter
             self._received = 0
             self._frames_this_cycle = 0
+            self._frames_target = -1
             self._all_in.clear()
+            self._frames_in.clear()
+        self._sync_wall = time.monotonic()
         if self.network is None or not self._send(0x80, bytes([counter])):
             h.fresh, h.bus_ok = False, False
             return None
-        complete = self._all_in.wait(timeout)
+        if self._lockstep is not None:
+            complete = self._wait_lockstep()
+        else:
+            complete = self._all_in.wait(timeout)
         self._n_cycles += 1
         with self._lock:
             frames = self._frames_this_cycle
             status, counts = self._status.copy(), self._counts.copy()
             vel, spring, joint = self._vel.copy(), self._spring.copy(), self._joint.copy()
+        raw = self._raw
+        raw[0], raw[1], raw[2], raw[3], raw[4] = status, counts, vel, spring, joint
+        for j in range(self.n):
+            raw[5, j] = self._emcy.get(j, 0)
         if frames == 0:
             self._silent_cycles += 1
         else:
@@ -422,12 +596,31 @@ class CanopenDriver:
         faults: dict[str, int] = {}
         for j, d in enumerate(self.config.drives):
             state = decode_state(int(status[j]))
+            self._enabled[j] = state is State.OPERATION_ENABLED
+            if status[j] & SW_WARNING:
+                if d.joint not in self.warnings:
+                    h.detail = (
+                        f"cycle {k}: drive of joint {d.joint!r} sets its warning bit (statusword 0x{status[j]:04X})"
+                    )
+                self.warnings[d.joint] = self.warnings.get(d.joint, 0) + 1
+            if j in self._emcy:  # an EMCY (error code != 0) is a fault, named by its code, whatever the state
+                faults[d.joint] = self._emcy[j]
+                continue
+            if spring[j] <= 0 or spring[j] >= self._spring_max[j]:
+                faults[d.joint] = FAULT_SPRING_ADC_RAIL
+                continue
+            if joint[j] <= 0 or joint[j] >= self._joint_max[j]:
+                faults[d.joint] = FAULT_JOINT_ADC_RAIL
+                continue
             if state in (State.FAULT, State.FAULT_REACTION_ACTIVE):
                 faults[d.joint] = self._emcy.get(j, 0xFFFF)
             elif state is State.UNKNOWN:
                 faults[d.joint] = FAULT_UNKNOWN_STATE
             elif state is not State.OPERATION_ENABLED and not self._stopping:
                 faults[d.joint] = FAULT_NOT_ENABLED
+        f_e = self._read_force(faults)
+        if f_e is not None:
+            self._last_f_e = f_e
         h.faults = faults
         h.fresh = True
         cal = self.cal
@@ -437,15 +630,72 @@ class CanopenDriver:
             self._dq.reset(q)
         dq = self._dq.update(q, steps).copy()
         self._last_k = k
-        return Measurement(k * self.config.period_s, q, dq, cal.theta(counts), cal.dtheta(vel), None, cal.tau_o(spring))
+        return Measurement(k * self.config.period_s, q, dq, cal.theta(counts), cal.dtheta(vel), f_e, cal.tau_o(spring))
+
+    def _read_force(self, faults: dict[str, int]) -> np.ndarray | None:
+        """The task force of this cycle's force sample (None without a sensor); stale / overload -> ``faults``."""
+        if self.force is None:
+            return None
+        expected: int | None = None
+        if self._force_lockstep is not None:  # lock-step: wait for exactly the record of this SYNC, if sent
+            expected = self._force_lockstep(self._syncs_sent)
+            if expected is not None and not self.force.sensor.wait_for_sequence(expected, LOCKSTEP_TIMEOUT_S):
+                raise DriverError(f"lock-step: force record {expected} did not arrive in {LOCKSTEP_TIMEOUT_S} s")
+        f_e, sample = self.force.read()
+        self.ft_age_s = self._sync_wall - sample.t
+        if self._force_lockstep is not None:
+            stale = expected is None or sample.sequence < expected
+        else:
+            stale = sample.stale
+        if stale:
+            faults[FORCE_SENSOR] = FAULT_FT_STALE
+        elif sample.overload:
+            faults[FORCE_SENSOR] = FAULT_FT_OVERLOAD
+        return f_e
+
+    @property
+    def blackbox_fields(self) -> list[tuple[str, int]]:
+        """Raw per-drive fields this driver adds to every black-box record (:data:`RAW_FIELDS`), and with a
+        force sensor ``f_e`` (m) and ``ft_age`` (1) [s]."""
+        extra = [("f_e", self.force.m), ("ft_age", 1)] if self.force is not None else []
+        return [(name, self.n) for name in RAW_FIELDS] + extra
+
+    def raw(self, name: str) -> np.ndarray:
+        """The raw object ``name`` (one of :data:`RAW_FIELDS`) of every drive from the last :meth:`read` (a view)."""
+        return self._raw[RAW_FIELDS.index(name)]
+
+    def record(self, set_field: Callable[[str, np.ndarray], None]) -> None:
+        """Put the raw objects of the last :meth:`read` (as received: the last frames when a TPDO was
+        missing) into the black box: ``set_field(name, values)``."""
+        for name, row in zip(RAW_FIELDS, self._raw):
+            set_field(name, row)
+        if self.force is not None:
+            set_field("f_e", self._last_f_e)
+            set_field("ft_age", np.array([self.ft_age_s]))
+
+    def _wait_lockstep(self) -> bool:
+        """Lock-step (emulated drives, virtual clock): wait for exactly the frames the emulator sent for
+        this SYNC, however long the machine takes; True when every expected TPDO is in."""
+        assert self._lockstep is not None
+        sent = self._lockstep(self._syncs_sent)
+        with self._lock:
+            self._frames_target = sent
+            if self._frames_this_cycle >= sent:
+                self._frames_in.set()
+        if not self._frames_in.wait(LOCKSTEP_TIMEOUT_S):
+            raise DriverError(f"lock-step: {sent} TPDOs sent by the emulator did not arrive in {LOCKSTEP_TIMEOUT_S} s")
+        return self._all_in.is_set()
 
     def write(self, tau: np.ndarray) -> None:
         if self.network is None:
             return
         raw = self.cal.torque_raw(tau)
-        cw = CW_QUICK_STOP if self._stopping else CW_ENABLE_OPERATION
         for j in range(len(self.nodes)):
-            self._send(0x200 + self._node_ids[j], _RPDO.pack(cw, 0 if self._stopping else int(raw[j])))
+            # a drive that left OPERATION ENABLED by itself (quick stop on a lost RPDO, fault) is not
+            # re-enabled by the cyclic controlword (transition 16): it gets the quick-stop command
+            run = not self._stopping and self._enabled[j]
+            cw = CW_ENABLE_OPERATION if run else CW_QUICK_STOP
+            self._send(0x200 + self._node_ids[j], _RPDO.pack(cw, int(raw[j]) if run else 0))
 
     def safe_stop(self) -> None:
         self._stopping = True
@@ -457,8 +707,16 @@ class CanopenDriver:
         try:
             if self.nodes:
                 self.safe_stop()
-                self._send(0x80, bytes([(self._last_k or 0) % 240 + 2]))  # the drives latch the quick stop
+                self._send(0x80, bytes([(self._last_k or 0) % SYNC_COUNTER_OVERFLOW + 2]))  # drives latch it
         finally:
+            if self.force is not None:
+                self.force.sensor.close()
+            if self._heartbeat is not None:
+                try:
+                    self._heartbeat.stop()
+                except Exception:
+                    pass
+                self._heartbeat = None
             try:
                 self.network.disconnect()
             except Exception:

@@ -23,7 +23,10 @@ frames up to 5 ms late.
 ``rt_priority = N`` runs the loop thread under ``SCHED_FIFO`` priority N (Linux, needs
 CAP_SYS_NICE; threads it creates afterwards, such as the CAN notifier started by
 ``driver.open()``, inherit it; the kernel's RT throttling keeps 5 % of each core for others).
-Whether it was applied is reported in :attr:`LoopStats.scheduling`.
+Whether it was applied is reported in :attr:`LoopStats.scheduling`. With the real clock the
+cycles also run inside :class:`~sea_hri.drivers.rt.hygiene.Hygiene` (garbage collector frozen and
+disabled, ``mlockall`` tried, CPU affinity when ``cpus`` is given); what was granted is in
+:attr:`LoopStats.hygiene`.
 
 ``clock = "virtual"`` runs the same cycles without sleeping, with ``t_k = k T`` exactly (tests
 and dry runs that must be deterministic); jitter is then not measured (reported as zero).
@@ -40,6 +43,7 @@ import os
 import sys
 import time
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -50,12 +54,14 @@ from ...core.measurement import Measurement
 from ...core.protocols import Controller, Driver
 from ..safety.supervisor import SafetySupervisor, StopReason
 from .blackbox import BlackBox
+from .hygiene import Hygiene
 
 
 @dataclass(frozen=True)
 class LoopConfig:
     """Loop timing: ``period_s`` [s], ``clock`` ("real" | "virtual"), busy-wait ``spin_s`` [s],
-    ``linger_after_stop_s`` [s] of safe-state cycles after a stop."""
+    ``linger_after_stop_s`` [s] of safe-state cycles after a stop; real clock only: ``rt_priority``
+    (SCHED_FIFO), ``cpus`` (CPU affinity), ``lock_memory`` (try ``mlockall``)."""
 
     period_s: float = 1e-3
     clock: str = "real"
@@ -63,6 +69,8 @@ class LoopConfig:
     linger_after_stop_s: float = 0.02
     switch_interval_s: float = 5e-5
     rt_priority: int | None = None
+    cpus: tuple[int, ...] | None = None
+    lock_memory: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.period_s, (int, float)) and math.isfinite(self.period_s) and self.period_s > 0):
@@ -75,6 +83,10 @@ class LoopConfig:
             raise ConfigError("loop key 'linger_after_stop_s' must be >= 0")
         if not self.switch_interval_s > 0:
             raise ConfigError("loop key 'switch_interval_s' must be > 0")
+        if self.cpus is not None and not (
+            self.cpus and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in self.cpus)
+        ):
+            raise ConfigError(f"loop key 'cpus' must list CPU numbers >= 0, got {self.cpus!r}")
         if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
             raise ConfigError(f"loop key 'rt_priority' must be an int 1..99, got {self.rt_priority!r}")
 
@@ -93,6 +105,7 @@ class LoopStats:
     wall_s: float = 0.0
     t0: float = 0.0
     scheduling: str = "SCHED_OTHER"
+    hygiene: str = "none (virtual clock)"
     late_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     compute_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
@@ -117,6 +130,7 @@ class LoopStats:
             "skipped_periods": self.skipped_periods,
             "max_consecutive_skipped": self.max_consecutive_skipped,
             "scheduling": self.scheduling,
+            "hygiene": self.hygiene,
             "duration_s": self.duration_s,
             "wall_s": self.wall_s,
             "achieved_rate_hz": rate,
@@ -232,7 +246,8 @@ class RealTimeLoop:
         controller: A :class:`~sea_hri.core.protocols.Controller`.
         supervisor: The safety supervisor.
         config: Timing.
-        blackbox: Optional log, fields :func:`blackbox_fields`.
+        blackbox: Optional log, fields :func:`blackbox_fields` (plus the driver's ``blackbox_fields``, filled
+            by its ``record(set)`` every cycle, when the driver has them and the black box was made with them).
         on_cycle: ``f(k, measurement | None, tau_out | None)`` after each cycle (tests inject faults here).
     """
 
@@ -251,6 +266,11 @@ class RealTimeLoop:
         self.on_cycle = on_cycle
         self.n = supervisor.n
         self._nan = np.full(self.n, np.nan)
+        # a driver that logs raw data (CanopenDriver: statuswords, counts, EMCY) when the black box has its fields
+        rec = getattr(driver, "record", None)
+        names = {name for name, _ in blackbox.fields} if blackbox is not None else set()
+        fields = getattr(driver, "blackbox_fields", [])
+        self._driver_record = rec if callable(rec) and fields and all(f in names for f, _ in fields) else None
 
     def run(self, duration_s: float) -> LoopResult:
         """Open the driver, run for ``duration_s`` [s] of loop time (or until a stop + linger), close."""
@@ -263,26 +283,32 @@ class RealTimeLoop:
         last_tau = np.zeros(self.n)
         old_switch = sys.getswitchinterval()
         old_sched = None
-        if cfg.clock == "real":
-            sys.setswitchinterval(cfg.switch_interval_s)
-            if cfg.rt_priority is not None:
-                old_sched = _set_fifo(cfg.rt_priority, stats)
-        try:
-            m0 = drv.open()
-        except BaseException:
-            _restore_scheduling(old_switch, old_sched)
-            raise
-        try:
-            self._reset(m0)
-            t0 = time.perf_counter()
-            stats.t0 = t0
-            run = _Run(n_cycles, cfg.clock == "real", t0, stats, late, compute, last_tau)
-            self._cycles(run, m0)
-        finally:
+        # before the driver opens: the set-up (gc.collect, mlockall of the whole process) stalls every thread of
+        # the process for tens of ms, which must not happen once the drives consume the master's heartbeat
+        hygiene = Hygiene(lock_memory=cfg.lock_memory, cpus=cfg.cpus) if cfg.clock == "real" else None
+        with hygiene if hygiene is not None else nullcontext():
+            if hygiene is not None:
+                stats.hygiene = hygiene.summary()
+            if cfg.clock == "real":
+                sys.setswitchinterval(cfg.switch_interval_s)
+                if cfg.rt_priority is not None:
+                    old_sched = _set_fifo(cfg.rt_priority, stats)
             try:
-                drv.close()
-            finally:
+                m0 = drv.open()
+            except BaseException:
                 _restore_scheduling(old_switch, old_sched)
+                raise
+            try:
+                self._reset(m0)
+                t0 = time.perf_counter()
+                stats.t0 = t0
+                run = _Run(n_cycles, cfg.clock == "real", t0, stats, late, compute, last_tau)
+                self._cycles(run, m0)
+            finally:
+                try:
+                    drv.close()
+                finally:
+                    _restore_scheduling(old_switch, old_sched)
         i = run.i
         stats.cycles = i
         stats.late_s = late[:i] if cfg.clock == "real" else np.zeros(0)
@@ -416,6 +442,8 @@ class RealTimeLoop:
             if sig is not None:
                 w = sig.get("w", nan[0])
         bb.set("w", w)
+        if self._driver_record is not None:
+            self._driver_record(bb.set)
         bb.set("compute", (time.perf_counter() - wake) if run.real else 0.0)
         bb.write()
 
