@@ -1,6 +1,7 @@
 """The ``sea-hri`` command (also ``python -m sea_hri``).
 
-Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show``, ``drive``
+Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show``, ``play`` (:mod:`sea_hri.app.play`),
+``drive``
 (:mod:`sea_hri.app.drive`), ``sweep`` and ``plot-sweep`` (:mod:`sea_hri.app.sweep`). Exit codes
 (:data:`EXIT_CODES`) are stable for scripts.
 """
@@ -29,7 +30,7 @@ from ..scenario import (
     load_scenario,
     shipped_scenarios_dir,
 )
-from . import drive, sweep, tune
+from . import drive, play, sweep, tune
 from .run import StopOnSigint, default_out_dir, run_scenario
 from .summary import format_summary, json_safe
 
@@ -59,6 +60,7 @@ examples:
   sea-hri scenarios                                                 # what is shipped
   sea-hri robots                                                    # what can be loaded
   sea-hri show panda --seconds 10                                   # the robot in the viewer
+  sea-hri play paper_fig6                                           # push the arm yourself (browser)
 
 exit codes:
 """
@@ -359,6 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     drive.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     tune.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     sweep.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
+    play.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     return parser
 
 

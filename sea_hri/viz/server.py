@@ -11,6 +11,9 @@ ZMQ-to-websocket bridge with
   ``localhost:PORT`` (against DNS rebinding; tornado's own origin check already refuses
   websockets opened by pages of other origins),
 * no output after the two start-up lines, and exit when the parent process dies,
+* a websocket ``/input`` for ``sea-hri play`` (the handle dragged in the page, :data:`PLAY_SCRIPT`)
+  behind the same Host check and tornado's origin check; the client reads its last message with
+  the ZMQ command ``sea_hri_input`` (:meth:`LoopbackWindow.handle_input`),
 * one extra ZMQ command, ``sea_hri_batch`` (:func:`pack_batch`): many meshcat commands in
   one message and one acknowledgement (a Panda frame is ~15 commands; a round trip ~0.3 ms).
 
@@ -173,6 +176,97 @@ HUD_SCRIPT = """
 """
 
 
+#: ZMQ command: the last message of the page's ``/input`` websocket (reply: ``SEQ\0JSON``, SEQ counts messages).
+INPUT = "sea_hri_input"
+
+#: What the page adds for ``sea-hri play``: once the scene has ``/meshcat/sea_hri/handle`` (a sphere
+#: at the task point), a mouse or touch drag that starts on it moves it in the camera's view plane
+#: (the plane through the handle facing the camera) and sends its world point [m] to ``/input`` as
+#: ``{"active": true, "p": [x, y, z]}`` on every move and every 100 ms while held (a held handle
+#: stays fresh), ``{"active": false}`` on release. Orbiting is off during a drag.
+PLAY_SCRIPT = """
+<script>
+(function () {
+  let ws = null, held = null, timer = null;
+  function connect() {
+    ws = new WebSocket("ws://" + location.host + "/input");
+    ws.onclose = () => setTimeout(connect, 1000);
+  }
+  connect();
+  function node(path) {
+    try { return viewer.scene_tree.find(path).object; } catch (e) { return null; }
+  }
+  function handle() {
+    if (typeof viewer === "undefined" || !viewer.scene_tree) return null;
+    const h = node(["meshcat", "sea_hri", "handle"]);
+    return h && h.children.length ? h : null;
+  }
+  function send(message) { if (ws && ws.readyState === 1) ws.send(JSON.stringify(message)); }
+  function ndc(event) {
+    const r = viewer.renderer.domElement.getBoundingClientRect();
+    return new MeshCat.THREE.Vector2(((event.clientX - r.left) / r.width) * 2 - 1,
+                                     -((event.clientY - r.top) / r.height) * 2 + 1);
+  }
+  function handleScreen() {  // the handle's centre in CSS pixels of the page
+    const h = handle();
+    if (!h) return null;
+    const p = new MeshCat.THREE.Vector3().setFromMatrixPosition(h.matrixWorld).project(viewer.camera);
+    const r = viewer.renderer.domElement.getBoundingClientRect();
+    return [r.left + (p.x + 1) / 2 * r.width, r.top + (1 - p.y) / 2 * r.height];
+  }
+  function worldPoint(event) {  // the pointer on the view plane through the grab point, in /meshcat's frame
+    const ray = new MeshCat.THREE.Raycaster();
+    ray.setFromCamera(ndc(event), viewer.camera);
+    const hit = new MeshCat.THREE.Vector3();
+    if (!ray.ray.intersectPlane(held.plane, hit)) return null;
+    hit.add(held.offset);
+    const toRobot = new MeshCat.THREE.Matrix4().copy(node(["meshcat"]).matrixWorld).invert();
+    return hit.applyMatrix4(toRobot);
+  }
+  function down(event) {
+    const h = handle(), s = handleScreen();
+    if (!h || !s || Math.hypot(event.clientX - s[0], event.clientY - s[1]) > 40) return;
+    const centre = new MeshCat.THREE.Vector3().setFromMatrixPosition(h.matrixWorld);
+    const normal = new MeshCat.THREE.Vector3();
+    viewer.camera.getWorldDirection(normal);
+    const plane = new MeshCat.THREE.Plane().setFromNormalAndCoplanarPoint(normal, centre);
+    const ray = new MeshCat.THREE.Raycaster();
+    ray.setFromCamera(ndc(event), viewer.camera);
+    const hit = new MeshCat.THREE.Vector3();
+    ray.ray.intersectPlane(plane, hit);
+    held = {plane: plane, offset: centre.clone().sub(hit), last: null};
+    viewer.controls.enabled = false;
+    event.preventDefault();
+    event.stopPropagation();
+    move(event);
+    timer = setInterval(() => { if (held && held.last) send({active: true, p: held.last}); }, 100);
+  }
+  function move(event) {
+    if (!held) return;
+    const p = worldPoint(event);
+    if (!p) return;
+    held.last = p.toArray();
+    send({active: true, p: held.last});
+    event.preventDefault();
+  }
+  function up(event) {
+    if (!held) return;
+    held = null;
+    clearInterval(timer);
+    viewer.controls.enabled = true;
+    send({active: false});
+  }
+  window.addEventListener("pointerdown", down, true);
+  window.addEventListener("pointermove", move, true);
+  window.addEventListener("pointerup", up, true);
+  window.addEventListener("pointercancel", up, true);
+  window.sea_hri_play = {handleScreen: handleScreen, dragging: () => held !== null};
+})();
+</script>
+<style>canvas { touch-action: none; }</style>
+"""
+
+
 class IndexHandler(_HostCheck):
     """The viewer page: meshcat's ``index.html`` with the legend/HUD of :data:`HUD_SCRIPT`."""
 
@@ -181,7 +275,7 @@ class IndexHandler(_HostCheck):
             page = f.read()
         self.set_header("Content-Type", "text/html; charset=utf-8")
         self.set_header("Cache-Control", "no-store")
-        self.write(page.replace("</body>", HUD_SCRIPT + "</body>", 1))
+        self.write(page.replace("</body>", HUD_SCRIPT + PLAY_SCRIPT + "</body>", 1))
 
     def log_exception(self, *args: Any) -> None:
         pass
@@ -205,6 +299,23 @@ class HudSocket(_HostCheck, tornado.websocket.WebSocketHandler):
         self.bridge.hud_pool.discard(self)
 
 
+class InputSocket(_HostCheck, tornado.websocket.WebSocketHandler):
+    """The websocket ``/input`` of ``sea-hri play`` (:data:`PLAY_SCRIPT`): keeps the last message.
+
+    The same checks as the viewer's sockets: the Host check (:class:`_HostCheck`) and tornado's
+    ``check_origin`` (a page of another origin is refused). Messages over 4 kB are dropped.
+    """
+
+    def initialize(self, bridge: LoopbackBridge) -> None:
+        self.bridge = bridge
+
+    def on_message(self, message: str | bytes) -> None:
+        data = message.encode("utf-8") if isinstance(message, str) else message
+        if len(data) <= 4096:
+            self.bridge.input_seq += 1
+            self.bridge.input = data
+
+
 class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
     """meshcat's ZMQ/websocket bridge, bound to 127.0.0.1 for both ZMQ and HTTP."""
 
@@ -213,6 +324,8 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
         self.websocket_pool: set[SocketHandler] = set()
         self.hud_pool: set[HudSocket] = set()
         self.hud: str | None = None
+        self.input = b""
+        self.input_seq = 0
         self.ioloop = tornado.ioloop.IOLoop.current()
         sockets = self._bind_web(web_port)
         self.fileserver_port = sockets[0].getsockname()[1]
@@ -259,6 +372,8 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
                 except tornado.websocket.WebSocketClosedError:
                     self.hud_pool.discard(tab)
             self.zmq_socket.send(b"ok")
+        elif frames[0] == INPUT.encode():
+            self.zmq_socket.send(str(self.input_seq).encode() + b"\0" + self.input)
         elif frames[0] == b"get_scene":
             self.zmq_socket.send(self.static_html().encode("utf-8"))
         elif frames[0].decode("utf-8") in zmqserver.MESHCAT_COMMANDS:
@@ -368,6 +483,7 @@ class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
             [
                 (r"/static/(index\.html)?", IndexHandler),
                 (r"/hud", HudSocket, {"bridge": self}),
+                (r"/input", InputSocket, {"bridge": self}),
                 (
                     r"/static/(.*)",
                     StaticHandler,
@@ -639,6 +755,13 @@ class LoopbackWindow:
     def hud(self, data: bytes) -> None:
         """Send the page's legend/HUD (UTF-8 JSON, :data:`HUD_SCRIPT`); acknowledged at the next message."""
         self._request([_HUD_PREFIX + data], wait=False)
+
+    def handle_input(self) -> tuple[int, bytes]:
+        """``(count, last message)`` of the page's ``/input`` websocket (count 0: none yet)."""
+        reply = self._request([INPUT.encode()])
+        assert reply is not None  # waited for: always a reply
+        seq, _, message = reply.partition(b"\0")
+        return int(seq), message
 
     def get_scene(self) -> str:
         """The self-contained HTML of the current scene (and animation)."""
