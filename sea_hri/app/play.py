@@ -29,6 +29,8 @@ from ..scenario import build, load_scenario
 from .run import StopOnSigint, _chain, run_scenario
 from .summary import format_summary
 
+#: Lag behind the wall clock [s] after which the pacing restarts from now instead of catching up.
+MAX_LAG_S = 0.05
 #: Wall time between two reads of the page's input [s].
 POLL_S = 0.01
 
@@ -36,7 +38,8 @@ POLL_S = 0.01
 class Pacer:
     """A ``simulate`` callback that holds the simulation to ``speed`` × the wall clock and feeds the handle.
 
-    At most every :data:`POLL_S` of wall time it reads the page's last ``/input`` message into
+    A simulation that falls more than :data:`MAX_LAG_S` behind goes on from there (it does not race
+    to catch up). At most every :data:`POLL_S` of wall time it reads the page's last ``/input`` message into
     ``handle`` (a new message only: an unchanged one lets the input go stale), moves the handle
     sphere to the held point (or to the arm's task point when released) and records it.
 
@@ -65,7 +68,9 @@ class Pacer:
         if self._start is None:
             self._start = now - t / self.speed
         ahead = self._start + t / self.speed - now
-        if ahead > 0.002:
+        if ahead < -MAX_LAG_S:  # fell behind (a slow frame, a loaded machine): go on from now, no burst
+            self._start = now - t / self.speed
+        elif ahead > 0.002:
             time.sleep(ahead)
             now = time.monotonic()
         if now >= self._next_poll:
