@@ -634,3 +634,46 @@ def test_exported_page_applies_the_scene_in_order_animation_last(two_link_robot,
     assert "set_property" in kinds[:-1]  # the static visibility comes before the animation
     # one promise chain: each command waits for the previous (not all fetches started at once)
     assert html.count("Promise.resolve()") == 1 and html.count(".then(() => fetch(") == len(payloads)
+
+
+def test_input_socket_keeps_the_last_message_and_refuses_foreign_hosts_and_origins():
+    """`sea-hri play`'s /input websocket: behind the viewer's Host check and tornado's origin check."""
+    import asyncio
+
+    import tornado.httpclient
+    import tornado.websocket
+
+    from sea_hri.viz.server import LoopbackWindow
+
+    server = LoopbackServer.start(0)
+    window = LoopbackWindow(server)
+    url = f"ws://127.0.0.1:{server.web_port}/input"
+
+    async def connect(headers):
+        request = tornado.httpclient.HTTPRequest(url, headers=headers)
+        ws = await tornado.websocket.websocket_connect(request)
+        ws.write_message('{"active": true, "p": [0.1, 0.0, 0.2]}')
+        ws.write_message('{"active": false}')
+        await asyncio.sleep(0.0)
+        ws.close()
+
+    async def refused(headers):
+        with pytest.raises(tornado.httpclient.HTTPClientError) as info:
+            await tornado.websocket.websocket_connect(tornado.httpclient.HTTPRequest(url, headers=headers))
+        return info.value.code
+
+    try:
+        assert window.handle_input() == (0, b"")
+        own = f"127.0.0.1:{server.web_port}"
+        assert asyncio.run(refused({"Host": "attacker.example:80"})) == 403
+        assert asyncio.run(refused({"Host": own, "Origin": "http://attacker.example"})) == 403
+        assert asyncio.run(refused({"Host": own, "Origin": f"http://127.0.0.1:{server.web_port + 1}"})) == 403
+        assert window.handle_input() == (0, b"")  # nothing got through
+        asyncio.run(connect({"Host": own, "Origin": f"http://{own}"}))
+        deadline = time.monotonic() + 10
+        while window.handle_input()[0] < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert window.handle_input() == (2, b'{"active": false}')
+    finally:
+        window.close()
+        server.stop()
