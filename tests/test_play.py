@@ -38,14 +38,16 @@ HUD_T = (
 )
 
 
-def test_a_mouse_drag_pushes_the_arm_and_it_returns_to_its_path(tmp_path):
+def drag(tmp_path, scenario, duration_s, hold_s, pixels=25, extra=()):
+    """Run `sea-hri play SCENARIO` and, once 4 s have been simulated, drag the handle `pixels` to the
+    right on the screen for `hold_s` simulated seconds; return the log and handle.npz."""
     sync_api = pytest.importorskip("playwright.sync_api")
     port = _free_port()
     out = tmp_path / "play"
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "sea_hri", "play", "paper_fig6", "--duration", "12", "--port", str(port)]
-        + ["--out", str(out)],
+        [sys.executable, "-m", "sea_hri", "play", scenario, "--duration", str(duration_s), "--port", str(port)]
+        + ["--out", str(out), *extra],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -65,28 +67,31 @@ def test_a_mouse_drag_pushes_the_arm_and_it_returns_to_its_path(tmp_path):
             )
             page = context.new_page()
             page.goto(f"http://127.0.0.1:{port}/static/")
-            # the arm has converged to its circle (about 2 s, Fig. 6 (b)) and the handle is drawn
-            page.wait_for_function(f"({HUD_T})() >= 4.0 && window.sea_hri_play.handleScreen() !== null", timeout=120000)
+            page.wait_for_function(f"({HUD_T})() >= 4.0 && window.sea_hri_play.handleScreen() !== null", timeout=180000)
             x0, y0 = page.evaluate("() => window.sea_hri_play.handleScreen()")
             page.mouse.move(x0, y0)
             page.mouse.down()
-            page.mouse.move(x0 + 25, y0, steps=5)  # to the right on the screen: +x of the xz plane
+            page.mouse.move(x0 + pixels, y0, steps=5)
             assert page.evaluate("() => window.sea_hri_play.dragging()")
             t_grab = page.evaluate(HUD_T)
-            page.wait_for_function(f"({HUD_T})() >= {t_grab + 1.0}", timeout=120000)
+            page.wait_for_function(f"({HUD_T})() >= {t_grab + hold_s}", timeout=180000)
             page.mouse.up()
             page.wait_for_function(
-                "window.sea_hri_hud && window.sea_hri_hud.status.includes('finished')", timeout=120000
+                "window.sea_hri_hud && window.sea_hri_hud.status.includes('finished')", timeout=180000
             )
             context.close()
-        proc.communicate(timeout=60)
-        assert proc.returncode == 0
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 0, err
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    log = SimulationLog.load_npz(out / "log.npz")
-    handle = np.load(out / "handle.npz")
+    assert json.loads((out / "summary.json").read_text())["duration_s"] == duration_s
+    return SimulationLog.load_npz(out / "log.npz"), np.load(out / "handle.npz")
+
+
+def test_a_mouse_drag_pushes_the_arm_and_it_returns_to_its_path(tmp_path):
+    log, handle = drag(tmp_path, "paper_fig6", 12.0, 1.0)
     held = np.all(np.isfinite(handle["p_m"]), axis=1)
     assert held.any()
     t_on, t_off = handle["t"][held][0], handle["t"][held][-1]
@@ -121,4 +126,41 @@ def test_a_mouse_drag_pushes_the_arm_and_it_returns_to_its_path(tmp_path):
     back = float(np.max(np.linalg.norm(log.x[last] - log.x_d[last], axis=1)))
     print(f"play: last second max |x - x_d| = {1000 * back:.2f} mm; w at the end {log.w[-1]:.2f}")
     assert back < 0.01
-    assert json.loads((out / "summary.json").read_text())["duration_s"] == 12.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("scenario", "pixels", "extra", "w_drops", "rows"),
+    [
+        ("ur5_obstacle", 25, (), True, [0, 1, 2]),  # 3-D task: the drag is in the camera's view plane
+        # joint task: tau = J^T f on the 0.3 m arm, a stiffer spring; its intent is measured on tau_o
+        # (no force sensor, R = 14.3 N.m), which this pull does not cross (measured: w stays 1) while the
+        # arm follows the handle (its tip moves in the xz plane: the distance is measured there)
+        ("paper_exp1", 60, ("--stiffness-N-per-m", "10000", "--max-force-N", "300"), False, [0, 2]),
+    ],
+)
+def test_any_robot_and_task_can_be_pushed(tmp_path, scenario, pixels, extra, w_drops, rows):
+    from sea_hri.interaction.handle import HandleInput, HandleSpring
+    from sea_hri.scenario import build, load_scenario
+
+    log, handle = drag(tmp_path, scenario, 7.0, 0.5, pixels, extra)
+    robot = build(load_scenario(scenario)).robot
+    spring = HandleSpring(robot, HandleInput())
+    held = np.all(np.isfinite(handle["p_m"]), axis=1)
+    t_on, t_off, p_h = handle["t"][held][0], handle["t"][held][-1], handle["p_m"][held][-1]
+    k_on = int(np.argmax(np.linalg.norm(log.f_e, axis=1) > 0))
+    assert abs(log.t[k_on] - t_on) < 0.02
+    k_off = int(np.searchsorted(log.t, t_off))
+    gap, gap_d = (float(np.linalg.norm((p_h - spring.point(v))[rows])) for v in (log.x[k_off], log.x_d[k_off]))
+    k_w = k_on + int(np.argmax(log.w[k_on:] < 0.5))
+    print(
+        f"play {scenario}: w min {log.w[k_on:].min():.2f}"
+        + (f", w < 0.5 after {1000 * (log.t[k_w] - log.t[k_on]):.0f} ms; " if log.w[k_w] < 0.5 else "; ")
+        + f"|f_e| max {np.abs(log.f_e).max():.1f}; at release the arm {100 * gap:.1f} cm from the handle, "
+        f"its desired point {100 * gap_d:.1f} cm"
+    )
+    assert gap < 0.35 * gap_d  # measured 0.02 (ur5_obstacle), 0.16 (paper_exp1)
+    if w_drops:
+        assert log.w[k_w] < 0.5 and log.t[k_w] - log.t[k_on] < 0.05
+    else:
+        assert log.w[k_on:].min() > 0.5

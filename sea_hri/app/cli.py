@@ -1,9 +1,8 @@
 """The ``sea-hri`` command (also ``python -m sea_hri``).
 
-Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show``, ``play`` (:mod:`sea_hri.app.play`),
-``drive``
-(:mod:`sea_hri.app.drive`), ``sweep`` and ``plot-sweep`` (:mod:`sea_hri.app.sweep`). Exit codes
-(:data:`EXIT_CODES`) are stable for scripts.
+Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show``, ``play``
+(:mod:`sea_hri.app.play`), ``drive`` (:mod:`sea_hri.app.drive`), ``sweep`` and ``plot-sweep``
+(:mod:`sea_hri.app.sweep`). Exit codes (:data:`EXIT_CODES`) are stable for scripts.
 """
 
 from __future__ import annotations
