@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -38,15 +39,17 @@ HUD_T = (
 )
 
 
-def drag(tmp_path, scenario, duration_s, hold_s, pixels=25, extra=()):
+def drag(tmp_path, scenario, hold_s, settle_s, pixels=25, extra=()):
     """Run `sea-hri play SCENARIO` and, once 4 s have been simulated, drag the handle `pixels` to the
-    right on the screen for `hold_s` simulated seconds; return the log and handle.npz."""
+    right on the screen for `hold_s` simulated seconds, let go, stop the run with Ctrl-C `settle_s`
+    simulated seconds later (the run is long enough for any load: it is paced by the wall clock, and
+    a slow browser only moves the drag later); return the log and handle.npz."""
     sync_api = pytest.importorskip("playwright.sync_api")
     port = _free_port()
     out = tmp_path / "play"
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "sea_hri", "play", scenario, "--duration", str(duration_s), "--port", str(port)]
+        [sys.executable, "-m", "sea_hri", "play", scenario, "--duration", "600", "--port", str(port)]
         + ["--out", str(out), *extra],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -76,22 +79,22 @@ def drag(tmp_path, scenario, duration_s, hold_s, pixels=25, extra=()):
             t_grab = page.evaluate(HUD_T)
             page.wait_for_function(f"({HUD_T})() >= {t_grab + hold_s}", timeout=180000)
             page.mouse.up()
-            page.wait_for_function(
-                "window.sea_hri_hud && window.sea_hri_hud.status.includes('finished')", timeout=180000
-            )
+            t_up = page.evaluate(HUD_T)
+            page.wait_for_function(f"({HUD_T})() >= {t_up + settle_s}", timeout=180000)
+            proc.send_signal(signal.SIGINT)
+            _, err = proc.communicate(timeout=60)
             context.close()
-        _, err = proc.communicate(timeout=60)
-        assert proc.returncode == 0, err
+        assert proc.returncode == 130, err
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    assert json.loads((out / "summary.json").read_text())["duration_s"] == duration_s
+    assert json.loads((out / "summary.json").read_text())["interrupted"] is True
     return SimulationLog.load_npz(out / "log.npz"), np.load(out / "handle.npz")
 
 
 def test_a_mouse_drag_pushes_the_arm_and_it_returns_to_its_path(tmp_path):
-    log, handle = drag(tmp_path, "paper_fig6", 12.0, 1.0)
+    log, handle = drag(tmp_path, "paper_fig6", 1.0, 5.0)
     held = np.all(np.isfinite(handle["p_m"]), axis=1)
     assert held.any()
     t_on, t_off = handle["t"][held][0], handle["t"][held][-1]
@@ -108,8 +111,16 @@ def test_a_mouse_drag_pushes_the_arm_and_it_returns_to_its_path(tmp_path):
     # w below 0.5 within 200 ms (simulated) of the drag
     k_w = k_on + int(np.argmax(log.w[k_on:] < 0.5))
     latency = log.t[k_w] - log.t[k_on]
-    print(f"play: drag at t = {t_on:.3f} s, w < 0.5 after {1000 * latency:.0f} ms, held {t_off - t_on:.2f} s")
-    assert log.w[k_w] < 0.5 and latency < 0.05  # measured 11-20 ms; the issue asks < 200 ms
+    # and from the moment the pull reaches the intent threshold R = 2 N (how fast the mouse gets
+    # there is the browser's and the machine's business; from there on it is the controller's)
+    k_r = k_on + int(np.argmax(np.linalg.norm(log.f_e[k_on:], axis=1) >= 2.0))
+    response = log.t[k_w] - log.t[k_r]
+    print(
+        f"play: drag at t = {t_on:.3f} s, w < 0.5 after {1000 * latency:.0f} ms ({1000 * response:.0f} ms after "
+        f"|f_e| reached R = 2 N), held {t_off - t_on:.2f} s"
+    )
+    assert log.w[k_w] < 0.5 and latency < 0.2  # the issue's bound
+    assert 0 < response < 0.025  # measured 11 ms (w filter (10))
     # the end effector went toward the handle: off its path in the handle's direction
     k_off = int(np.searchsorted(log.t, t_off))
     e = log.x[k_off] - log.x_d[k_off]
@@ -125,7 +136,7 @@ def test_a_mouse_drag_pushes_the_arm_and_it_returns_to_its_path(tmp_path):
     last = log.t >= log.t[-1] - 1.0
     back = float(np.max(np.linalg.norm(log.x[last] - log.x_d[last], axis=1)))
     print(f"play: last second max |x - x_d| = {1000 * back:.2f} mm; w at the end {log.w[-1]:.2f}")
-    assert back < 0.01
+    assert back < 0.001  # measured 0.03-0.08 mm (the issue asks < 1 cm)
 
 
 @pytest.mark.slow
@@ -143,7 +154,7 @@ def test_any_robot_and_task_can_be_pushed(tmp_path, scenario, pixels, extra, w_d
     from sea_hri.interaction.handle import HandleInput, HandleSpring
     from sea_hri.scenario import build, load_scenario
 
-    log, handle = drag(tmp_path, scenario, 7.0, 0.5, pixels, extra)
+    log, handle = drag(tmp_path, scenario, 0.5, 0.2, pixels, extra)
     robot = build(load_scenario(scenario)).robot
     spring = HandleSpring(robot, HandleInput())
     held = np.all(np.isfinite(handle["p_m"]), axis=1)

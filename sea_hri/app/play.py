@@ -29,6 +29,8 @@ from ..scenario import build, load_scenario
 from .run import StopOnSigint, _chain, run_scenario
 from .summary import format_summary
 
+#: Radius of the handle's sphere [m].
+HANDLE_RADIUS_M = 0.04
 #: Lag behind the wall clock [s] after which the pacing restarts from now instead of catching up.
 MAX_LAG_S = 0.05
 #: Wall time between two reads of the page's input [s].
@@ -121,12 +123,18 @@ def _cmd_play(args: argparse.Namespace) -> int:
 
     viewer = open_viewer(setup.robot, open_browser=args.browser, port=args.port)
     try:
-        viewer.meshcat["sea_hri/handle"].set_object(mg.Sphere(0.025), mg.MeshLambertMaterial(color=0xF2C80F))
+        # larger than the mode sphere and translucent: the mode colour shows through it
+        handle_look = mg.MeshLambertMaterial(color=0xF2C80F, opacity=0.55, transparent=True)
+        viewer.meshcat["sea_hri/handle"].set_object(mg.Sphere(HANDLE_RADIUS_M), handle_look)
         monitor = None
         if scenario.obstacles:
             viewer.draw_obstacles(scenario.obstacles)
             monitor = ClearanceMonitor(setup.robot, scenario.obstacles)
-        live = LiveView(viewer, clearance=None if monitor is None else monitor.min_distance)
+        live = LiveView(
+            viewer,
+            clearance=None if monitor is None else monitor.min_distance,
+            status="sea-hri play: drag the yellow handle to push the arm",
+        )
         pacer = Pacer(viewer, handle, spring, args.speed)
         pacer.poll(0.0, setup.q0)
         if not args.no_wait:

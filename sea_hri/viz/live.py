@@ -63,6 +63,7 @@ class LiveView:
             the page's HUD.
         hud: Show time, ``w`` (in its mode colour), ``|f_e|`` and the clearance in the page's
             legend/HUD box (:meth:`Viewer.hud`) at every frame.
+        status: The HUD's status line while running.
 
     Attributes:
         frames: Frames shown so far.
@@ -81,6 +82,7 @@ class LiveView:
         clock: Callable[[], float] = time.perf_counter,
         clearance: Callable[[np.ndarray, float], tuple[float, str, str]] | None = None,
         hud: bool = True,
+        status: str = "sea-hri: running",
     ) -> None:
         self.viewer = viewer
         self.period_s = 1.0 / positive("LiveView rate_hz", rate_hz, "Hz")
@@ -95,6 +97,7 @@ class LiveView:
         self.busy_s = 0.0
         self._clearance = clearance
         self._hud = hud
+        self._status = status
         self._hud_lines: list[tuple[str, str | None]] = []
 
     def __call__(self, k: int, measurement: Any, tau: np.ndarray, signals: Mapping[str, Any]) -> None:
@@ -132,7 +135,7 @@ class LiveView:
                 self._draw_trails()
         if self._hud:
             self._hud_lines = self.hud_lines(measurement, None if w is None else float(np.asarray(w).reshape(-1)[0]))
-            viewer.hud("sea-hri: running", self._hud_lines)
+            viewer.hud(self._status, self._hud_lines)
 
     def hud_lines(self, measurement: Any, w: float | None) -> list[tuple[str, str | None]]:
         """The HUD's figure lines ``(text, css colour)`` of a frame: time [s], ``w`` and the mode
