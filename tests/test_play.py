@@ -120,7 +120,7 @@ def test_a_mouse_drag_pushes_the_arm_and_it_returns_to_its_path(tmp_path):
         f"|f_e| reached R = 2 N), held {t_off - t_on:.2f} s"
     )
     assert log.w[k_w] < 0.5 and latency < 0.2  # the bound
-    assert 0 < response < 0.025  # measured 11 ms (w filter (10))
+    assert 0 < response < 0.025  # measured 11 ms
     # the end effector went toward the handle: off its path in the handle's direction
     k_off = int(np.searchsorted(log.t, t_off))
     e = log.x[k_off] - log.x_d[k_off]

@@ -108,7 +108,11 @@ def _cmd_play(args: argparse.Namespace) -> int:
 
     if not args.speed > 0:
         raise ConfigError(f"--speed must be > 0, got {args.speed}", key="--speed")
-    spring_config = HandleSpringConfig(args.stiffness_N_per_m, args.max_force_N)
+    try:
+        spring_config = HandleSpringConfig(args.stiffness_N_per_m, args.max_force_N)
+    except ConfigError as exc:
+        flag = "--stiffness-N-per-m" if "stiffness" in str(exc) else "--max-force-N"
+        raise ConfigError(f"{flag}: {exc}", key=flag) from exc
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         if not args.duration > 0:
@@ -168,7 +172,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "capped spring f = k (handle - task point), |f| <= f_max, which replaces the scenario's scripted human "
         "and goes through the controller's force intent (w drops, the arm follows; on release it returns to "
         "its path). 3-D tasks are dragged in the camera's view plane; a joint task feels the joint torques "
-        "J^T f of the pull on its last frame. Writes log.npz, summary.json and handle.npz to --out.",
+        "J^T f of the pull on its task frame (else its last frame). Writes log.npz, summary.json and handle.npz to --out.",
     )
     play.add_argument("scenario", metavar="SCENARIO", help="scenario .toml file, or the name of a shipped scenario")
     play.add_argument("--port", type=int, default=None, help="viewer web port (default: first free of 7000..7099)")
