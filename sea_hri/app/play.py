@@ -172,7 +172,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "capped spring f = k (handle - task point), |f| <= f_max, which replaces the scenario's scripted human "
         "and goes through the controller's force intent (w drops, the arm follows; on release it returns to "
         "its path). 3-D tasks are dragged in the camera's view plane; a joint task feels the joint torques "
-        "J^T f of the pull on its task frame (else its last frame). Writes log.npz, summary.json and handle.npz to --out.",
+        "J^T f of the pull on its task frame (else its last frame). Writes log.npz, summary.json and handle.npz "
+        "to --out.",
     )
     play.add_argument("scenario", metavar="SCENARIO", help="scenario .toml file, or the name of a shipped scenario")
     play.add_argument("--port", type=int, default=None, help="viewer web port (default: first free of 7000..7099)")
