@@ -1,6 +1,7 @@
 """`sea-hri play` in headless Debian Chromium (Playwright): a scripted mouse drag of the handle pushes the arm.
 
-Skipped where /usr/bin/chromium is not installed. The verdict is read from the run's own log
+The browser tests are skipped where /usr/bin/chromium is not installed; the last test reads the
+page's input messages into the handle without a browser. The verdict is read from the run's own log
 (simulated time), never from the wall clock: a loaded machine only makes the run slower.
 """
 
@@ -22,10 +23,9 @@ from sea_hri.sim.simulation import SimulationLog
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"]
 
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.skipif(not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} is not installed (apt-get install chromium)"),
-]
+browser = pytest.mark.skipif(
+    not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} is not installed (apt-get install chromium)"
+)
 
 
 def _free_port() -> int:
@@ -93,6 +93,8 @@ def drag(tmp_path, scenario, hold_s, settle_s, pixels=25, extra=()):
     return SimulationLog.load_npz(out / "log.npz"), np.load(out / "handle.npz")
 
 
+@pytest.mark.browser
+@browser
 def test_a_mouse_drag_pushes_the_arm_and_it_returns_to_its_path(tmp_path):
     log, handle = drag(tmp_path, "paper_fig6", 1.0, 5.0)
     held = np.all(np.isfinite(handle["p_m"]), axis=1)
@@ -139,6 +141,8 @@ def test_a_mouse_drag_pushes_the_arm_and_it_returns_to_its_path(tmp_path):
     assert back < 0.001  # measured 0.03-0.08 mm (the issue asks < 1 cm)
 
 
+@pytest.mark.browser
+@browser
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("scenario", "pixels", "extra", "w_drops", "rows"),
@@ -175,3 +179,70 @@ def test_any_robot_and_task_can_be_pushed(tmp_path, scenario, pixels, extra, w_d
         assert log.w[k_w] < 0.5 and log.t[k_w] - log.t[k_on] < 0.05
     else:
         assert log.w[k_on:].min() > 0.5
+
+
+class FakeWindow:
+    def __init__(self):
+        self.replies = []
+
+    def handle_input(self):
+        return self.replies.pop(0)
+
+
+class FakeNode:
+    def __init__(self, moves):
+        self.moves = moves
+
+    def set_transform(self, T):
+        self.moves.append(T[:3, 3].copy())
+
+
+class FakeViewer:
+    def __init__(self):
+        import contextlib
+
+        self._window = FakeWindow()
+        self.moves = []
+        self.meshcat = {"sea_hri/handle": FakeNode(self.moves)}
+        self.batch = lambda wait=True: contextlib.nullcontext()
+
+    def frame_position(self, q):
+        return np.array([1.0, 2.0, 3.0])
+
+
+def test_pacer_reads_new_input_messages_into_the_handle_and_records_them():
+    from sea_hri import load_robot
+    from sea_hri.app.play import Pacer
+    from sea_hri.interaction.handle import HandleInput, HandleSpring
+
+    viewer = FakeViewer()
+    handle = HandleInput()
+    spring = HandleSpring(load_robot("two_link"), handle)
+    pacer = Pacer(viewer, handle, spring, speed=1.0)
+    q, out = np.zeros(2), np.zeros(3)
+    viewer._window.replies = [
+        (0, b""),  # nothing yet: the handle sits on the arm
+        (1, b'{"active": true, "p": [0.1, 0.0, 0.2]}'),  # held
+        (2, b"not json"),  # garbage: released
+        (3, b'{"active": true, "p": [0.3, 0.0, 0.4]}'),
+        (3, b'{"active": true, "p": [0.3, 0.0, 0.4]}'),  # the same message again: not refreshed
+        (4, b'{"active": false}'),
+    ]
+    pacer.poll(0.0, q)
+    assert not handle.latest(out, 1.0)
+    pacer.poll(0.1, q)
+    assert handle.latest(out, 1.0) and out.tolist() == [0.1, 0.0, 0.2]
+    pacer.poll(0.2, q)
+    assert not handle.latest(out, 1.0)
+    pacer.poll(0.3, q)
+    handle._stamp -= 0.3  # 0.3 s pass before the next read, which brings no new message
+    pacer.poll(0.4, q)
+    assert handle.latest(out, 0.5) and not handle.latest(out, 0.2)  # its age is counted from the message
+    pacer.poll(0.5, q)
+    assert not handle.latest(out, 1.0)
+    np.testing.assert_allclose(
+        viewer.moves, [[1, 2, 3], [0.1, 0, 0.2], [1, 2, 3], [0.3, 0, 0.4], [0.3, 0, 0.4], [1, 2, 3]]
+    )
+    assert pacer.times == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
+    recorded = np.asarray(pacer.points)
+    assert np.isnan(recorded[[0, 2, 5]]).all() and recorded[3].tolist() == [0.3, 0.0, 0.4]
