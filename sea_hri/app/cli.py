@@ -1,8 +1,8 @@
 """The ``sea-hri`` command (also ``python -m sea_hri``).
 
-Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show``, ``drive``
-(:mod:`sea_hri.app.drive`), ``sweep`` and ``plot-sweep`` (:mod:`sea_hri.app.sweep`). Exit codes
-(:data:`EXIT_CODES`) are stable for scripts.
+Subcommands: ``run``, ``check-gains``, ``scenarios``, ``robots``, ``show``, ``play``
+(:mod:`sea_hri.app.play`), ``drive`` (:mod:`sea_hri.app.drive`), ``sweep`` and ``plot-sweep``
+(:mod:`sea_hri.app.sweep`). Exit codes (:data:`EXIT_CODES`) are stable for scripts.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from ..scenario import (
     load_scenario,
     shipped_scenarios_dir,
 )
-from . import drive, replay, sweep, tune
+from . import drive, play, replay, sweep, tune
 from .run import StopOnSigint, default_out_dir, run_scenario
 from .summary import format_summary, json_safe
 
@@ -59,6 +59,7 @@ examples:
   sea-hri scenarios                                                 # what is shipped
   sea-hri robots                                                    # what can be loaded
   sea-hri show panda --seconds 10                                   # the robot in the viewer
+  sea-hri play paper_fig6                                           # push the arm yourself (browser)
 
 exit codes:
 """
@@ -360,6 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     tune.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     sweep.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     replay.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
+    play.register(cast("argparse._SubParsersAction[argparse.ArgumentParser]", sub))
     return parser
 
 
