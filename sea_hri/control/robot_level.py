@@ -197,6 +197,14 @@ class RobotLevel:
         self.printed_e_p_sign = bool(printed_e_p_sign)
         self.project = bool(project)
         self._normalised = self.composite and self.gamma_p > 0.0
+        self._gesv = None
+        if self._normalised and n > 3:
+            # LAPACK dgesv (LU with partial pivoting, as np.linalg.solve) through scipy's thin
+            # wrapper: ~1.6 µs against ~17 µs for np.linalg.solve's Python layers at n = 7.
+            # Imported here: scipy.linalg costs ~0.3 s of start-up, only this path needs it.
+            from scipy.linalg.lapack import dgesv
+
+            self._gesv = dgesv
         self._WL = np.zeros((n, p))
         self._G = np.zeros((n, n))
         self._G_inv = np.zeros((n, n))
@@ -443,7 +451,10 @@ class RobotLevel:
                 _dot(_inverse_spd_small(G, eps, self._G_inv), self.e_p, e_p)
             else:
                 G.flat[:: self.n + 1] += eps
-                e_p[...] = np.linalg.solve(G, self.e_p)
+                _, _, x, info = self._gesv(G, self.e_p)  # type: ignore[misc]  # set when n > 3
+                if info != 0:
+                    raise np.linalg.LinAlgError(f"W L Wᵀ + ε I is singular (LAPACK dgesv info = {info})")
+                e_p[...] = x
             e_p *= self.gamma_p
         psi_dot = self._psi_dot
         ell = self._uniform_L
