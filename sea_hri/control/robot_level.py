@@ -207,6 +207,7 @@ class RobotLevel:
             self._gesv = dgesv
         self._WL = np.zeros((n, p))
         self._G = np.zeros((n, n))
+        self._G_diag = self._G.reshape(-1)[:: n + 1]  # view of G's diagonal (cheaper than G.flat)
         self._G_inv = np.zeros((n, n))
         self._Ne_p = np.zeros(n)
         self._count = 0
@@ -450,7 +451,7 @@ class RobotLevel:
             if self.n <= 3:  # closed-form inverse of G + ε I (a LAPACK call costs ~10 µs here)
                 _dot(_inverse_spd_small(G, eps, self._G_inv), self.e_p, e_p)
             else:
-                G.flat[:: self.n + 1] += eps
+                self._G_diag += eps
                 _, _, x, info = self._gesv(G, self.e_p)  # type: ignore[misc]  # set when n > 3
                 if info != 0:
                     raise np.linalg.LinAlgError(f"W L Wᵀ + ε I is singular (LAPACK dgesv info = {info})")
