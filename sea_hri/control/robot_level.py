@@ -446,7 +446,7 @@ class RobotLevel:
             # N e_p = γ_p (W L Wᵀ + ε I)⁻¹ e_p: the prediction error then decays at γ_p [1/s]
             WL = _multiply(self.W, self.L_q, self._WL)
             G = _dot(WL, self.W.T, self._G)
-            eps = 1e-2 * float(G.trace()) / self.n + 1e-12
+            eps = 1e-2 * sum(self._G_diag.tolist()) / self.n + 1e-12  # trace: Python sum beats G.trace() at n ≤ ~10
             e_p = self._Ne_p
             if self.n <= 3:  # closed-form inverse of G + ε I (a LAPACK call costs ~10 µs here)
                 _dot(_inverse_spd_small(G, eps, self._G_inv), self.e_p, e_p)
