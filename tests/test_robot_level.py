@@ -158,15 +158,18 @@ def test_tracking_term_of_16_has_the_sign_of_the_analysis(uniform):
     np.testing.assert_allclose(level.psi - psi0, -1e-3 * L * 0.7 * (Y.T @ s_q), rtol=1e-12, atol=1e-15)
 
 
-def test_normalised_prediction_error_decays_at_gamma_p():
+@pytest.mark.parametrize("name", ["two_link", "panda"])  # closed-form 2×2 inverse / LAPACK dgesv (n = 7)
+def test_normalised_prediction_error_decays_at_gamma_p(name):
     """With γ_p > 0 the composite term shrinks e_p by ≈ (1 − γ_p Δt) per step, whatever the scale of L_q."""
-    robot = load_robot("two_link")
-    q, dq = np.array([0.6, 0.9]), np.zeros(2)
+    robot = load_robot(name)
+    n = robot.n
+    q = np.array([0.6, 0.9]) if name == "two_link" else robot.q0
+    dq = np.zeros(n)
     tau = robot.gravity(q)
     rates = []
     for L in (1e-6, 1.0):
         reg = Regressors(robot)
-        level = RobotLevel(reg, robot.sea.K, 4.0, np.full(2, 20.0), np.full(reg.p, L), 1e-3, 1e-3, 0.0, 10.0,
+        level = RobotLevel(reg, robot.sea.K, 4.0, np.full(n, 20.0), np.full(reg.p, L), 1e-3, 1e-3, 0.0, 10.0,
                            gamma_p=5.0)
         level.reset(q, dq, tau, 0.5 * true_parameters(robot))
         e = []
