@@ -6,7 +6,10 @@ overruns and skipped periods (policy: skip to the next period, see sea_hri.drive
 
 0. the machine's floor: a plain ``time.sleep``-until-deadline loop doing nothing, 1 kHz;
 1. bare loop (a driver and controller that do nothing) at 1 kHz, real clock;
-2. SimulatedDriver over the one-joint plant + motor PD stand-in at 1 kHz, real clock;
+2. SimulatedDriver over the one-joint plant + motor PD stand-in at 1 kHz, real clock; then the same
+   with a black box, written synchronously in the loop (``ring_records = 0``) and through the ring +
+   writer thread (the default): the loop's compute time per cycle with each (``--only blackbox`` runs
+   just this);
 3. CANopen driver + emulated CiA 402 drive (same process, python-can virtual bus), real clock, at
    1000 / 500 / 200 / 100 Hz, with the watchdog relaxed (1 s) and the drive's heartbeat consumer time
    too (0.5 s: the drive shares the master's process and cores) so that the run is not stopped: the
@@ -25,6 +28,7 @@ import math
 import os
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -33,6 +37,7 @@ from sea_hri import Measurement, load_robot
 from sea_hri.control.trajectory import Sinusoid
 from sea_hri.drivers import (
     ArmCalibration,
+    BlackBox,
     CanBusConfig,
     CanopenDriver,
     CanopenDriverConfig,
@@ -48,6 +53,7 @@ from sea_hri.drivers import (
     SafetySupervisor,
     SimulatedDriver,
     SimulatedDriverConfig,
+    blackbox_fields,
 )
 from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 
@@ -131,9 +137,50 @@ def canopen_stack(robot, period, clock, seconds, timeout=None, **lim):
     return res, wall, drv
 
 
+def bench_blackbox(robot, T, seconds, directory):
+    """Setup 2 with a black box: synchronous ``os.write`` in the loop vs the ring + writer thread."""
+    for ring in (0, 4096):
+        plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
+        drv = SimulatedDriver(
+            plant,
+            robot.joint_names,
+            robot.sea.K,
+            SimulatedDriverConfig(period_s=T),
+            ArmCalibration([JointCalibration()]),
+        )
+        with BlackBox(os.path.join(directory, f"bb{ring}.bin"), blackbox_fields(1), ring_records=ring) as bb:
+            res = RealTimeLoop(
+                drv,
+                MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi)),
+                SafetySupervisor(limits(robot), T),
+                LoopConfig(T),
+                bb,
+            ).run(seconds)
+        name = "synchronous os.write" if ring == 0 else f"ring {ring} + writer thread"
+        report(f"2b. + black box, {name}", res)
+        print(f"   records {bb.records}, max ring fill {bb.max_fill}, dropped {bb.dropped}")
+    fields = blackbox_fields(1)
+    for ring in (0, 4096):  # the call itself, in the loop thread: 20000 records, one every 50 us
+        with BlackBox(os.path.join(directory, f"w{ring}.bin"), fields, ring_records=ring) as bb:
+            dt = np.empty(20000)
+            for i in range(dt.size):
+                bb.set("k", i)
+                t = time.perf_counter()
+                bb.write()
+                dt[i] = time.perf_counter() - t
+                while time.perf_counter() - t < 50e-6:
+                    pass
+        name = "synchronous os.write" if ring == 0 else f"ring {ring} + writer thread"
+        print(
+            f"   BlackBox.write() {name:28s} p50/p99/max {np.percentile(dt, 50) * 1e6:6.1f}/"
+            f"{np.percentile(dt, 99) * 1e6:6.1f}/{dt.max() * 1e6:7.1f} us  dropped {bb.dropped}"
+        )
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--only", choices=("blackbox",), default=None, help="run one setup only")
     ap.add_argument(
         "--fifo",
         type=int,
@@ -152,6 +199,10 @@ def main() -> int:
         f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (other processes compete for the cores); "
         f"scheduling {'SCHED_FIFO ' + str(a.fifo) if a.fifo is not None else 'SCHED_OTHER'}"
     )
+    if a.only == "blackbox":
+        with tempfile.TemporaryDirectory() as d:
+            bench_blackbox(robot, T, a.seconds, d)
+        return 0
     late = []
     t0 = time.perf_counter()
     for k in range(1, int(a.seconds / T) + 1):
@@ -183,6 +234,8 @@ def main() -> int:
             LoopConfig(T),
         ).run(a.seconds),
     )
+    with tempfile.TemporaryDirectory() as d:
+        bench_blackbox(robot, T, a.seconds, d)
     for period in (1e-3, 2e-3, 5e-3, 10e-3):
         res, wall, drv = canopen_stack(robot, period, "real", a.seconds, max_age_s=1.0)
         report(f"3. CANopen + emulated CiA 402 drive + PD, {1 / period:.0f} Hz", res)

@@ -46,6 +46,8 @@ def test_dry_run_end_to_end(tmp_path, capsys):
     assert summary["tracking"]["max_abs_err_after_1s_rad"] == "nan"  # a 0.5 s run has no "after 1 s"
     log = read_blackbox(out / "blackbox.bin")
     assert log.records == 501 and log.meta["dry_run"] is True
+    assert summary["blackbox"]["dropped"] == 0 and 1 <= summary["blackbox"]["max_fill"] <= 501
+    assert "dropped 0" in text
     assert summary["tracking"]["max_abs_err_rad"] < 0.1
     assert "virtual clock" in text
 

@@ -42,6 +42,9 @@ def test_minimal_config_and_defaults():
     assert lim.q_max[0] == pytest.approx(1.5708) and lim.tau_max[0] == 40.0 and lim.dq_max[0] == 6.0
     asm = assemble(cfg)
     assert type(asm.controller).__name__ == "MotorPDController"
+    assert cfg.blackbox_ring_records == 4096 and cfg.blackbox_drain_period_s == 0.002
+    cfg = parse_drive_config(doc(blackbox={"ring_records": 0, "drain_period_s": 0.01}))
+    assert cfg.blackbox_ring_records == 0 and cfg.blackbox_drain_period_s == 0.01
 
 
 @pytest.mark.parametrize(
@@ -56,6 +59,8 @@ def test_minimal_config_and_defaults():
         ({"drives": []}, "drives"),
         ({"loop": {"clock": "wall"}}, "clock"),
         ({"controller": {}}, "controller"),
+        ({"blackbox": {"ring_records": -1}}, "ring_records"),
+        ({"blackbox": {"drain_period_s": 0.0}}, "drain_period_s"),
     ],
 )
 def test_bad_keys_are_named(over, key):

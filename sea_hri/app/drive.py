@@ -93,7 +93,14 @@ def run_drive(
         "clock": cfg.loop.clock,
         "dry_run": dry_run,
     }
-    bb = BlackBox(bb_path, blackbox_fields(robot.n) + driver.blackbox_fields, meta, cfg.fsync_period_s)
+    bb = BlackBox(
+        bb_path,
+        blackbox_fields(robot.n) + driver.blackbox_fields,
+        meta,
+        cfg.fsync_period_s,
+        cfg.blackbox_ring_records,
+        cfg.blackbox_drain_period_s,
+    )
     try:
         loop = RealTimeLoop(driver, asm.controller, sup, cfg.loop, bb, on_cycle)
         result = loop.run(duration)
@@ -102,6 +109,7 @@ def run_drive(
         if emulator is not None:
             emulator.stop()
     summary = _summary(result, sup, read_blackbox(bb_path), asm, driver_cfg.bus_load)
+    summary["blackbox"] = {"ring_records": bb.ring_records, "max_fill": bb.max_fill, "dropped": bb.dropped}
     (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False))
     return DriveRun(result, summary, bb_path, emulator)
 
@@ -325,7 +333,11 @@ def _handler(args: argparse.Namespace) -> int:
         )
     stop = run.result.safety_stop
     print(f"supervisor: {'no stop' if stop is None else f'STOPPED ({stop.reason}: {run.result.detail})'}")
-    print(f"log: {run.blackbox_path} ({s['records']} records)")
+    b = s["blackbox"]
+    print(
+        f"log: {run.blackbox_path} ({s['records']} records; ring {b['ring_records']}, "
+        f"max fill {b['max_fill']}, dropped {b['dropped']})"
+    )
     return 0 if stop is None else 1
 
 

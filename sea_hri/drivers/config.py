@@ -75,7 +75,9 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     hold_stiffness_Nm_per_rad = 2000.0
     hold_damping_Nms_per_rad = 20.0
     [blackbox]
-    fsync_period_s = 0.2
+    fsync_period_s = 0.2             # writer thread's fsync period [s] (0: at close only)
+    ring_records = 4096              # ring between the loop and the writer thread (0: os.write in the loop)
+    drain_period_s = 0.002           # how often the writer thread empties the ring [s]
 """
 
 from __future__ import annotations
@@ -201,6 +203,8 @@ class DriveSystemConfig:
     hold: MotorHold = field(default_factory=MotorHold)
     plant_dt_s: float = 1e-4
     fsync_period_s: float = 0.2
+    blackbox_ring_records: int = 4096
+    blackbox_drain_period_s: float = 0.002
     force_sensor: NetFTConfig | None = None
     force_axes: TaskForceConfig = field(default_factory=TaskForceConfig)
 
@@ -429,12 +433,14 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         )
         bb = top.table("blackbox")
         fsync = bb.number("fsync_period_s", 0.2, minimum=0.0)
+        ring = bb.integer("ring_records", 4096, minimum=0)
+        drain = bb.number("drain_period_s", 0.002, minimum=0.0, strict_min=True)
         bb.finish()
         scen = None if scenario is None else _resolve_scenario(scenario, base)
         top.finish()
     except ConfigError as exc:
         raise ConfigError(f"{source}: {exc}", key=exc.key) from None
-    assert plant_dt is not None and fsync is not None
+    assert plant_dt is not None and fsync is not None and drain is not None
     return DriveSystemConfig(
         source=source,
         robot=robot,
@@ -447,6 +453,8 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         hold=hold,
         plant_dt_s=plant_dt,
         fsync_period_s=fsync,
+        blackbox_ring_records=ring,
+        blackbox_drain_period_s=drain,
         force_sensor=force_sensor,
         force_axes=force_axes,
     )
