@@ -38,6 +38,7 @@ def test_dry_run_end_to_end(tmp_path, capsys):
     )
     text = capsys.readouterr().out
     assert rc == 0, text
+
     def no_nan(name):
         raise AssertionError(f"summary.json is not valid JSON: {name}")
 

@@ -149,3 +149,23 @@ def test_trajectory_unit_must_match_the_task():
     cfg = parse_drive_config(doc(controller={"kind": "pd", "trajectory": {"kind": "constant", "x_m": 0.1}}))
     with pytest.raises(ConfigError, match="rad"):
         assemble(cfg)
+
+
+def test_the_controller_on_a_drive_integrates_the_torque_acting_one_sync_later(tmp_path):
+    # CST latches the torque of cycle k at SYNC k+1: the observer (49) must be told (command_latency_cycles = 1)
+    from sea_hri.drivers.canopen.driver import COMMAND_LATENCY_CYCLES
+
+    assert COMMAND_LATENCY_CYCLES == 1
+    asm = assemble(load_drive_config(ROOT / "drives" / "paper_exp1_emulated.toml"))  # from a scenario
+    assert asm.controller.config.command_latency_cycles == 1
+    inline = doc(controller={"kind": "proposed", "trajectory": {"kind": "constant", "x_rad": [0.1]}})
+    assert assemble(parse_drive_config(inline)).controller.config.command_latency_cycles == 1
+    inline["controller"]["config"] = {"command_latency_cycles": 0}  # what the file says is kept
+    assert assemble(parse_drive_config(inline)).controller.config.command_latency_cycles == 0
+    scen = tmp_path / "s.toml"
+    text = (ROOT / "scenarios" / "paper_exp1.toml").read_text()
+    marker = "[controller.config.engagement]"
+    scen.write_text(text.replace(marker, "[controller.config]\ncommand_latency_cycles = 2\n\n" + marker, 1))
+    base = {k: v for k, v in doc().items() if k != "controller"}
+    cfg = parse_drive_config({**base, "scenario": str(scen)}, tmp_path / "arm.toml")
+    assert assemble(cfg).controller.config.command_latency_cycles == 2

@@ -113,6 +113,8 @@ def test_startup_writes_heartbeat_consumer_deadline_brake_and_sync_overflow(one_
         ({"heartbeat_timeout_s": 0.015}, "heartbeat_timeout_s"),
         ({"heartbeat_period_s": 0.0}, "heartbeat_period_s"),
         ({"rpdo_deadline_periods": -1}, "rpdo_deadline_periods"),
+        ({"quick_stop_deceleration_rad_per_s2": -1.0}, "quick_stop_deceleration_rad_per_s2"),
+        ({"quick_stop_deceleration_rad_per_s2": float("nan")}, "quick_stop_deceleration_rad_per_s2"),
     ],
 )
 def test_bad_supervision_keys_are_named(kw, key):
@@ -243,6 +245,52 @@ def test_the_reaction_is_the_configured_abort_connection_option(one_joint, optio
             sync(drv, k)
         assert arm.states() == (state,) and arm.comm_events[0].abort_option == option
         assert arm.holding.all()  # quick stop holds the motor; otherwise the brake (brake automation) does
+    finally:
+        drv.close()
+        arm.stop()
+
+
+# --- quick stop: the deceleration 0x6085 -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("decel", [0.0, 40.0])
+def test_the_quick_stop_decelerates_the_motor_at_0x6085(one_joint, decel):
+    """8 N·m beyond the spring torque for 29 ms (the motor turns at ~4 rad/s), then the master's quick stop.
+    With 0x6085 written (40 rad/s²) the motor velocity falls linearly at that rate to standstill and the motor is
+    held there (measured: 4.06 rad/s to 0 in ~100 ms, |τ| <= 9.8 N·m); without it the hold acts at once
+    (measured: stopped in ~4 ms with a torque peak of -76.6 N·m)."""
+    arm, drv = rig(one_joint, q0=np.array([0.3]), quick_stop_deceleration_rad_per_s2=decel)
+    try:
+        m = drv.open()
+        d = arm.drives[0]
+        raw = int(ArmCalibration([JointCalibration()]).acceleration_raw(decel)[0]) if decel else 0
+        assert d.qs_decel_raw == raw and d.sm.quick_stop_option == 6  # stays in QUICK STOP ACTIVE
+        for k in range(1, 30):
+            m = drv.read(k)
+            drv.write(m.tau_o + 8.0)
+        v, tau, states = [], [], []
+        for k in range(30, 300):
+            drv.read(k)
+            drv.safe_stop()
+            v.append(float(arm._plant().dtheta[0]))
+            tau.append(float(arm._tau[0]))
+            states.append(arm.states()[0])
+        v, tau = np.array(v), np.array(tau)
+        i = states.index(State.QUICK_STOP_ACTIVE)  # the first period of the quick stop
+        assert states[-1] is State.QUICK_STOP_ACTIVE and arm.holding.all()
+        v0 = v[i - 1]  # the velocity the quick stop found
+        assert v0 > 3.0
+        stopped = i + int(np.argmax(v[i:] <= 0.0))  # the motor first stands still (its velocity reaches 0)
+        if decel:
+            assert (stopped - i) * T == pytest.approx(v0 / decel, rel=0.15)  # ~v0 / a
+            mid = slice(i + 20, i + 80)  # on the ramp: slope = -a
+            slope = np.polyfit(np.arange(mid.stop - mid.start) * T, v[mid], 1)[0]
+            assert slope == pytest.approx(-decel, rel=0.05)
+            assert np.abs(tau[i:]).max() < 15.0
+        else:
+            assert (stopped - i) * T < 0.01  # held at once
+            assert np.abs(tau[i:]).max() > 50.0  # at the price of a torque peak
+        assert np.abs(v[-50:]).max() < 1e-3  # held at standstill in the end
     finally:
         drv.close()
         arm.stop()

@@ -42,7 +42,7 @@ from sea_hri.drivers import (
     SimulatedDriverConfig,
     read_blackbox,
 )
-from sea_hri.drivers.config import load_drive_config
+from sea_hri.drivers.config import load_drive_config, scenario_on_a_drive
 from sea_hri.model.kinematics import TaskKinematics
 from sea_hri.scenario import build, build_robot, load_scenario
 from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
@@ -222,9 +222,11 @@ def test_vb_with_hri_controller_and_the_default_rate_limit(vb_robot):
 
 
 def run_scenario_on_simulated_driver(name, duration, latency, calibrated):
-    """A shipped scenario on SimulatedDriver (its human applied to the plant), supervisor rate limit off."""
+    """A shipped scenario on SimulatedDriver (its human applied to the plant), supervisor rate limit off; with
+    ``latency`` 1 the controller is told it as on a drive (:func:`scenario_on_a_drive`)."""
 
-    st = build(load_scenario(name))
+    sc = load_scenario(name)
+    st = build(scenario_on_a_drive(sc) if latency else sc)
     r = st.robot
     kin = TaskKinematics(r)
 

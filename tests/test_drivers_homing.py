@@ -44,7 +44,9 @@ def test_the_offset_is_found_from_the_potentiometers(name, q0):
     tau_quantum = c.spring_gain_m_per_V * c.spring_rate_N_per_m * c.drum_radius_m * c.spring_adc_full_scale_V / 2**16
     bound = (q_quantum / 2 + tau_quantum / (2 * robot.sea.K.min())) / per_count + 1
     for r, true in zip(results, TRUE_OFFSET):
-        print(f"{r.joint}: offset {r.encoder_offset_counts} (true {true}); " + "; ".join(d for _, d in r.checks.values()))
+        print(
+            f"{r.joint}: offset {r.encoder_offset_counts} (true {true}); " + "; ".join(d for _, d in r.checks.values())
+        )
         assert r.ok, r.checks
         assert abs(r.encoder_offset_counts - true) <= bound, bound
     homed = homed_calibrations(cals, results)

@@ -199,6 +199,14 @@ class ArmCalibration:
         raw = np.rint(np.asarray(tau, dtype=float) / self._Nm_per_permille)
         return np.clip(raw, -self._max_permille, self._max_permille).astype(np.int64)
 
+    def acceleration_raw(self, accel_rad_s2: float | np.ndarray) -> np.ndarray:
+        """A motor acceleration reflected to the joint [rad/s²] in encoder increments/s² (int, >= 1).
+
+        The acceleration unit of a drive whose velocity (0x606C) is in increments/s: that of 0x6085.
+        """
+        raw = np.rint(np.abs(np.asarray(accel_rad_s2, dtype=float)) / self._rad_per_count)
+        return np.maximum(raw, 1).astype(np.int64)
+
     def torque_resolution(self) -> np.ndarray:
         """Joint torque of one per-mille unit [N·m] (the command quantum)."""
         return np.abs(self._Nm_per_permille)

@@ -31,6 +31,8 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     heartbeat_timeout_s = 0.05       # consumer time on every drive (0x1016); virtual clock: >= 1 s
     rpdo_deadline_periods = 2        # RPDO1 event timer on every drive (0x1400:5), 0 = none
     brake_automation = true          # 0x2010 = 1: brake applied whenever the power stage is off
+    quick_stop_deceleration_rad_per_s2 = 0.0  # 0x6085 (written in inc/s^2): motor deceleration of a quick stop,
+                                     # θ reflected to the joint; 0 = not written (the drive's default)
     max_bus_load = 1.0               # refuse a worst-case bus load above this fraction of the bit rate
     [[drives]]                       # one per joint, in the robot's joint order
     joint = "joint"
@@ -84,7 +86,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -99,11 +101,11 @@ from ..interaction.human import HumanModel
 from ..model.loading import load_robot
 from ..model.regressor import true_parameters
 from ..model.robot import SEARobot
+from ..scenario import Scenario, load_scenario, resolve_scenario_path
 from ..scenario import build as build_scenario
-from ..scenario import load_scenario, resolve_scenario_path
 from ..scenario.reading import dataclass_from_table, read_gains, read_intent
 from .calibration import ArmCalibration, JointCalibration
-from .canopen.driver import CanBusConfig, CanopenDriverConfig, DriveConfig
+from .canopen.driver import COMMAND_LATENCY_CYCLES, CanBusConfig, CanopenDriverConfig, DriveConfig
 from .emulation.standin import MotorPDController
 from .ftsensor.netft import NetFTConfig
 from .ftsensor.task_force import TaskForceConfig
@@ -404,6 +406,10 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
                 "max_bus_load",
             ),
         )
+        if driver_t.has("quick_stop_deceleration_rad_per_s2"):
+            driver_kw["quick_stop_deceleration_rad_per_s2"] = driver_t.number(
+                "quick_stop_deceleration_rad_per_s2", 0.0, minimum=0.0
+            )
         for key, minimum in (("bus_lost_after_cycles", 1), ("master_node_id", 1), ("rpdo_deadline_periods", 0)):
             if driver_t.has(key):
                 driver_kw[key] = driver_t.integer(key, 0, minimum=minimum)
@@ -529,17 +535,38 @@ def _build_hri(c: ControllerSection, robot: SEARobot, trajectory: Trajectory, pe
     except TypeError as exc:
         raise ConfigError(f"controller.gains: {exc}", key="controller.gains") from None
     extra = {"gains": gains, "control_dt_s": period_s, "intent": c.intent}
+    if "command_latency_cycles" not in c.config:
+        extra["command_latency_cycles"] = COMMAND_LATENCY_CYCLES
     config = dataclass_from_table(ControllerConfig, Table(c.config, "controller.config"), extra=extra)
     return HRIController(
         robot, trajectory, config, psi_q0=true_parameters(robot), psi_theta0=np.array(robot.sea.D_theta)
     )
 
 
+def scenario_on_a_drive(sc: Scenario) -> Scenario:
+    """The scenario with the paper's controller told the drive's command latency.
+
+    A CST drive latches the torque a cycle computes at the next SYNC
+    (:data:`~sea_hri.drivers.canopen.driver.COMMAND_LATENCY_CYCLES`), so the observer (49) must integrate
+    ``τ_{k−1}``; ``command_latency_cycles`` in the scenario's ``[controller.config]`` is kept as written.
+    The baselines (``impedance_switch``, ``hard_switch``) have no such setting.
+    """
+    c = sc.controller
+    if c.kind not in ("proposed", "printed") or "command_latency_cycles" in dict(c.config):
+        return sc
+    config = (*c.config, ("command_latency_cycles", COMMAND_LATENCY_CYCLES))
+    return replace(sc, controller=replace(c, config=config))
+
+
 def assemble(cfg: DriveSystemConfig) -> Assembly:
-    """Load the robot and build the controller (from the scenario, or the inline [controller])."""
+    """Load the robot and build the controller (from the scenario, or the inline [controller]).
+
+    The paper's controller gets ``command_latency_cycles = 1`` (the CST drive acts one SYNC later) unless
+    ``[controller.config]`` (inline or the scenario's) sets it.
+    """
     try:
         if cfg.scenario is not None:
-            sc = load_scenario(cfg.scenario)
+            sc = scenario_on_a_drive(load_scenario(cfg.scenario))
             if abs(sc.control_dt_s - cfg.loop.period_s) > 1e-12:
                 raise ConfigError(
                     f"loop.period_s = {cfg.loop.period_s} but the scenario's control period "

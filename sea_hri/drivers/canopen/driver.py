@@ -94,6 +94,11 @@ FAULT_FT_STALE = 0xFF21  #: pseudo error code: the force sensor's latest sample 
 FORCE_SENSOR = "force_sensor"  #: the name of the force sensor in ``health.faults``
 FAULT_SPRING_ADC_RAIL = 0xFF10  #: pseudo error code: the spring potentiometer's ADC reads a rail
 FAULT_JOINT_ADC_RAIL = 0xFF11  #: pseudo error code: the joint potentiometer's ADC reads a rail
+#: Control periods between the torque a cycle computes and the torque acting: the RPDO sent after SYNC k
+#: is latched by a CST drive at SYNC k+1 (it acts over [t_{k+1}, t_{k+2})). The drive configuration gives
+#: the paper's controller ``ControllerConfig.command_latency_cycles`` = this, so that the observer (49)
+#: integrates the torque actually acting.
+COMMAND_LATENCY_CYCLES = 1
 SYNC_COUNTER_OVERFLOW = 240  #: 0x1019: the SYNC counter runs 1..240 (CiA 301 allows 2..240)
 
 _FrameCallback = Callable[[int, bytearray, float], None]
@@ -169,6 +174,12 @@ class CanopenDriverConfig:
             is refused.
         brake_automation: Ask every drive to apply its holding brake whenever its power stage is off
             (0x2010 = 1 on the shipped drive; vendor-specific, see docs/drivers.md).
+        quick_stop_deceleration_rad_per_s2: Quick-stop deceleration of the motor [rad/s² of θ, the motor
+            angle reflected to the joint] written to every drive as 0x6085 in the drive's acceleration
+            unit, encoder increments/s² (:meth:`~sea_hri.drivers.calibration.ArmCalibration.acceleration_raw`):
+            on a quick stop (0x605A = 6: stop on the quick-stop ramp, then stay in QUICK STOP ACTIVE) the
+            drive decelerates the motor at this rate, then holds it. ``0``: 0x6085 is not written (the
+            drive's default).
     """
 
     bus: CanBusConfig
@@ -185,6 +196,7 @@ class CanopenDriverConfig:
     rpdo_deadline_periods: int = 2
     brake_automation: bool = True
     max_bus_load: float = 1.0
+    quick_stop_deceleration_rad_per_s2: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.drives:
@@ -219,6 +231,11 @@ class CanopenDriverConfig:
             raise ConfigError("driver config: key 'rpdo_deadline_periods' must be an int >= 0")
         if self.rpdo_deadline_ms > 65535:
             raise ConfigError("driver config: key 'rpdo_deadline_periods' gives more than 65535 ms")
+        qs = self.quick_stop_deceleration_rad_per_s2
+        if not (isinstance(qs, (int, float)) and math.isfinite(qs) and qs >= 0):
+            raise ConfigError(
+                f"driver config: key 'quick_stop_deceleration_rad_per_s2' must be >= 0 (0: not written), got {qs!r}"
+            )
         if not (math.isfinite(self.max_bus_load) and 0 < self.max_bus_load <= 1):
             raise ConfigError(f"driver config: key 'max_bus_load' must be in (0, 1], got {self.max_bus_load!r}")
         load = self.bus_load
@@ -432,7 +449,10 @@ class CanopenDriver:
         node.sdo[0x1006].raw = period_us
         node.sdo[0x60C2][1].raw = ip_value
         node.sdo[0x60C2][2].raw = ip_index
-        node.sdo[0x605A].raw = 6  # quick stop: stop, then stay in QUICK STOP ACTIVE (power on, motor held)
+        node.sdo[0x605A].raw = 6  # quick stop: stop on the quick-stop ramp, then stay in QUICK STOP ACTIVE (motor held)
+        if cfg.quick_stop_deceleration_rad_per_s2 > 0:  # the ramp: 0x6085 in encoder increments/s^2
+            decel = ArmCalibration([d.calibration]).acceleration_raw(cfg.quick_stop_deceleration_rad_per_s2)
+            node.sdo[0x6085].raw = int(decel[0])
         node.sdo[0x605E].raw = 2  # fault reaction: quick stop ramp, not "disable drive" (free-wheeling motor)
         node.sdo[0x6007].raw = 3  # abort connection (heartbeat / RPDO deadline): quick stop
         if cfg.brake_automation:

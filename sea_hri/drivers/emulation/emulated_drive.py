@@ -41,7 +41,12 @@ back-drives and the link falls, unless the holding brake is applied. The brake (
 the actuator has one) is applied when brake automation is on (0x2010 = 1, vendor-specific) and
 the power stage is off, or when the master sets bit 0 of the digital outputs (0x60FE:1, enabled
 in the bit mask 0x60FE:2); an applied brake is modelled as the motor hold law (the motor does
-not turn).
+not turn). With a quick-stop deceleration written (0x6085, encoder increments/s², the acceleration
+unit of the velocity 0x606C) a motor entering QUICK STOP ACTIVE (or FAULT REACTION ACTIVE with
+0x605E = 2, the quick-stop ramp) is decelerated at that rate to standstill and then held there (the
+hold law tracks the ramp); without it the motor is held where it is at once. (A ramp of the *torque*
+towards the hold torque was tried first: a torque-rate limit inside the stiff hold loop made it
+oscillate with a growing amplitude, past 100 N·m within 0.3 s, so it is not what a drive can do.)
 """
 
 from __future__ import annotations
@@ -160,6 +165,8 @@ class _Drive:
         self.hb_last_wall: float | None = None
         self.hb_lost = False
         self.max_torque = 32767  # 0x6072 [per mille], written by the master
+        self.qs_decel_raw = 0  # 0x6085 quick-stop deceleration [inc/s^2]; 0: the motor is held where it is at once
+        self.qs_v: float | None = None  # quick-stop ramp: reference motor velocity [rad/s] (None: not ramping)
         self.tpdos: list[tuple[int, struct.Struct, list[int]]] = []
         self.rpdos: dict[int, tuple[struct.Struct, list[int]]] = {}
         self.values: dict[int, int] = {}  # sampled raw objects for TPDO / SDO reads
@@ -206,6 +213,8 @@ class EmulatedArm:
             raise ConfigError(f"EmulatedArm: calibration has {calibration.n} joints, robot {robot.n}")
         self.robot = robot
         self.cal = calibration
+        self._rad_per_inc = np.abs(self.cal.dtheta(np.ones(robot.n)))  # θ [rad] per encoder increment
+        self._qs_ff = np.zeros(robot.n)  # quick-stop ramp: damping feed-forward D θ'_ref [N·m]
         self.channel, self.interface = channel, interface
         self.node_ids = tuple(int(i) for i in node_ids)
         self.period_s = period_s
@@ -444,6 +453,8 @@ class EmulatedArm:
                         self._net().subscribe(0x700 + producer, self._make_heartbeat_cb(producer))
                 elif index == 0x6072:
                     d.max_torque = value
+                elif index == 0x6085:
+                    d.qs_decel_raw = value
                 elif index == 0x1006 and value > 0:
                     self._set_period(value * 1e-6)
 
@@ -605,8 +616,35 @@ class EmulatedArm:
             self._held.set(j, hold, theta[j], self.k)
             self._free[j] = not (running or hold)
 
+    def _quick_stop_ramp(self, dtheta: np.ndarray) -> None:
+        """Move the hold angle of every motor stopping on its quick-stop ramp (0x6085) by one period.
+
+        The reference velocity starts at the motor's velocity when the quick stop begins and goes to zero at
+        the deceleration ``a`` (0x6085 [inc/s²] → rad/s²): ``v ← sign(v) max(|v| − a T, 0)``,
+        ``θ_hold ← θ_hold + T (v_old + v)/2``; the hold law tracks it (``+ D v`` of damping feed-forward).
+        """
+        T = self.period_s
+        D = self._held.gains.damping_Nms_per_rad
+        self._qs_ff[:] = 0.0
+        for j, d in enumerate(self.drives):
+            st = d.sm.state
+            ramp = bool(d.qs_decel_raw) and bool(self._held.held[j])
+            ramp = ramp and (
+                st is State.QUICK_STOP_ACTIVE or (st is State.FAULT_REACTION_ACTIVE and d.fault_reaction == 2)
+            )
+            if not ramp:
+                d.qs_v = None
+                continue
+            v = float(dtheta[j]) if d.qs_v is None else d.qs_v
+            a = d.qs_decel_raw * float(self._rad_per_inc[j])
+            v_new = max(abs(v) - a * T, 0.0) * (1.0 if v >= 0 else -1.0)
+            self._held.theta_hold[j] += 0.5 * (v + v_new) * T
+            d.qs_v = v_new
+            self._qs_ff[j] = D * v_new
+
     def _step(self) -> None:
         p = self._plant()
+        self._quick_stop_ramp(p.dtheta)
         raw = np.array([max(-d.max_torque, min(d.max_torque, d.target_raw)) for d in self.drives], dtype=float)
         tau = self._held.torque(
             self.cal.torque_from_raw(raw),
@@ -614,6 +652,7 @@ class EmulatedArm:
             p.dtheta,
             lambda: self.cal.tau_o(self.cal.spring_raw(self.robot.sea.K * (p.theta - p.q))),
         )
+        tau = tau + self._qs_ff
         if self._free.any():
             tau = np.where(self._free, 0.0, tau)  # power stage off, no brake: the motor free-wheels
         self._tau[:] = tau

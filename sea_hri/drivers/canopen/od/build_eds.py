@@ -27,6 +27,10 @@ index:sub   name                                    type    unit
 0x6007      Abort connection option code            I16     0 none, 1 fault, 2 disable voltage,
                                                             3 quick stop
 0x605A      Quick stop option code                  I16     6 = stop, stay in QUICK STOP ACTIVE
+0x6085      Quick stop deceleration                 U32     motor encoder increments per second²
+                                                            (the quick-stop ramp; 0: none)
+0x100C      Guard time                              U16     ms between the master's node guarding RTRs
+0x100D      Life time factor                        U8      guard time x this = node life time
 0x605E      Fault reaction option code              I16     0 free-wheel, 2 quick-stop ramp
 0x60FE:1/2  Digital outputs / bit mask              U32     bit 0 = set brake
 ==========  ======================================  ======  ==========================================
@@ -83,6 +87,8 @@ def build() -> od.ObjectDictionary:
     hb.add_member(_var("Consumer heartbeat time 1", 0x1016, 1, od.UNSIGNED32, "rw", 0))
     d.add_object(hb)
     d.add_object(_var("Producer heartbeat time", 0x1017, 0, od.UNSIGNED16, "rw", 0, unit="ms"))
+    d.add_object(_var("Guard time", 0x100C, 0, od.UNSIGNED16, "rw", 0, unit="ms"))
+    d.add_object(_var("Life time factor", 0x100D, 0, od.UNSIGNED8, "rw", 0))
     ident = od.ODRecord("Identity object", 0x1018)
     ident.add_member(_var("Number of entries", 0x1018, 0, od.UNSIGNED8, "ro", 4))
     for sub, name, val in (
@@ -177,6 +183,7 @@ def build() -> od.ObjectDictionary:
     d.add_object(_var("Statusword", 0x6041, 0, od.UNSIGNED16, "ro", 0, True))
     d.add_object(_var("Quick stop option code", 0x605A, 0, od.INTEGER16, "rw", 2))
     d.add_object(_var("Fault reaction option code", 0x605E, 0, od.INTEGER16, "rw", 2))
+    d.add_object(_var("Quick stop deceleration", 0x6085, 0, od.UNSIGNED32, "rw", 0, False, "inc/s2"))
     d.add_object(_var("Modes of operation", 0x6060, 0, od.INTEGER8, "rw", 0, True))
     d.add_object(_var("Modes of operation display", 0x6061, 0, od.INTEGER8, "ro", 0, True))
     d.add_object(_var("Position actual value", 0x6064, 0, od.INTEGER32, "ro", 0, True, "inc"))
