@@ -47,15 +47,17 @@ def two_link():
     return load_robot("two_link")
 
 
-def rig(robot, q0=None, **driver_kw):
+def rig(robot, q0=None, consumers=None, **driver_kw):
     ch = f"test-{uuid.uuid4().hex[:8]}"
     ids = list(range(3, 3 + robot.n))
     cal = ArmCalibration([JointCalibration()] * robot.n)
     arm = EmulatedArm(robot, ids, cal, channel=ch, q0=q0).start()
     kw = {"tpdo_timeout_s": 0.2, "heartbeat_timeout_s": 0.5} | driver_kw
-    cfg = CanopenDriverConfig(
-        CanBusConfig("virtual", ch), tuple(DriveConfig(j, i) for j, i in zip(robot.joint_names, ids)), **kw
+    consumers = consumers or [True] * robot.n
+    drives = tuple(
+        DriveConfig(j, i, heartbeat_consumer=c) for j, i, c in zip(robot.joint_names, ids, consumers, strict=True)
     )
+    cfg = CanopenDriverConfig(CanBusConfig("virtual", ch), drives, **kw)
     return arm, CanopenDriver(cfg, lockstep=arm.lockstep_barrier)
 
 
@@ -114,6 +116,10 @@ def test_startup_writes_heartbeat_consumer_deadline_brake_and_sync_overflow(one_
         ({"heartbeat_period_s": 0.0}, "heartbeat_period_s"),
         ({"rpdo_deadline_periods": -1}, "rpdo_deadline_periods"),
         ({"quick_stop_deceleration_rad_per_s2": -1.0}, "quick_stop_deceleration_rad_per_s2"),
+        ({"guard_time_s": 0.0}, "guard_time_s"),
+        ({"guard_time_s": 0.0105}, "guard_time_s"),
+        ({"life_time_factor": 0}, "life_time_factor"),
+        ({"life_time_factor": 256}, "life_time_factor"),
         ({"quick_stop_deceleration_rad_per_s2": float("nan")}, "quick_stop_deceleration_rad_per_s2"),
     ],
 )
@@ -248,6 +254,64 @@ def test_the_reaction_is_the_configured_abort_connection_option(one_joint, optio
     finally:
         drv.close()
         arm.stop()
+
+
+# --- node guarding: a drive without a heartbeat consumer ------------------------------------------------------------
+
+
+def test_a_drive_without_a_heartbeat_consumer_is_guarded_and_stops_within_its_life_time(two_link):
+    """joint2's drive has no heartbeat consumer (heartbeat_consumer = false): the master writes 0x100C/0x100D
+    instead of 0x1016 and sends it a guarding request every guard time; while they come (> 4 life times) the
+    drive runs; once the master is gone (its periodic tasks stopped, no frame at all) that drive quick-stops
+    after its life time (guard time x life time factor = 60 ms): EMCY 0x8130, QUICK STOP ACTIVE."""
+    arm, drv = rig(two_link, consumers=[True, False], guard_time_s=0.02, life_time_factor=3)
+    try:
+        m = drv.open()
+        guarded = arm.drives[1]
+        node = guarded.node
+        assert node.sdo[0x1016][1].raw == 0 and node.sdo[0x100C].raw == 20 and node.sdo[0x100D].raw == 3
+        assert arm.drives[0].node.sdo[0x1016][1].raw != 0 and arm.drives[0].life_time_factor == 0
+        assert wait_for(lambda: guarded.guard_last_wall is not None)  # the guarding requests are heard
+        t_end = time.monotonic() + 0.3  # 5 life times with the master alive: no event
+        k = 1
+        while time.monotonic() < t_end:
+            m = drv.read(k)
+            drv.write(m.tau_o)
+            k += 1
+        assert not arm.comm_events and arm.states() == (State.OPERATION_ENABLED,) * 2
+        for task in [drv._heartbeat, *drv._guarding]:  # the master dies: nothing more on the bus
+            task.stop()
+        gone = time.monotonic()
+        assert wait_for(lambda: any(e.node_id == 4 for e in arm.comm_events), 2.0)
+        ev = next(e for e in arm.comm_events if e.node_id == 4)
+        assert ev.code == EMCY_HEARTBEAT and ev.after is State.QUICK_STOP_ACTIVE
+        assert ev.silent_s > 0.06  # never before the life time
+        print(
+            f"guarded drive: life guarding event {ev.silent_s * 1e3:.1f} ms after the last request "
+            f"(life time 60 ms), {(ev.wall - gone) * 1e3:.1f} ms after the master stopped"
+        )
+        assert ev.wall - gone < 0.06 + 0.5  # within the life time (plus the watchdog's tick, and a loaded machine)
+        assert arm.states()[1] is State.QUICK_STOP_ACTIVE and arm.holding[1]
+    finally:
+        drv.close()
+        arm.stop()
+
+
+def test_node_guarding_keys_parse():
+    from sea_hri.drivers.config import parse_drive_config
+
+    doc = {
+        "robot": "one_joint",
+        "loop": {"period_s": 0.001},
+        "driver": {"guard_time_s": 0.05, "life_time_factor": 4},
+        "drives": [{"joint": "joint", "node_id": 3, "heartbeat_consumer": False}],
+        "controller": {"kind": "pd", "trajectory": {"kind": "constant", "x_rad": [0.1]}},
+    }
+    cfg = parse_drive_config(doc).driver
+    assert cfg.life_time_s == pytest.approx(0.2) and not cfg.drives[0].heartbeat_consumer
+    doc["drives"][0]["heartbeat_consumer"] = "no"
+    with pytest.raises(ConfigError, match="heartbeat_consumer"):
+        parse_drive_config(doc)
 
 
 # --- quick stop: the deceleration 0x6085 -----------------------------------------------------------------------------

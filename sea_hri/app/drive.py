@@ -130,6 +130,11 @@ def _bring_up(
             driver_cfg,
             tpdo_timeout_s=0.1 if driver_cfg.tpdo_timeout_s is None else driver_cfg.tpdo_timeout_s,
             heartbeat_timeout_s=max(driver_cfg.heartbeat_timeout_s, LOCKSTEP_HEARTBEAT_TIMEOUT_S),
+            # node guarding alike: a life time (guard time x factor) of at least that wall time
+            guard_time_s=max(
+                driver_cfg.guard_time_s,
+                math.ceil(LOCKSTEP_HEARTBEAT_TIMEOUT_S * 1e3 / driver_cfg.life_time_factor) * 1e-3,
+            ),
         )
     emulator = None
     force = None

@@ -34,9 +34,12 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     quick_stop_deceleration_rad_per_s2 = 0.0  # 0x6085 (written in inc/s^2): motor deceleration of a quick stop,
                                      # θ reflected to the joint; 0 = not written (the drive's default)
     max_bus_load = 1.0               # refuse a worst-case bus load above this fraction of the bit rate
+    guard_time_s = 0.02              # node guarding of drives without a heartbeat consumer (0x100C, whole ms)
+    life_time_factor = 3             # 0x100D: such a drive reacts (0x6007) after guard time x this without a request
     [[drives]]                       # one per joint, in the robot's joint order
     joint = "joint"
     node_id = 3
+    heartbeat_consumer = true        # false: the drive has no heartbeat consumer, the master guards it (0x100C/D)
     [drives.calibration]             # sea_hri.drivers.calibration.JointCalibration keys
     encoder_counts_per_rev = 4096
     [limits]                         # optional; defaults from the robot
@@ -283,9 +286,10 @@ def _parse_drives(raw: Any) -> tuple[DriveConfig, ...]:
             raise ConfigError(f"{t.key('node_id')} is required", key=t.key("node_id"))
         node_id = t.integer("node_id", 0, minimum=1)
         cal = JointCalibration.from_mapping(t.raw("calibration", {}), t.key("calibration"))
+        consumer = t.boolean("heartbeat_consumer", True)
         t.finish()
         assert joint is not None
-        drives.append(DriveConfig(joint, node_id, cal))
+        drives.append(DriveConfig(joint, node_id, cal, consumer))
     return tuple(drives)
 
 
@@ -404,13 +408,19 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
                 "heartbeat_period_s",
                 "heartbeat_timeout_s",
                 "max_bus_load",
+                "guard_time_s",
             ),
         )
         if driver_t.has("quick_stop_deceleration_rad_per_s2"):
             driver_kw["quick_stop_deceleration_rad_per_s2"] = driver_t.number(
                 "quick_stop_deceleration_rad_per_s2", 0.0, minimum=0.0
             )
-        for key, minimum in (("bus_lost_after_cycles", 1), ("master_node_id", 1), ("rpdo_deadline_periods", 0)):
+        for key, minimum in (
+            ("bus_lost_after_cycles", 1),
+            ("master_node_id", 1),
+            ("rpdo_deadline_periods", 0),
+            ("life_time_factor", 1),
+        ):
             if driver_t.has(key):
                 driver_kw[key] = driver_t.integer(key, 0, minimum=minimum)
         if driver_t.has("brake_automation"):

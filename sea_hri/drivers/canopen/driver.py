@@ -138,11 +138,17 @@ class CanBusConfig:
 
 @dataclass(frozen=True)
 class DriveConfig:
-    """One joint's drive: ``joint`` name, CANopen ``node_id`` (1..127), sensor ``calibration``."""
+    """One joint's drive: ``joint`` name, CANopen ``node_id`` (1..127), sensor ``calibration``.
+
+    ``heartbeat_consumer``: the drive has a heartbeat consumer (0x1016); ``False`` for a drive without one:
+    the master then guards it instead (CiA 301 node guarding: 0x100C guard time, 0x100D life time factor,
+    see :class:`CanopenDriverConfig`).
+    """
 
     joint: str
     node_id: int
     calibration: JointCalibration = field(default_factory=JointCalibration)
+    heartbeat_consumer: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.node_id, int) or not 1 <= self.node_id <= 127:
@@ -174,6 +180,10 @@ class CanopenDriverConfig:
             is refused.
         brake_automation: Ask every drive to apply its holding brake whenever its power stage is off
             (0x2010 = 1 on the shipped drive; vendor-specific, see docs/drivers.md).
+        guard_time_s: Node guarding of the drives without a heartbeat consumer: the master sends a guarding
+            request (RTR on 0x700 + id, python-can periodic task) every guard time (0x100C, whole ms).
+        life_time_factor: 0x100D: a guarded drive that has heard no guarding request for
+            ``guard_time_s * life_time_factor`` (its life time) reacts as 0x6007 says (life guarding event).
         quick_stop_deceleration_rad_per_s2: Quick-stop deceleration of the motor [rad/s² of θ, the motor
             angle reflected to the joint] written to every drive as 0x6085 in the drive's acceleration
             unit, encoder increments/s² (:meth:`~sea_hri.drivers.calibration.ArmCalibration.acceleration_raw`):
@@ -197,6 +207,8 @@ class CanopenDriverConfig:
     brake_automation: bool = True
     max_bus_load: float = 1.0
     quick_stop_deceleration_rad_per_s2: float = 0.0
+    guard_time_s: float = 0.02
+    life_time_factor: int = 3
 
     def __post_init__(self) -> None:
         if not self.drives:
@@ -231,6 +243,13 @@ class CanopenDriverConfig:
             raise ConfigError("driver config: key 'rpdo_deadline_periods' must be an int >= 0")
         if self.rpdo_deadline_ms > 65535:
             raise ConfigError("driver config: key 'rpdo_deadline_periods' gives more than 65535 ms")
+        guard_ms = self.guard_time_s * 1e3
+        if not (math.isfinite(guard_ms) and 1 <= round(guard_ms) <= 65535 and abs(guard_ms - round(guard_ms)) < 1e-6):
+            raise ConfigError(
+                f"driver config: key 'guard_time_s' must be whole ms in [0.001, 65.535] s, got {self.guard_time_s!r}"
+            )
+        if not isinstance(self.life_time_factor, int) or not 1 <= self.life_time_factor <= 255:
+            raise ConfigError(f"driver config: key 'life_time_factor' must be 1..255, got {self.life_time_factor!r}")
         qs = self.quick_stop_deceleration_rad_per_s2
         if not (isinstance(qs, (int, float)) and math.isfinite(qs) and qs >= 0):
             raise ConfigError(
@@ -263,6 +282,11 @@ class CanopenDriverConfig:
     def heartbeat_consumer(self) -> int:
         """The 0x1016:1 value: master node id in bits 16-23, timeout [ms] in bits 0-15."""
         return (self.master_node_id << 16) | int(round(self.heartbeat_timeout_s * 1e3))
+
+    @property
+    def life_time_s(self) -> float:
+        """Life time of a guarded drive: ``guard_time_s * life_time_factor`` [s]."""
+        return self.guard_time_s * self.life_time_factor
 
     @property
     def timeout_s(self) -> float:
@@ -353,6 +377,7 @@ class CanopenDriver:
         self._last_k: int | None = None
         self._n_cycles = self._n_incomplete = self._n_send_errors = self._n_late_frames = 0
         self._heartbeat: canopen.network.PeriodicMessageTask | None = None
+        self._guarding: list[canopen.network.PeriodicMessageTask] = []  # node guarding requests, one per drive
 
     @property
     def stats(self) -> CanopenDriverStats:
@@ -381,6 +406,9 @@ class CanopenDriver:
             # master heartbeat producer (NMT state byte 0x05: operational), from python-can's periodic
             # task (a thread, or the kernel's broadcast manager on socketcan): the drives consume it
             self._heartbeat = net.send_periodic(0x700 + cfg.master_node_id, bytes([0x05]), cfg.heartbeat_period_s)
+            for d in cfg.drives:  # node guarding of the drives without a heartbeat consumer: one RTR per guard time
+                if not d.heartbeat_consumer:
+                    self._guarding.append(net.send_periodic(0x700 + d.node_id, b"", cfg.guard_time_s, remote=True))
             for d in cfg.drives:
                 node_id = d.node_id
                 node = net.add_node(d.node_id, self.eds)
@@ -457,7 +485,12 @@ class CanopenDriver:
         node.sdo[0x6007].raw = 3  # abort connection (heartbeat / RPDO deadline): quick stop
         if cfg.brake_automation:
             node.sdo[0x2010].raw = 1  # holding brake applied whenever the power stage is off (FAULT, ...)
-        node.sdo[0x1016][1].raw = cfg.heartbeat_consumer
+        if d.heartbeat_consumer:
+            node.sdo[0x1016][1].raw = cfg.heartbeat_consumer
+        else:  # node guarding instead (life guarding on the drive): guard time [ms] and life time factor
+            node.sdo[0x1016][1].raw = 0
+            node.sdo[0x100C].raw = int(round(cfg.guard_time_s * 1e3))
+            node.sdo[0x100D].raw = cfg.life_time_factor
         rated = node.sdo[0x6076].raw * 1e-3
         if abs(rated - d.calibration.motor_rated_torque_Nm) > 5e-3 * d.calibration.motor_rated_torque_Nm:
             raise DriverError(
@@ -731,12 +764,13 @@ class CanopenDriver:
         finally:
             if self.force is not None:
                 self.force.sensor.close()
-            if self._heartbeat is not None:
-                try:
-                    self._heartbeat.stop()
-                except Exception:
-                    pass
-                self._heartbeat = None
+            for task in [self._heartbeat, *self._guarding]:
+                if task is not None:
+                    try:
+                        task.stop()
+                    except Exception:
+                        pass
+            self._heartbeat, self._guarding = None, []
             try:
                 self.network.disconnect()
             except Exception:

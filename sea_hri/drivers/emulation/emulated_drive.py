@@ -31,7 +31,11 @@ the consumer time, at most every 10 ms, as on a drive's own
 clock: physics stops with the SYNCs, the drive's monitoring does not) is a heartbeat event:
 EMCY 0x8130 and the 0x6007 reaction (0 none, 1 fault, 2 disable voltage, 3 quick stop). A node
 that was not configured does **nothing**: it keeps applying its last target torque, as a real
-drive in CST does (:attr:`comm_events` lists what each node detected).
+drive in CST does (:attr:`comm_events` lists what each node detected). Node guarding (CiA 301), for a
+drive without a heartbeat consumer: with a guard time (0x100C, ms) and a life time factor (0x100D)
+written, a node that has heard one guarding request (an RTR on 0x700 + its id; it answers each with
+its NMT state and the toggle bit) and then none for guard time x life time factor (wall time, the
+same watchdog) reports EMCY 0x8130 (life guard error) and reacts as 0x6007 says.
 
 Torque per state (what a CiA 402 power stage does): OPERATION ENABLED in CST applies the target
 torque (clipped at 0x6072); QUICK STOP ACTIVE (and FAULT REACTION ACTIVE with a fault reaction
@@ -61,6 +65,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import can
 import canopen
 import numpy as np
 from canopen.pdo.base import PdoMap, PdoMaps
@@ -82,6 +87,7 @@ _FrameCallback = Callable[[int, bytearray, float], None]
 EMCY_HEARTBEAT = 0x8130  #: CiA 301 EMCY: life guard error or heartbeat error
 EMCY_RPDO_TIMEOUT = 0x8250  #: CiA 301 EMCY: RPDO timeout
 DOUT_BRAKE = 0x1  #: CiA 402 0x60FE:1 bit 0: set brake
+_NMT_STATE = {"INITIALISING": 0x00, "STOPPED": 0x04, "OPERATIONAL": 0x05, "PRE-OPERATIONAL": 0x7F}
 HEARTBEAT_TICK_S = 0.01  #: longest period of the heartbeat consumers' check [s] (wall time)
 
 
@@ -90,7 +96,7 @@ class CommEvent:
     """A node detected the loss of its master.
 
     Attributes:
-        node_id: The node. code: EMCY code (0x8130 heartbeat, 0x8250 RPDO deadline).
+        node_id: The node. code: EMCY code (0x8130 heartbeat or life guarding, 0x8250 RPDO deadline).
         k: Period index of the last SYNC the node had heard. wall: ``time.monotonic()`` of the detection [s].
         silent_s: How long the master had been silent when detected [s] (wall time for the heartbeat,
             SYNC time for the RPDO deadline).
@@ -142,6 +148,17 @@ def _layout(node: canopen.LocalNode, pdo_map: PdoMap) -> tuple[int, struct.Struc
     return pdo_map.cob_id, struct.Struct(fmt), indices
 
 
+class _RemoteFrames(can.Listener):
+    """python-can listener passing the id of every remote frame (RTR) to ``on_rtr``."""
+
+    def __init__(self, on_rtr: Callable[[int], None]) -> None:
+        self.on_rtr = on_rtr
+
+    def on_message_received(self, msg: can.Message) -> None:
+        if msg.is_remote_frame:
+            self.on_rtr(msg.arbitration_id)
+
+
 class _Drive:
     """State of one emulated node."""
 
@@ -164,6 +181,11 @@ class _Drive:
         self.hb_timeout_s = 0.0  # 0x1016:1 bits 0-15 [ms]; 0: not monitored
         self.hb_last_wall: float | None = None
         self.hb_lost = False
+        self.guard_time_s = 0.0  # 0x100C [ms] -> s; with 0x100D: node guarding (life guarding on this node)
+        self.life_time_factor = 0  # 0x100D
+        self.guard_last_wall: float | None = None  # last guarding request (RTR) heard
+        self.guard_lost = False
+        self.guard_toggle = 0  # bit 7 of the guarding reply, toggled by every reply (CiA 301)
         self.max_torque = 32767  # 0x6072 [per mille], written by the master
         self.qs_decel_raw = 0  # 0x6085 quick-stop deceleration [inc/s^2]; 0: the motor is held where it is at once
         self.qs_v: float | None = None  # quick-stop ramp: reference motor velocity [rad/s] (None: not ramping)
@@ -245,6 +267,7 @@ class EmulatedArm:
         self.state_log: list[tuple[int, tuple[str, ...]]] = []  # (sync count, states) on every change
         self.exception: BaseException | None = None
         self.comm_events: list[CommEvent] = []  #: every loss of the master a node detected
+        self._guarded: dict[int, _Drive] = {}  # COB-ID 0x700 + id of each node -> the node (node guarding)
         self._hb_subscribed: set[int] = set()
         self._stop_watchdog = threading.Event()
         self._watchdog: threading.Thread | None = None
@@ -272,6 +295,10 @@ class EmulatedArm:
             self.drives.append(d)
         self.network.subscribe(0, self._on_nmt)
         self.network.subscribe(0x80, self._on_sync)
+        # canopen drops remote frames: the guarding requests (RTRs) are taken from python-can directly
+        assert self.network.notifier is not None
+        self._guarded = {0x700 + int(d.node.id or 0): d for d in self.drives}
+        self.network.notifier.add_listener(_RemoteFrames(self._on_guarding_request))
         self._update_hold()
         self._sample()
         self._log_states()
@@ -289,10 +316,16 @@ class EmulatedArm:
                         if now - d.hb_last_wall > d.hb_timeout_s:
                             d.hb_lost = True
                             self._abort_connection(d, EMCY_HEARTBEAT, now - d.hb_last_wall)
+                    life = d.guard_time_s * d.life_time_factor
+                    if life > 0 and d.guard_last_wall is not None and not d.guard_lost:
+                        if now - d.guard_last_wall > life:  # life guarding event (CiA 301)
+                            d.guard_lost = True
+                            self._abort_connection(d, EMCY_HEARTBEAT, now - d.guard_last_wall)
 
     def _heartbeat_tick(self) -> float:
         """Check period of the consumers [s]: a tenth of the shortest consumer time, at most HEARTBEAT_TICK_S."""
         times = [d.hb_timeout_s for d in self.drives if d.hb_timeout_s > 0]
+        times += [d.guard_time_s * d.life_time_factor for d in self.drives if d.guard_time_s * d.life_time_factor > 0]
         return min([HEARTBEAT_TICK_S] + [t / 10 for t in times])
 
     def _abort_connection(self, d: _Drive, code: int, silent_s: float) -> None:
@@ -453,6 +486,12 @@ class EmulatedArm:
                         self._net().subscribe(0x700 + producer, self._make_heartbeat_cb(producer))
                 elif index == 0x6072:
                     d.max_torque = value
+                elif index == 0x100C:
+                    d.guard_time_s = value * 1e-3
+                    d.guard_last_wall, d.guard_lost = None, False
+                elif index == 0x100D:
+                    d.life_time_factor = value
+                    d.guard_last_wall, d.guard_lost = None, False
                 elif index == 0x6085:
                     d.qs_decel_raw = value
                 elif index == 0x1006 and value > 0:
@@ -471,6 +510,22 @@ class EmulatedArm:
                         d.hb_last_wall, d.hb_lost = now, False
 
         return cb
+
+    def _on_guarding_request(self, can_id: int) -> None:
+        """Node guarding on a node: a guarding request (RTR on 0x700 + id) restarts its life time; the node
+        answers with its NMT state and the toggle bit (notifier thread)."""
+        d = self._guarded.get(can_id)
+        if d is None or self._cut:
+            return
+        try:
+            with self.lock:
+                d.guard_last_wall, d.guard_lost = time.monotonic(), False
+                reply = bytes([d.guard_toggle | _NMT_STATE.get(d.node.nmt.state, 0x7F)])
+                d.guard_toggle ^= 0x80
+            if self.network is not None:
+                self.network.send_message(can_id, reply)
+        except BaseException as exc:
+            self.exception = exc
 
     def _set_period(self, period: float) -> None:
         if abs(period - self.period_s) > 1e-12:
