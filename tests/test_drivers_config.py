@@ -43,6 +43,9 @@ def test_minimal_config_and_defaults():
     asm = assemble(cfg)
     assert type(asm.controller).__name__ == "MotorPDController"
     assert cfg.blackbox_ring_records == 4096 and cfg.blackbox_drain_period_s == 0.002
+    assert cfg.driver.quick_stop_deceleration_rad_per_s2 == 0.0  # 0x6085 not written by default
+    qs = parse_drive_config(doc(driver={"quick_stop_deceleration_rad_per_s2": 40.0}))
+    assert qs.driver.quick_stop_deceleration_rad_per_s2 == 40.0
     cfg = parse_drive_config(doc(blackbox={"ring_records": 0, "drain_period_s": 0.01}))
     assert cfg.blackbox_ring_records == 0 and cfg.blackbox_drain_period_s == 0.01
 
@@ -60,6 +63,8 @@ def test_minimal_config_and_defaults():
         ({"loop": {"clock": "wall"}}, "clock"),
         ({"controller": {}}, "controller"),
         ({"blackbox": {"ring_records": -1}}, "ring_records"),
+        ({"driver": {"quick_stop_deceleration_rad_per_s2": -1.0}}, "quick_stop_deceleration_rad_per_s2"),
+        ({"driver": {"life_time_factor": 0}}, "life_time_factor"),
         ({"blackbox": {"drain_period_s": 0.0}}, "drain_period_s"),
     ],
 )
@@ -158,9 +163,14 @@ def test_the_controller_on_a_drive_integrates_the_torque_acting_one_sync_later(t
     assert COMMAND_LATENCY_CYCLES == 1
     asm = assemble(load_drive_config(ROOT / "drives" / "paper_exp1_emulated.toml"))  # from a scenario
     assert asm.controller.config.command_latency_cycles == 1
+    fig6 = assemble(load_drive_config(ROOT / "drives" / "paper_fig6_emulated.toml"))  # unstable with 1: set to 0
+    assert fig6.controller.config.command_latency_cycles == 0
     inline = doc(controller={"kind": "proposed", "trajectory": {"kind": "constant", "x_rad": [0.1]}})
     assert assemble(parse_drive_config(inline)).controller.config.command_latency_cycles == 1
-    inline["controller"]["config"] = {"command_latency_cycles": 0}  # what the file says is kept
+    inline["driver"] = {"controller_latency_cycles": 0}  # the drive file's setting
+    assert assemble(parse_drive_config(inline)).controller.config.command_latency_cycles == 0
+    inline["driver"] = {"controller_latency_cycles": 1}
+    inline["controller"]["config"] = {"command_latency_cycles": 0}  # what the controller table says wins
     assert assemble(parse_drive_config(inline)).controller.config.command_latency_cycles == 0
     scen = tmp_path / "s.toml"
     text = (ROOT / "scenarios" / "paper_exp1.toml").read_text()

@@ -261,8 +261,9 @@ def test_vb_experiment_scenario_with_human_pushes(vb_robot, tmp_path, exp):
     Always: the dry run equals the SimulatedDriver run with the same sensor chain and latency, and with zero
     latency and ideal sensors the SimulatedDriver run equals the plant-alone run (the scenario's human, initial
     state and controller are wired alike). Experiment 1 (always robot-in-charge) then tracks like the plant
-    alone, and so does experiment 3 (switching): robot in charge 89.0 % vs 88.7 % of the time (with the printed
-    observer gain beta = 60 the one period of CST latency made it chatter: 69.5 % vs 86.9 %)."""
+    alone, and so does experiment 3 (switching): robot in charge 85.6 % on the drives vs 85.8 % alone, the
+    controller told the one period of CST latency (with the printed observer gain beta = 60 that latency made it
+    chatter: 69.5 % vs 86.9 %)."""
     require_hri_tracks(vb_robot)
 
     duration = 3.5

@@ -34,6 +34,8 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     quick_stop_deceleration_rad_per_s2 = 0.0  # 0x6085 (written in inc/s^2): motor deceleration of a quick stop,
                                      # θ reflected to the joint; 0 = not written (the drive's default)
     max_bus_load = 1.0               # refuse a worst-case bus load above this fraction of the bit rate
+    controller_latency_cycles = 1    # the paper's controller is told the torque acts 1 period later (CST latches it
+                                     # at the next SYNC); [controller.config] command_latency_cycles wins
     guard_time_s = 0.02              # node guarding of drives without a heartbeat consumer (0x100C, whole ms)
     life_time_factor = 3             # 0x100D: such a drive reacts (0x6007) after guard time x this without a request
     [[drives]]                       # one per joint, in the robot's joint order
@@ -209,6 +211,7 @@ class DriveSystemConfig:
     plant_dt_s: float = 1e-4
     fsync_period_s: float = 0.2
     blackbox_ring_records: int = 4096
+    controller_latency_cycles: int = COMMAND_LATENCY_CYCLES
     blackbox_drain_period_s: float = 0.002
     force_sensor: NetFTConfig | None = None
     force_axes: TaskForceConfig = field(default_factory=TaskForceConfig)
@@ -423,6 +426,7 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         ):
             if driver_t.has(key):
                 driver_kw[key] = driver_t.integer(key, 0, minimum=minimum)
+        latency = driver_t.integer("controller_latency_cycles", COMMAND_LATENCY_CYCLES, minimum=0)
         if driver_t.has("brake_automation"):
             driver_kw["brake_automation"] = driver_t.boolean("brake_automation", True)
         driver_t.finish()
@@ -470,6 +474,7 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         plant_dt_s=plant_dt,
         fsync_period_s=fsync,
         blackbox_ring_records=ring,
+        controller_latency_cycles=latency,
         blackbox_drain_period_s=drain,
         force_sensor=force_sensor,
         force_axes=force_axes,
@@ -536,7 +541,9 @@ def _check_trajectory_unit(c: ControllerSection, robot: SEARobot) -> None:
         )
 
 
-def _build_hri(c: ControllerSection, robot: SEARobot, trajectory: Trajectory, period_s: float) -> HRIController:
+def _build_hri(
+    c: ControllerSection, robot: SEARobot, trajectory: Trajectory, period_s: float, latency: int
+) -> HRIController:
     values: dict[str, Any] = dict(c.gains)
     values["R"] = c.R
     values["kappa"] = c.kappa
@@ -546,14 +553,14 @@ def _build_hri(c: ControllerSection, robot: SEARobot, trajectory: Trajectory, pe
         raise ConfigError(f"controller.gains: {exc}", key="controller.gains") from None
     extra = {"gains": gains, "control_dt_s": period_s, "intent": c.intent}
     if "command_latency_cycles" not in c.config:
-        extra["command_latency_cycles"] = COMMAND_LATENCY_CYCLES
+        extra["command_latency_cycles"] = latency
     config = dataclass_from_table(ControllerConfig, Table(c.config, "controller.config"), extra=extra)
     return HRIController(
         robot, trajectory, config, psi_q0=true_parameters(robot), psi_theta0=np.array(robot.sea.D_theta)
     )
 
 
-def scenario_on_a_drive(sc: Scenario) -> Scenario:
+def scenario_on_a_drive(sc: Scenario, latency: int = COMMAND_LATENCY_CYCLES) -> Scenario:
     """The scenario with the paper's controller told the drive's command latency.
 
     A CST drive latches the torque a cycle computes at the next SYNC
@@ -564,19 +571,19 @@ def scenario_on_a_drive(sc: Scenario) -> Scenario:
     c = sc.controller
     if c.kind not in ("proposed", "printed") or "command_latency_cycles" in dict(c.config):
         return sc
-    config = (*c.config, ("command_latency_cycles", COMMAND_LATENCY_CYCLES))
+    config = (*c.config, ("command_latency_cycles", latency))
     return replace(sc, controller=replace(c, config=config))
 
 
 def assemble(cfg: DriveSystemConfig) -> Assembly:
     """Load the robot and build the controller (from the scenario, or the inline [controller]).
 
-    The paper's controller gets ``command_latency_cycles = 1`` (the CST drive acts one SYNC later) unless
-    ``[controller.config]`` (inline or the scenario's) sets it.
+    The paper's controller gets ``command_latency_cycles = [driver] controller_latency_cycles`` (default 1: the
+    CST drive acts one SYNC later) unless ``[controller.config]`` (inline or the scenario's) sets it.
     """
     try:
         if cfg.scenario is not None:
-            sc = scenario_on_a_drive(load_scenario(cfg.scenario))
+            sc = scenario_on_a_drive(load_scenario(cfg.scenario), cfg.controller_latency_cycles)
             if abs(sc.control_dt_s - cfg.loop.period_s) > 1e-12:
                 raise ConfigError(
                     f"loop.period_s = {cfg.loop.period_s} but the scenario's control period "
@@ -604,7 +611,7 @@ def assemble(cfg: DriveSystemConfig) -> Assembly:
         if c.kind == "pd":
             ctrl = MotorPDController(robot, traj, kp=c.kp_Nm_per_rad, kd=c.kd_Nms_per_rad)
         else:
-            ctrl = _build_hri(c, robot, traj, cfg.loop.period_s)
+            ctrl = _build_hri(c, robot, traj, cfg.loop.period_s, cfg.controller_latency_cycles)
     except ConfigError as exc:  # the subclass (GainConditionError) is kept
         raise type(exc)(f"{cfg.source}: {exc}", key=exc.key) from None
     return Assembly(robot, ctrl, traj, np.asarray(robot.q0, dtype=float))
