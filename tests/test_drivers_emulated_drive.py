@@ -346,8 +346,8 @@ def test_the_quick_stop_decelerates_the_motor_at_0x6085(one_joint, decel):
         assert v0 > 3.0
         stopped = i + int(np.argmax(v[i:] <= 0.0))  # the motor first stands still (its velocity reaches 0)
         print(
-            f"quick stop, 0x6085 for {decel:g} rad/s^2: {v0:.2f} rad/s to standstill in {(stopped - i) * T * 1e3:.0f} ms, "
-            f"peak |tau| {np.abs(tau[i:]).max():.1f} N m"
+            f"quick stop, 0x6085 for {decel:g} rad/s^2: {v0:.2f} rad/s to standstill in "
+            f"{(stopped - i) * T * 1e3:.0f} ms, peak |tau| {np.abs(tau[i:]).max():.1f} N m"
         )
         if decel:
             assert (stopped - i) * T == pytest.approx(v0 / decel, rel=0.15)  # ~v0 / a
