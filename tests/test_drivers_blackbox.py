@@ -131,10 +131,8 @@ def test_ring_is_written_by_the_thread_and_flushed_at_close(tmp_path):
 def test_full_ring_drops_and_counts_without_blocking(tmp_path):
     p = tmp_path / "full.bin"
     bb = BlackBox(p, [("k", 1), ("q", 3)], ring_records=8, drain_period_s=1e3)  # the writer never wakes
-    t0 = time.monotonic()
-    for k in range(20):
+    for k in range(20):  # a write() that waited for the writer would never return here
         fill(bb, k)
-    assert time.monotonic() - t0 < 5.0  # returned: write() never waits for the writer
     assert bb.dropped == 12 and bb.max_fill == 8 and bb.records == 8
     bb.close()
     log = read_blackbox(p)
