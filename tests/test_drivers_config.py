@@ -42,6 +42,12 @@ def test_minimal_config_and_defaults():
     assert lim.q_max[0] == pytest.approx(1.5708) and lim.tau_max[0] == 40.0 and lim.dq_max[0] == 6.0
     asm = assemble(cfg)
     assert type(asm.controller).__name__ == "MotorPDController"
+    assert cfg.blackbox_ring_records == 4096 and cfg.blackbox_drain_period_s == 0.002
+    assert cfg.driver.quick_stop_deceleration_rad_per_s2 == 0.0  # 0x6085 not written by default
+    qs = parse_drive_config(doc(driver={"quick_stop_deceleration_rad_per_s2": 40.0}))
+    assert qs.driver.quick_stop_deceleration_rad_per_s2 == 40.0
+    cfg = parse_drive_config(doc(blackbox={"ring_records": 0, "drain_period_s": 0.01}))
+    assert cfg.blackbox_ring_records == 0 and cfg.blackbox_drain_period_s == 0.01
 
 
 @pytest.mark.parametrize(
@@ -56,6 +62,10 @@ def test_minimal_config_and_defaults():
         ({"drives": []}, "drives"),
         ({"loop": {"clock": "wall"}}, "clock"),
         ({"controller": {}}, "controller"),
+        ({"blackbox": {"ring_records": -1}}, "ring_records"),
+        ({"driver": {"quick_stop_deceleration_rad_per_s2": -1.0}}, "quick_stop_deceleration_rad_per_s2"),
+        ({"driver": {"life_time_factor": 0}}, "life_time_factor"),
+        ({"blackbox": {"drain_period_s": 0.0}}, "drain_period_s"),
     ],
 )
 def test_bad_keys_are_named(over, key):
@@ -144,3 +154,28 @@ def test_trajectory_unit_must_match_the_task():
     cfg = parse_drive_config(doc(controller={"kind": "pd", "trajectory": {"kind": "constant", "x_m": 0.1}}))
     with pytest.raises(ConfigError, match="rad"):
         assemble(cfg)
+
+
+def test_the_controller_on_a_drive_integrates_the_torque_acting_one_sync_later(tmp_path):
+    # CST latches the torque of cycle k at SYNC k+1: the observer (49) must be told (command_latency_cycles = 1)
+    from sea_hri.drivers.canopen.driver import COMMAND_LATENCY_CYCLES
+
+    assert COMMAND_LATENCY_CYCLES == 1
+    asm = assemble(load_drive_config(ROOT / "drives" / "paper_exp1_emulated.toml"))  # from a scenario
+    assert asm.controller.config.command_latency_cycles == 1
+    fig6 = assemble(load_drive_config(ROOT / "drives" / "paper_fig6_emulated.toml"))  # unstable with 1: set to 0
+    assert fig6.controller.config.command_latency_cycles == 0
+    inline = doc(controller={"kind": "proposed", "trajectory": {"kind": "constant", "x_rad": [0.1]}})
+    assert assemble(parse_drive_config(inline)).controller.config.command_latency_cycles == 1
+    inline["driver"] = {"controller_latency_cycles": 0}  # the drive file's setting
+    assert assemble(parse_drive_config(inline)).controller.config.command_latency_cycles == 0
+    inline["driver"] = {"controller_latency_cycles": 1}
+    inline["controller"]["config"] = {"command_latency_cycles": 0}  # what the controller table says wins
+    assert assemble(parse_drive_config(inline)).controller.config.command_latency_cycles == 0
+    scen = tmp_path / "s.toml"
+    text = (ROOT / "scenarios" / "paper_exp1.toml").read_text()
+    marker = "[controller.config.engagement]"
+    scen.write_text(text.replace(marker, "[controller.config]\ncommand_latency_cycles = 2\n\n" + marker, 1))
+    base = {k: v for k, v in doc().items() if k != "controller"}
+    cfg = parse_drive_config({**base, "scenario": str(scen)}, tmp_path / "arm.toml")
+    assert assemble(cfg).controller.config.command_latency_cycles == 2

@@ -47,15 +47,17 @@ def two_link():
     return load_robot("two_link")
 
 
-def rig(robot, q0=None, **driver_kw):
+def rig(robot, q0=None, consumers=None, **driver_kw):
     ch = f"test-{uuid.uuid4().hex[:8]}"
     ids = list(range(3, 3 + robot.n))
     cal = ArmCalibration([JointCalibration()] * robot.n)
     arm = EmulatedArm(robot, ids, cal, channel=ch, q0=q0).start()
     kw = {"tpdo_timeout_s": 0.2, "heartbeat_timeout_s": 0.5} | driver_kw
-    cfg = CanopenDriverConfig(
-        CanBusConfig("virtual", ch), tuple(DriveConfig(j, i) for j, i in zip(robot.joint_names, ids)), **kw
+    consumers = consumers or [True] * robot.n
+    drives = tuple(
+        DriveConfig(j, i, heartbeat_consumer=c) for j, i, c in zip(robot.joint_names, ids, consumers, strict=True)
     )
+    cfg = CanopenDriverConfig(CanBusConfig("virtual", ch), drives, **kw)
     return arm, CanopenDriver(cfg, lockstep=arm.lockstep_barrier)
 
 
@@ -113,6 +115,12 @@ def test_startup_writes_heartbeat_consumer_deadline_brake_and_sync_overflow(one_
         ({"heartbeat_timeout_s": 0.015}, "heartbeat_timeout_s"),
         ({"heartbeat_period_s": 0.0}, "heartbeat_period_s"),
         ({"rpdo_deadline_periods": -1}, "rpdo_deadline_periods"),
+        ({"quick_stop_deceleration_rad_per_s2": -1.0}, "quick_stop_deceleration_rad_per_s2"),
+        ({"guard_time_s": 0.0}, "guard_time_s"),
+        ({"guard_time_s": 0.0105}, "guard_time_s"),
+        ({"life_time_factor": 0}, "life_time_factor"),
+        ({"life_time_factor": 256}, "life_time_factor"),
+        ({"quick_stop_deceleration_rad_per_s2": float("nan")}, "quick_stop_deceleration_rad_per_s2"),
     ],
 )
 def test_bad_supervision_keys_are_named(kw, key):
@@ -243,6 +251,114 @@ def test_the_reaction_is_the_configured_abort_connection_option(one_joint, optio
             sync(drv, k)
         assert arm.states() == (state,) and arm.comm_events[0].abort_option == option
         assert arm.holding.all()  # quick stop holds the motor; otherwise the brake (brake automation) does
+    finally:
+        drv.close()
+        arm.stop()
+
+
+# --- node guarding: a drive without a heartbeat consumer ------------------------------------------------------------
+
+
+def test_a_drive_without_a_heartbeat_consumer_is_guarded_and_stops_within_its_life_time(two_link):
+    """joint2's drive has no heartbeat consumer (heartbeat_consumer = false): the master writes 0x100C/0x100D
+    instead of 0x1016 and sends it a guarding request every guard time; while they come (> 4 life times) the
+    drive runs; once the master is gone (its periodic tasks stopped, no frame at all) that drive quick-stops
+    after its life time (guard time x life time factor = 60 ms): EMCY 0x8130, QUICK STOP ACTIVE."""
+    arm, drv = rig(two_link, consumers=[True, False], guard_time_s=0.02, life_time_factor=3)
+    try:
+        m = drv.open()
+        guarded = arm.drives[1]
+        node = guarded.node
+        assert node.sdo[0x1016][1].raw == 0 and node.sdo[0x100C].raw == 20 and node.sdo[0x100D].raw == 3
+        assert arm.drives[0].node.sdo[0x1016][1].raw != 0 and arm.drives[0].life_time_factor == 0
+        assert wait_for(lambda: guarded.guard_last_wall is not None)  # the guarding requests are heard
+        t_end = time.monotonic() + 0.3  # 5 life times with the master alive: no event
+        k = 1
+        while time.monotonic() < t_end:
+            m = drv.read(k)
+            drv.write(m.tau_o)
+            k += 1
+        assert not arm.comm_events and arm.states() == (State.OPERATION_ENABLED,) * 2
+        for task in [drv._heartbeat, *drv._guarding]:  # the master dies: nothing more on the bus
+            task.stop()
+        gone = time.monotonic()
+        assert wait_for(lambda: any(e.node_id == 4 for e in arm.comm_events), 2.0)
+        ev = next(e for e in arm.comm_events if e.node_id == 4)
+        assert ev.code == EMCY_HEARTBEAT and ev.after is State.QUICK_STOP_ACTIVE
+        assert ev.silent_s > 0.06  # never before the life time
+        print(
+            f"guarded drive: life guarding event {ev.silent_s * 1e3:.1f} ms after the last request "
+            f"(life time 60 ms), {(ev.wall - gone) * 1e3:.1f} ms after the master stopped"
+        )
+        assert ev.wall - gone < 0.06 + 0.5  # within the life time (plus the watchdog's tick, and a loaded machine)
+        assert arm.states()[1] is State.QUICK_STOP_ACTIVE and arm.holding[1]
+    finally:
+        drv.close()
+        arm.stop()
+
+
+def test_node_guarding_keys_parse():
+    from sea_hri.drivers.config import parse_drive_config
+
+    doc = {
+        "robot": "one_joint",
+        "loop": {"period_s": 0.001},
+        "driver": {"guard_time_s": 0.05, "life_time_factor": 4},
+        "drives": [{"joint": "joint", "node_id": 3, "heartbeat_consumer": False}],
+        "controller": {"kind": "pd", "trajectory": {"kind": "constant", "x_rad": [0.1]}},
+    }
+    cfg = parse_drive_config(doc).driver
+    assert cfg.life_time_s == pytest.approx(0.2) and not cfg.drives[0].heartbeat_consumer
+    doc["drives"][0]["heartbeat_consumer"] = "no"
+    with pytest.raises(ConfigError, match="heartbeat_consumer"):
+        parse_drive_config(doc)
+
+
+# --- quick stop: the deceleration 0x6085 -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("decel", [0.0, 40.0])
+def test_the_quick_stop_decelerates_the_motor_at_0x6085(one_joint, decel):
+    """8 N·m beyond the spring torque for 29 ms (the motor turns at ~4 rad/s), then the master's quick stop.
+    With 0x6085 written (40 rad/s²) the motor velocity falls linearly at that rate to standstill and the motor is
+    held there (measured: 4.06 rad/s to 0 in ~100 ms, |τ| <= 9.8 N·m); without it the hold acts at once
+    (measured: stopped in ~4 ms with a torque peak of -76.6 N·m)."""
+    arm, drv = rig(one_joint, q0=np.array([0.3]), quick_stop_deceleration_rad_per_s2=decel)
+    try:
+        m = drv.open()
+        d = arm.drives[0]
+        raw = int(ArmCalibration([JointCalibration()]).acceleration_raw(decel)[0]) if decel else 0
+        assert d.qs_decel_raw == raw and d.sm.quick_stop_option == 6  # stays in QUICK STOP ACTIVE
+        for k in range(1, 30):
+            m = drv.read(k)
+            drv.write(m.tau_o + 8.0)
+        v, tau, states = [], [], []
+        for k in range(30, 300):
+            drv.read(k)
+            drv.safe_stop()
+            v.append(float(arm._plant().dtheta[0]))
+            tau.append(float(arm._tau[0]))
+            states.append(arm.states()[0])
+        v, tau = np.array(v), np.array(tau)
+        i = states.index(State.QUICK_STOP_ACTIVE)  # the first period of the quick stop
+        assert states[-1] is State.QUICK_STOP_ACTIVE and arm.holding.all()
+        v0 = v[i - 1]  # the velocity the quick stop found
+        assert v0 > 3.0
+        stopped = i + int(np.argmax(v[i:] <= 0.0))  # the motor first stands still (its velocity reaches 0)
+        print(
+            f"quick stop, 0x6085 for {decel:g} rad/s^2: {v0:.2f} rad/s to standstill in "
+            f"{(stopped - i) * T * 1e3:.0f} ms, peak |tau| {np.abs(tau[i:]).max():.1f} N m"
+        )
+        if decel:
+            assert (stopped - i) * T == pytest.approx(v0 / decel, rel=0.15)  # ~v0 / a
+            mid = slice(i + 20, i + 80)  # on the ramp: slope = -a
+            slope = np.polyfit(np.arange(mid.stop - mid.start) * T, v[mid], 1)[0]
+            assert slope == pytest.approx(-decel, rel=0.05)
+            assert np.abs(tau[i:]).max() < 15.0
+        else:
+            assert (stopped - i) * T < 0.01  # held at once
+            assert np.abs(tau[i:]).max() > 50.0  # at the price of a torque peak
+        assert np.abs(v[-50:]).max() < 1e-3  # held at standstill in the end
     finally:
         drv.close()
         arm.stop()

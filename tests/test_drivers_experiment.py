@@ -42,7 +42,7 @@ from sea_hri.drivers import (
     SimulatedDriverConfig,
     read_blackbox,
 )
-from sea_hri.drivers.config import load_drive_config
+from sea_hri.drivers.config import load_drive_config, scenario_on_a_drive
 from sea_hri.model.kinematics import TaskKinematics
 from sea_hri.scenario import build, build_robot, load_scenario
 from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
@@ -222,9 +222,11 @@ def test_vb_with_hri_controller_and_the_default_rate_limit(vb_robot):
 
 
 def run_scenario_on_simulated_driver(name, duration, latency, calibrated):
-    """A shipped scenario on SimulatedDriver (its human applied to the plant), supervisor rate limit off."""
+    """A shipped scenario on SimulatedDriver (its human applied to the plant), supervisor rate limit off; with
+    ``latency`` 1 the controller is told it as on a drive (:func:`scenario_on_a_drive`)."""
 
-    st = build(load_scenario(name))
+    sc = load_scenario(name)
+    st = build(scenario_on_a_drive(sc) if latency else sc)
     r = st.robot
     kin = TaskKinematics(r)
 
@@ -259,8 +261,9 @@ def test_vb_experiment_scenario_with_human_pushes(vb_robot, tmp_path, exp):
     Always: the dry run equals the SimulatedDriver run with the same sensor chain and latency, and with zero
     latency and ideal sensors the SimulatedDriver run equals the plant-alone run (the scenario's human, initial
     state and controller are wired alike). Experiment 1 (always robot-in-charge) then tracks like the plant
-    alone, and so does experiment 3 (switching): robot in charge 89.0 % vs 88.7 % of the time (with the printed
-    observer gain beta = 60 the one period of CST latency made it chatter: 69.5 % vs 86.9 %)."""
+    alone, and so does experiment 3 (switching): robot in charge 85.6 % on the drives vs 85.8 % alone, the
+    controller told the one period of CST latency (with the printed observer gain beta = 60 that latency made it
+    chatter: 69.5 % vs 86.9 %)."""
     require_hri_tracks(vb_robot)
 
     duration = 3.5

@@ -31,10 +31,17 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     heartbeat_timeout_s = 0.05       # consumer time on every drive (0x1016); virtual clock: >= 1 s
     rpdo_deadline_periods = 2        # RPDO1 event timer on every drive (0x1400:5), 0 = none
     brake_automation = true          # 0x2010 = 1: brake applied whenever the power stage is off
+    quick_stop_deceleration_rad_per_s2 = 0.0  # 0x6085 (written in inc/s^2): motor deceleration of a quick stop,
+                                     # θ reflected to the joint; 0 = not written (the drive's default)
     max_bus_load = 1.0               # refuse a worst-case bus load above this fraction of the bit rate
+    controller_latency_cycles = 1    # the paper's controller is told the torque acts 1 period later (CST latches it
+                                     # at the next SYNC); [controller.config] command_latency_cycles wins
+    guard_time_s = 0.02              # node guarding of drives without a heartbeat consumer (0x100C, whole ms)
+    life_time_factor = 3             # 0x100D: such a drive reacts (0x6007) after guard time x this without a request
     [[drives]]                       # one per joint, in the robot's joint order
     joint = "joint"
     node_id = 3
+    heartbeat_consumer = true        # false: the drive has no heartbeat consumer, the master guards it (0x100C/D)
     [drives.calibration]             # sea_hri.drivers.calibration.JointCalibration keys
     encoder_counts_per_rev = 4096
     [limits]                         # optional; defaults from the robot
@@ -75,14 +82,16 @@ scenario's ``[controller]`` (:mod:`sea_hri.scenario.schema`)::
     hold_stiffness_Nm_per_rad = 2000.0
     hold_damping_Nms_per_rad = 20.0
     [blackbox]
-    fsync_period_s = 0.2
+    fsync_period_s = 0.2             # writer thread's fsync period [s] (0: at close only)
+    ring_records = 4096              # ring between the loop and the writer thread (0: os.write in the loop)
+    drain_period_s = 0.002           # how often the writer thread empties the ring [s]
 """
 
 from __future__ import annotations
 
 import sys
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -97,11 +106,11 @@ from ..interaction.human import HumanModel
 from ..model.loading import load_robot
 from ..model.regressor import true_parameters
 from ..model.robot import SEARobot
+from ..scenario import Scenario, load_scenario, resolve_scenario_path
 from ..scenario import build as build_scenario
-from ..scenario import load_scenario, resolve_scenario_path
 from ..scenario.reading import dataclass_from_table, read_gains, read_intent
 from .calibration import ArmCalibration, JointCalibration
-from .canopen.driver import CanBusConfig, CanopenDriverConfig, DriveConfig
+from .canopen.driver import COMMAND_LATENCY_CYCLES, CanBusConfig, CanopenDriverConfig, DriveConfig
 from .emulation.standin import MotorPDController
 from .ftsensor.netft import NetFTConfig
 from .ftsensor.task_force import TaskForceConfig
@@ -201,6 +210,9 @@ class DriveSystemConfig:
     hold: MotorHold = field(default_factory=MotorHold)
     plant_dt_s: float = 1e-4
     fsync_period_s: float = 0.2
+    blackbox_ring_records: int = 4096
+    controller_latency_cycles: int = COMMAND_LATENCY_CYCLES
+    blackbox_drain_period_s: float = 0.002
     force_sensor: NetFTConfig | None = None
     force_axes: TaskForceConfig = field(default_factory=TaskForceConfig)
 
@@ -277,9 +289,10 @@ def _parse_drives(raw: Any) -> tuple[DriveConfig, ...]:
             raise ConfigError(f"{t.key('node_id')} is required", key=t.key("node_id"))
         node_id = t.integer("node_id", 0, minimum=1)
         cal = JointCalibration.from_mapping(t.raw("calibration", {}), t.key("calibration"))
+        consumer = t.boolean("heartbeat_consumer", True)
         t.finish()
         assert joint is not None
-        drives.append(DriveConfig(joint, node_id, cal))
+        drives.append(DriveConfig(joint, node_id, cal, consumer))
     return tuple(drives)
 
 
@@ -398,11 +411,22 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
                 "heartbeat_period_s",
                 "heartbeat_timeout_s",
                 "max_bus_load",
+                "guard_time_s",
             ),
         )
-        for key, minimum in (("bus_lost_after_cycles", 1), ("master_node_id", 1), ("rpdo_deadline_periods", 0)):
+        if driver_t.has("quick_stop_deceleration_rad_per_s2"):
+            driver_kw["quick_stop_deceleration_rad_per_s2"] = driver_t.number(
+                "quick_stop_deceleration_rad_per_s2", 0.0, minimum=0.0
+            )
+        for key, minimum in (
+            ("bus_lost_after_cycles", 1),
+            ("master_node_id", 1),
+            ("rpdo_deadline_periods", 0),
+            ("life_time_factor", 1),
+        ):
             if driver_t.has(key):
                 driver_kw[key] = driver_t.integer(key, 0, minimum=minimum)
+        latency = driver_t.integer("controller_latency_cycles", COMMAND_LATENCY_CYCLES, minimum=0)
         if driver_t.has("brake_automation"):
             driver_kw["brake_automation"] = driver_t.boolean("brake_automation", True)
         driver_t.finish()
@@ -429,12 +453,14 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         )
         bb = top.table("blackbox")
         fsync = bb.number("fsync_period_s", 0.2, minimum=0.0)
+        ring = bb.integer("ring_records", 4096, minimum=0)
+        drain = bb.number("drain_period_s", 0.002, minimum=0.0, strict_min=True)
         bb.finish()
         scen = None if scenario is None else _resolve_scenario(scenario, base)
         top.finish()
     except ConfigError as exc:
         raise ConfigError(f"{source}: {exc}", key=exc.key) from None
-    assert plant_dt is not None and fsync is not None
+    assert plant_dt is not None and fsync is not None and drain is not None
     return DriveSystemConfig(
         source=source,
         robot=robot,
@@ -447,6 +473,9 @@ def parse_drive_config(doc: Mapping[str, Any], source: str | Path = "<config>") 
         hold=hold,
         plant_dt_s=plant_dt,
         fsync_period_s=fsync,
+        blackbox_ring_records=ring,
+        controller_latency_cycles=latency,
+        blackbox_drain_period_s=drain,
         force_sensor=force_sensor,
         force_axes=force_axes,
     )
@@ -512,7 +541,9 @@ def _check_trajectory_unit(c: ControllerSection, robot: SEARobot) -> None:
         )
 
 
-def _build_hri(c: ControllerSection, robot: SEARobot, trajectory: Trajectory, period_s: float) -> HRIController:
+def _build_hri(
+    c: ControllerSection, robot: SEARobot, trajectory: Trajectory, period_s: float, latency: int
+) -> HRIController:
     values: dict[str, Any] = dict(c.gains)
     values["R"] = c.R
     values["kappa"] = c.kappa
@@ -521,17 +552,38 @@ def _build_hri(c: ControllerSection, robot: SEARobot, trajectory: Trajectory, pe
     except TypeError as exc:
         raise ConfigError(f"controller.gains: {exc}", key="controller.gains") from None
     extra = {"gains": gains, "control_dt_s": period_s, "intent": c.intent}
+    if "command_latency_cycles" not in c.config:
+        extra["command_latency_cycles"] = latency
     config = dataclass_from_table(ControllerConfig, Table(c.config, "controller.config"), extra=extra)
     return HRIController(
         robot, trajectory, config, psi_q0=true_parameters(robot), psi_theta0=np.array(robot.sea.D_theta)
     )
 
 
+def scenario_on_a_drive(sc: Scenario, latency: int = COMMAND_LATENCY_CYCLES) -> Scenario:
+    """The scenario with the paper's controller told the drive's command latency.
+
+    A CST drive latches the torque a cycle computes at the next SYNC
+    (:data:`~sea_hri.drivers.canopen.driver.COMMAND_LATENCY_CYCLES`), so the observer (49) must integrate
+    ``τ_{k−1}``; ``command_latency_cycles`` in the scenario's ``[controller.config]`` is kept as written.
+    The baselines (``impedance_switch``, ``hard_switch``) have no such setting.
+    """
+    c = sc.controller
+    if c.kind not in ("proposed", "printed") or "command_latency_cycles" in dict(c.config):
+        return sc
+    config = (*c.config, ("command_latency_cycles", latency))
+    return replace(sc, controller=replace(c, config=config))
+
+
 def assemble(cfg: DriveSystemConfig) -> Assembly:
-    """Load the robot and build the controller (from the scenario, or the inline [controller])."""
+    """Load the robot and build the controller (from the scenario, or the inline [controller]).
+
+    The paper's controller gets ``command_latency_cycles = [driver] controller_latency_cycles`` (default 1: the
+    CST drive acts one SYNC later) unless ``[controller.config]`` (inline or the scenario's) sets it.
+    """
     try:
         if cfg.scenario is not None:
-            sc = load_scenario(cfg.scenario)
+            sc = scenario_on_a_drive(load_scenario(cfg.scenario), cfg.controller_latency_cycles)
             if abs(sc.control_dt_s - cfg.loop.period_s) > 1e-12:
                 raise ConfigError(
                     f"loop.period_s = {cfg.loop.period_s} but the scenario's control period "
@@ -559,7 +611,7 @@ def assemble(cfg: DriveSystemConfig) -> Assembly:
         if c.kind == "pd":
             ctrl = MotorPDController(robot, traj, kp=c.kp_Nm_per_rad, kd=c.kd_Nms_per_rad)
         else:
-            ctrl = _build_hri(c, robot, traj, cfg.loop.period_s)
+            ctrl = _build_hri(c, robot, traj, cfg.loop.period_s, cfg.controller_latency_cycles)
     except ConfigError as exc:  # the subclass (GainConditionError) is kept
         raise type(exc)(f"{cfg.source}: {exc}", key=exc.key) from None
     return Assembly(robot, ctrl, traj, np.asarray(robot.q0, dtype=float))
