@@ -1,7 +1,7 @@
 """Robustness matrix of the HRI controller: wrong estimates, plant damping, stiffness error, sensor effects.
 
 Run: ``python benchmarks/robustness.py [--robot two_link|panda|all] [--workers N] [--quick] [--no-sensors]
-[--json PATH]``.
+[--gains paper|tuned] [--json PATH]``.
 
 Runs the cases of :func:`sea_hri.app.robustness.two_link_matrix` (144 two-link cases, ~7-15 s each) and
 :func:`~sea_hri.app.robustness.panda_matrix` (4 Panda cases) in a process pool, and prints one row per
@@ -9,6 +9,9 @@ case with every figure (violations of the issue's limits marked ``*``), the wors
 total wall time. ``--quick`` runs only the corners (:func:`~sea_hri.app.robustness.two_link_corners`: 9
 two-link cases; the Panda's ψ_q 0.5 / 1.5 with ψ_θ = 0). ``--no-sensors`` runs the same cases with
 :meth:`SensorEffects.off() <sea_hri.app.robustness.SensorEffects.off>` (the controller sees the plant's state).
+``--gains tuned`` replaces the default gains (the paper's V-A gains on the two-link arm, ``panda_gains`` on the
+Panda) by those :func:`sea_hri.control.tuning.design_gains` finds for the robot's SEAs at 1 kHz (as
+``sea-hri tune``), designed once at the matrix's start configuration.
 """
 
 from __future__ import annotations
@@ -21,16 +24,20 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
+from sea_hri import load_robot
 from sea_hri.app.robustness import (
     CaseResult,
     RobustnessCase,
     SensorEffects,
     format_table,
+    ik_two_link,
     panda_matrix,
     run_case,
     two_link_corners,
     two_link_matrix,
 )
+from sea_hri.control import Gains
+from sea_hri.control.tuning import design_gains
 
 
 def cases(robot: str, quick: bool, sensors: SensorEffects) -> list[RobustnessCase]:
@@ -66,9 +73,16 @@ def write_json(path: str, results: list[CaseResult]) -> None:
         f.write("\n")
 
 
-def _run(case: RobustnessCase) -> CaseResult:
+def _run(case: RobustnessCase, gains: Gains | None) -> CaseResult:
     """One case in a worker, without its time series (they are not printed; keeps the results small)."""
-    return dataclasses.replace(run_case(case), trace=None)
+    return dataclasses.replace(run_case(case, gains=gains), trace=None)
+
+
+def tuned(robot: str) -> Gains:
+    """The gains ``sea-hri tune`` designs for the robot of the matrix (two-link at its start, Panda at q0)."""
+    if robot == "two_link":
+        return design_gains(load_robot("two_link", q0=ik_two_link(0.19, 0.7)), 1e-3).gains
+    return design_gains(load_robot(robot), 1e-3).gains
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -79,17 +93,30 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--no-sensors", action="store_true", help="SensorEffects.off(): no latency, noise, quantisation"
     )
+    parser.add_argument(
+        "--gains",
+        choices=("paper", "tuned"),
+        default="paper",
+        help="paper: the V-A gains (Panda: panda_gains); tuned: design_gains for the robot",
+    )
     parser.add_argument("--json", metavar="PATH", help="also write every case's figures, by label, as JSON")
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error("--workers must be >= 1")
     sensors = SensorEffects.off() if args.no_sensors else SensorEffects()
     todo = cases(args.robot, args.quick, sensors)
-    print(f"{len(todo)} cases on {args.workers} workers, sensors {'off' if args.no_sensors else 'on'}", flush=True)
+    gains = {r: tuned(r) for r in {c.robot for c in todo}} if args.gains == "tuned" else {}
+    for r, g in gains.items():
+        print(f"{r}: tuned gains {g}", flush=True)
+    print(
+        f"{len(todo)} cases on {args.workers} workers, sensors {'off' if args.no_sensors else 'on'}, "
+        f"gains {args.gains}",
+        flush=True,
+    )
     start = time.perf_counter()
     results: dict[int, CaseResult] = {}
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        futures = {pool.submit(_run, c): i for i, c in enumerate(todo)}
+        futures = {pool.submit(_run, c, gains.get(c.robot)): i for i, c in enumerate(todo)}
         for done, fut in enumerate(as_completed(futures), 1):
             i = futures[fut]
             results[i] = fut.result()

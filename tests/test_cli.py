@@ -137,9 +137,10 @@ def test_every_subcommand_help_is_written_for_users() -> None:
     from sea_hri.app.cli import build_parser
 
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
-    for name in ("run", "check-gains", "scenarios", "robots", "show"):
-        parser = sub.choices[name]
-        assert parser.description and ":func:" not in parser.description and "``" not in parser.description, name
+    assert {"run", "check-gains", "drive", "tune", "sweep", "plot-sweep", "replay", "play"} <= set(sub.choices)
+    for name, parser in sub.choices.items():
+        text = (parser.description or "") + (parser.epilog or "")
+        assert parser.description and not any(m in text for m in (":func:", ":class:", ":mod:", "``")), name
         for action in parser._actions:
             assert action.help, f"{name} {action.dest}: no help"
 

@@ -363,14 +363,39 @@ def _calibrate(cfg: DriveSystemConfig, args: argparse.Namespace) -> int:
     return 0
 
 
+_DESCRIPTION = """\
+Run the controller on CiA 402 SEA drives over CANopen, with the safety supervisor, the watchdog and the
+black box. With --dry-run the same driver, loop and supervisor run against emulated drives (and the
+simulated arm behind them) on a private virtual CAN bus: nothing is sent to hardware. A dry run uses a
+virtual clock by default (deterministic, whatever the machine's load); --clock real paces it by the wall
+clock. Ctrl-C (or SIGTERM) is the emergency stop: the joints go to their configured safe state."""
+
+_EPILOG = """\
+examples:
+  sea-hri drive drives/one_joint_emulated.toml --dry-run          # emulated drives, virtual clock
+  sea-hri drive drives/paper_exp1_emulated.toml --dry-run --out runs/exp1
+  sea-hri drive my_rig.toml --calibrate --out runs/cal             # encoder offsets -> runs/cal/calibration.toml
+  sea-hri replay runs/exp1/blackbox.bin --plot runs/exp1/plots    # the black box as a log and plots
+
+output (--out DIR): blackbox.bin (every cycle: raw counts, statuswords, EMCY codes) and summary.json
+(loop timing, stop reason, tracking error).
+
+exit codes:
+  0    the run completed without a safety stop
+  1    the supervisor stopped the robot (the reason is in the summary)
+  2    bad configuration, or the drives could not be brought up"""
+
+
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> argparse.ArgumentParser:
     """Add the ``drive`` subcommand to an argparse ``subparsers`` object; returns its parser."""
     p = subparsers.add_parser(
         "drive",
         help="run a controller on CANopen SEA drives (or emulated ones)",
-        description=__doc__.split("\n\n")[1] if __doc__ else None,
+        description=_DESCRIPTION,
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("config", help="drive configuration TOML (see sea_hri.drivers.config)")
+    p.add_argument("config", help="drive configuration .toml (examples in drives/; keys in sea_hri/drivers/README.md)")
     p.add_argument("--dry-run", action="store_true", help="run on emulated CiA 402 drives on a virtual CAN bus")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="run time [s] (default: loop.duration_s)")
     p.add_argument("--out", default=None, metavar="DIR", help="directory for blackbox.bin and summary.json")

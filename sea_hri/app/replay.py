@@ -134,7 +134,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p = subparsers.add_parser(
         "replay",
         help="turn a drive run's black box into a log the viewer and the plots take",
-        description=__doc__.split("\n\n")[1] if __doc__ else None,
+        description="Convert the black box of a `sea-hri drive` run (blackbox.bin: every cycle's measurements, "
+        "commands, raw counts, statuswords and EMCY codes) into a log.npz that `--html`, the plots and "
+        "sea_hri.viz.load_log take, as for a simulated run.",
     )
     p.add_argument("blackbox", help="blackbox.bin of a sea-hri drive run")
     p.add_argument("--out", default=None, metavar="LOG", help="output .npz (default: log.npz next to the black box)")

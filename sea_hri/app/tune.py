@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from ..control.gains import Gains
-from ..control.tuning import TuningResult, design_gains
+from ..control.tuning import CONDITION_MARGIN, DAMPING_RATIO_MIN, TuningResult, design_gains
 from ..core.errors import ConfigError
 from ..model.loading import load_robot
 from ..scenario.schema import GAIN_KEYS
@@ -74,7 +74,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p = subparsers.add_parser(
         "tune",
         help="design gains for a robot, its SEAs and the control rate; write [controller.gains]",
-        description=__doc__.split("\n\n")[1] if __doc__ else None,
+        description="Design the controller gains for a robot, its SEA values and the control rate, and write them "
+        "as a [controller.gains] TOML table (to --out, else to standard output) for a scenario to include. "
+        f"The gains meet the stability conditions (34)/(62) with a margin of {CONDITION_MARGIN:g}, and the "
+        "closed loop (elastic plant, controller and observer, linearised at configurations spread over the "
+        f"workspace, sampled at the control rate) has no mode with a damping ratio below {DAMPING_RATIO_MIN:g}. "
+        "The conditions and the least-damped and slowest modes are printed to standard error. The design "
+        "assumes the measured link velocity, no command latency and no sensor noise: see docs/tuning.md. "
+        "Exit 1 if no gains of the search reach the damping bound (the best found are still written).",
     )
     p.add_argument("robot", metavar="ROBOT", help="shipped name, example-robot-data name, URDF or robot .toml path")
     p.add_argument("--sea", metavar="FILE", default=None, help="SEA sidecar TOML ([defaults], [joints.NAME])")
