@@ -1,5 +1,6 @@
 """Black box: round trip, ring buffer + writer thread (full ring counted, flushed on stop/exception), SIGKILL."""
 
+import math
 import os
 import signal
 import subprocess
@@ -9,8 +10,31 @@ import time
 import numpy as np
 import pytest
 
+from sea_hri import load_robot
+from sea_hri.control.trajectory import Sinusoid
 from sea_hri.core.errors import ConfigError
-from sea_hri.drivers import BlackBox, read_blackbox
+from sea_hri.drivers import (
+    BlackBox,
+    LoopConfig,
+    MotorPDController,
+    RealTimeLoop,
+    SafetyLimits,
+    SafetySupervisor,
+    SimulatedDriver,
+    SimulatedDriverConfig,
+    blackbox_fields,
+    read_blackbox,
+)
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
+
+
+def _one_joint_rig():
+    """The one-joint arm on a SimulatedDriver at 1 kHz: ``(robot, T [s], driver)``."""
+    robot = load_robot("one_joint")
+    T = 1e-3
+    plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
+    return robot, T, SimulatedDriver(plant, robot.joint_names, robot.sea.K, SimulatedDriverConfig(T))
+
 
 CHILD = r"""
 import math, os, signal, sys
@@ -149,26 +173,7 @@ class Boom(Exception):
 def test_controller_exception_mid_run_loses_nothing(tmp_path):
     """The controller raises at cycle 300 of a loop run; the writer thread never drains on its own (drain period
     1000 s), so every record in the file got there by the flush of close()."""
-    import math
-
-    from sea_hri import load_robot
-    from sea_hri.control.trajectory import Sinusoid
-    from sea_hri.drivers import (
-        LoopConfig,
-        MotorPDController,
-        RealTimeLoop,
-        SafetyLimits,
-        SafetySupervisor,
-        SimulatedDriver,
-        SimulatedDriverConfig,
-        blackbox_fields,
-    )
-    from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
-
-    robot = load_robot("one_joint")
-    T = 1e-3
-    plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
-    drv = SimulatedDriver(plant, robot.joint_names, robot.sea.K, SimulatedDriverConfig(T))
+    robot, T, drv = _one_joint_rig()
     ctl = MotorPDController(robot, Sinusoid(0.0, 0.28, math.pi))
     step = ctl.step
     calls = []
@@ -198,26 +203,7 @@ def test_controller_exception_mid_run_loses_nothing(tmp_path):
 
 def test_exception_escaping_the_loop_is_flushed(tmp_path):
     """An exception out of the loop (here: the on_cycle callback) still leaves every record in the file."""
-    import math
-
-    from sea_hri import load_robot
-    from sea_hri.control.trajectory import Sinusoid
-    from sea_hri.drivers import (
-        LoopConfig,
-        MotorPDController,
-        RealTimeLoop,
-        SafetyLimits,
-        SafetySupervisor,
-        SimulatedDriver,
-        SimulatedDriverConfig,
-        blackbox_fields,
-    )
-    from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
-
-    robot = load_robot("one_joint")
-    T = 1e-3
-    plant = ElasticJointPlant(robot, PlantConfig(control_dt_s=T))
-    drv = SimulatedDriver(plant, robot.joint_names, robot.sea.K, SimulatedDriverConfig(T))
+    robot, T, drv = _one_joint_rig()
     p = tmp_path / "esc.bin"
 
     def on_cycle(k, m, out):
