@@ -135,11 +135,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
                     f"{format_summary(result.summary)}\nthe viewer stays open at {viewer.url}; Ctrl-C to quit",
                     flush=True,
                 )
-                try:
-                    while True:
-                        time.sleep(0.5)
-                except KeyboardInterrupt:
-                    pass
+                # its own SIGINT handler, as during the run: a process started with SIGINT ignored
+                # (nohup, a background job of a script) still ends on Ctrl-C / kill -INT
+                with StopOnSigint() as quit_requested:
+                    while not quit_requested.requested:
+                        time.sleep(0.1)
     finally:
         if viewer is not None:
             viewer.close()
