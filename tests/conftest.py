@@ -9,6 +9,11 @@ from sea_hri import load_robot
 
 
 @pytest.fixture(scope="session")
+def one_joint():
+    return load_robot("one_joint")
+
+
+@pytest.fixture(scope="session")
 def two_link():
     return load_robot("two_link")
 

@@ -39,14 +39,6 @@ from sea_hri.drivers.canopen.od import build_eds
 T = 1e-3
 
 
-@pytest.fixture(scope="module")
-def one_joint():
-    return load_robot("one_joint")
-
-
-@pytest.fixture(scope="module")
-def two_link():
-    return load_robot("two_link")
 
 
 class JointTrajectory:

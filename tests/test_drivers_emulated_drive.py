@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sea_hri import load_robot
 from sea_hri.core.errors import ConfigError, DriverError
 from sea_hri.drivers import (
     ArmCalibration,
@@ -37,14 +36,6 @@ T = 1e-3
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def one_joint():
-    return load_robot("one_joint")
-
-
-@pytest.fixture(scope="module")
-def two_link():
-    return load_robot("two_link")
 
 
 def rig(robot, q0=None, consumers=None, **driver_kw):

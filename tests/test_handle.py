@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sea_hri import ConfigError, load_robot
+from sea_hri import ConfigError
 from sea_hri.interaction.handle import HandleInput, HandleSpring, HandleSpringConfig
 from sea_hri.model.robot import TaskSpec
 
@@ -20,10 +20,6 @@ class Clock:
     def __call__(self) -> float:
         return self.now
 
-
-@pytest.fixture(scope="module")
-def two_link():
-    return load_robot("two_link")  # task "xz" [m]
 
 
 def test_spring_below_the_cap_is_k_times_the_stretch_toward_the_handle(two_link):

@@ -13,7 +13,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sea_hri import load_robot
 from sea_hri.control.momentum_observer import MomentumObserver
 from sea_hri.core.errors import ConfigError
 from sea_hri.model.regressor import Regressors, true_parameters
@@ -85,10 +84,6 @@ def _observe(robot, samples, bandwidth, flip=None):
         est.append(obs.tau_ext.copy())
     return np.array(est)
 
-
-@pytest.fixture(scope="module")
-def two_link():
-    return load_robot("two_link")
 
 
 def test_constant_external_torque_with_the_stated_bandwidth(two_link):
