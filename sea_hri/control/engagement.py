@@ -195,15 +195,26 @@ class ReferenceOffset:
         self._t0 = 0.0
         self.T = 0.0
         self._tmp = np.zeros(m)
-        self.out_o = np.zeros(m)
-        self.out_do = np.zeros(m)
-        self.out_ddo = np.zeros(m)
+        self._tmp2 = np.zeros(m)
+        self._out = np.zeros((3, m))  # rows o, o', o'' as returned while capturing
+        self.out_o, self.out_do, self.out_ddo = self._out
         self._odd = np.zeros((3, m))  # rows o, o', o'' (the public arrays are views)
         self.o, self.do, self.ddo = self._odd[0], self._odd[1], self._odd[2]
         self._zero_path = (np.zeros(m), np.zeros(m), np.zeros(m))
         self._stop = np.zeros(m)
         self._c1 = np.zeros(m)
         self._c2 = np.zeros(m)
+        # the return's buffers: rows A, A', A'' of the anchor, then the gaps to the path
+        self._anchor3 = np.zeros((3, m))
+        self._path3 = np.zeros((3, m))
+        # Python floats as numpy operands cost a scalar conversion each (~1 µs): 0-d arrays instead
+        wc = config.omega_capture_rad_s
+        self._wc3 = np.array(wc * wc * wc)
+        self._3wc2 = np.array(3.0 * wc * wc)
+        self._3wc = np.array(3.0 * wc)
+        self._dt0 = np.array(self.dt)
+        self._k = np.zeros(5)  # 0-d views filled per step (scalars of the return)
+        self._k0, self._k1, self._k2, self._k3, self._k4 = (self._k[i : i + 1].reshape(()) for i in range(5))
 
     def reset(
         self,
@@ -246,6 +257,22 @@ class ReferenceOffset:
         self._c2 = v0 + w * self._c1
         self.mode = RETURN
 
+    def _anchor_rows(self, dt: float) -> np.ndarray:
+        """:meth:`_anchor` as the rows of an owned (3, m) array, the same operations into buffers."""
+        w = self.config.omega_stop_rad_s
+        decay = math.exp(-w * dt)
+        k = self._k
+        k[0], k[1], k[2], k[3], k[4] = dt, w, w * w, 2.0 * w, decay
+        rows, tmp = self._anchor3, self._tmp
+        lin = np.multiply(self._c2, self._k0, rows[0])
+        lin += self._c1  # c1 + c2 dt
+        np.subtract(self._c2, np.multiply(lin, self._k1, tmp), rows[1])  # c2 − w lin
+        np.multiply(lin, self._k2, rows[2])
+        rows[2] -= np.multiply(self._c2, self._k3, tmp)  # w² lin − 2w c2
+        rows *= self._k4  # (...) e^{−ω dt}
+        rows[0] += self._stop  # A = x_stop + lin e^{−ω dt}
+        return rows
+
     def _anchor(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(A, A', A'')`` at ``dt`` after the start of the return: ``A = x_stop + (c1 + c2 dt) e^{−ω dt}``."""
         w = self.config.omega_stop_rad_s
@@ -284,20 +311,20 @@ class ReferenceOffset:
             self.ddo[:] = 0.0
             self.mode = ENGAGED
         if self.mode == CAPTURE:
-            wc = cfg.omega_capture_rad_s
             # jerk o''' = wc^3 (e - o) + 3 wc^2 (e' - o') - 3 wc o'' (a triple pole at -wc; o'' is a
             # state, so it is continuous when the capture starts); semi-implicit Euler to t + dt
-            self.out_o[:] = self.o
-            self.out_do[:] = self.do
-            self.out_ddo[:] = self.ddo
-            np.subtract(e, self.o, out=self._tmp)
-            self._tmp *= wc * wc * wc
-            jerk = self._tmp
-            jerk += (3.0 * wc * wc) * (de - self.do)
-            jerk -= (3.0 * wc) * self.ddo
-            self.ddo += self.dt * jerk
-            self.do += self.dt * self.ddo
-            self.o += self.dt * self.do
+            # (the same operations as written out in numpy with temporaries, into buffers)
+            self._out[...] = self._odd
+            jerk = np.subtract(e, self.o, self._tmp)
+            jerk *= self._wc3  # wc^3 (e − o)
+            t2 = np.subtract(de, self.do, self._tmp2)
+            t2 *= self._3wc2
+            jerk += t2  # + 3 wc^2 (e' − o')
+            jerk -= np.multiply(self.ddo, self._3wc, t2)  # − 3 wc o''
+            dt0 = self._dt0
+            self.ddo += np.multiply(jerk, dt0, t2)
+            self.do += np.multiply(self.ddo, dt0, t2)
+            self.o += np.multiply(self.do, dt0, t2)
             return self.out_o, self.out_do, self.out_ddo
         if self.mode == RETURN:
             # x_ref = (1 − s) A + s x_d, i.e. o = (1 − s)(A − x_d), s = 10τ³ − 15τ⁴ + 6τ⁵, τ = (t − t0)/T
@@ -307,10 +334,19 @@ class ReferenceOffset:
             s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2)
             ds = 30.0 * t2 * (1.0 - tau) ** 2 / T
             dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (T * T)
-            A, dA, ddA = self._anchor(t - self._t0)
-            x_d, dx_d, ddx_d = self._zero_path if path is None else path
-            gap, dgap, ddgap = A - x_d, dA - dx_d, ddA - ddx_d
-            self.o[:] = (1.0 - s) * gap
-            self.do[:] = (1.0 - s) * dgap - ds * gap
-            self.ddo[:] = (1.0 - s) * ddgap - 2.0 * ds * dgap - dds * gap
+            # gap = (A, A', A'') − (x_d, x_d', x_d''), then o = (1 − s) gap, o' = (1 − s) gap' − s' gap,
+            # o'' = (1 − s) gap'' − 2 s' gap' − s'' gap: the same operations as elementwise numpy
+            # expressions with temporaries, written into buffers with 0-d operands
+            gaps = self._anchor_rows(t - self._t0)
+            path3 = self._path3
+            path3[0], path3[1], path3[2] = self._zero_path if path is None else path
+            gaps -= path3
+            gap, dgap = gaps[0], gaps[1]
+            k = self._k
+            k[0], k[1], k[2], k[3] = 1.0 - s, ds, 2.0 * ds, dds
+            odd, tmp = self._odd, self._tmp
+            np.multiply(gaps, self._k0, odd)
+            self.do -= np.multiply(gap, self._k1, tmp)
+            self.ddo -= np.multiply(dgap, self._k2, tmp)
+            self.ddo -= np.multiply(gap, self._k3, tmp)
         return self.o, self.do, self.ddo

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+_ZERO = np.array(0.0)  # a 0-d operand: a Python float costs a scalar conversion in every ufunc call
+
 
 class MotorLevel:
     """The SEA torque law (53) with the adaptation (54).
@@ -101,6 +103,6 @@ class MotorLevel:
         tmp *= self._minus_dt_L
         self.psi_theta += tmp
         if self.project:
-            np.maximum(self.psi_theta, 0.0, out=self.psi_theta)  # projection: D_θ ≥ 0
+            np.maximum(self.psi_theta, _ZERO, out=self.psi_theta)  # projection: D_θ ≥ 0
             if self._bounded:
                 np.minimum(self.psi_theta, self.psi_theta_max, out=self.psi_theta)  # and ≤ its bound

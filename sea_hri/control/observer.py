@@ -35,6 +35,7 @@ import numpy as np
 from ..core.errors import ConfigError
 
 DERIVATIVE_MODES = ("filtered", "none", "backward_difference")
+_ZERO = np.array(0.0)  # a 0-d operand: a Python float costs a scalar conversion in every ufunc call
 
 
 class FilteredDerivative:
@@ -172,4 +173,4 @@ class DesiredInputObserver:
         if adapt:
             self.psi_o += self._t2
             if self.project:
-                np.maximum(self.psi_o, 0.0, out=self.psi_o)  # projection: D^_θo ≥ 0
+                np.maximum(self.psi_o, _ZERO, out=self.psi_o)  # projection: D^_θo ≥ 0

@@ -44,7 +44,9 @@ import numpy as np
 from ..model.regressor import FilteredRegressor, Regressors
 
 # hot path: module-level aliases and positional ``out`` (each numpy call costs ~0.3 µs here)
-_dot, _add, _subtract, _multiply = np.dot, np.add, np.subtract, np.multiply
+_add, _subtract, _multiply = np.add, np.subtract, np.multiply
+# products as ``a.dot(b, out)``: the method skips np.dot's dispatch layer (~0.25 µs a call), same result
+_ZERO = np.array(0.0)  # a 0-d operand: a Python float costs a scalar conversion (~1 µs) in every ufunc call
 
 
 def _det_adjugate(A: np.ndarray, shift: float = 0.0) -> tuple[float, tuple[tuple[float, ...], ...]] | None:
@@ -75,7 +77,7 @@ def _inverse_spd_small(A: np.ndarray, lam2: float, out: np.ndarray) -> np.ndarra
     if m in (2, 3):
         det, adj = _det_adjugate(A, lam2)  # type: ignore[misc]  # not None for m ≤ 3
         out[...] = adj
-        out *= 1.0 / det
+        out *= np.array(1.0 / det)
         return out
     B = A.copy()
     B.flat[:: m + 1] += lam2
@@ -197,6 +199,7 @@ class RobotLevel:
         self.printed_e_p_sign = bool(printed_e_p_sign)
         self.project = bool(project)
         self._normalised = self.composite and self.gamma_p > 0.0
+        self._gamma_p0 = np.array(self.gamma_p)
         self._gesv = None
         if self._normalised and n > 3:
             # LAPACK dgesv (LU with partial pivoting, as np.linalg.solve) through scipy's thin
@@ -327,7 +330,7 @@ class RobotLevel:
         ``task_rows``): then they are not copied.
         """
         # A = J Jᵀ + λ² I, factorized once (explicit inverse of an m×m matrix)
-        A = _dot(J, J.T, self._A)
+        A = J.dot(J.T, self._A)
         lam2, dlam2 = self.lam2, 0.0
         if self._adaptive and w != 0.0:
             lam2_s, dlam2 = singular_damping(J, dJ, self.singular_threshold, self.singular_damping, A)
@@ -337,7 +340,7 @@ class RobotLevel:
         self._J[...] = J
         self._dJ_left[...] = dJ
         self._dJ_right[...] = dJ
-        P = _dot(A_inv, self._J_dJ, self._P)  # A⁻¹ [J | J'], so J⁺ = P[:, :n]ᵀ
+        P = A_inv.dot(self._J_dJ, self._P)  # A⁻¹ [J | J'], so J⁺ = P[:, :n]ᵀ
         R0, R1, R2 = self.reference_rows
         X0, X1 = self.task_rows
         if x_ref is not R0:
@@ -349,7 +352,7 @@ class RobotLevel:
         if x is not X0:
             X0[...] = x
         if dx is None:
-            _dot(J, dq, X1)  # x' = J q'
+            J.dot(dq, X1)  # x' = J q'
         elif dx is not X1:
             X1[...] = dx
         # [u; u'] = [x_ref'; x_ref''] − α ([x; x'] − [x_ref; x_ref'])
@@ -363,15 +366,15 @@ class RobotLevel:
             _subtract(self.q_rest, q, kn_en)
             kn_en *= self._k_n0
             _multiply(dq, self._minus_k_n0, minus_kn_dq)
-            u -= _dot(J, kn_en, self._tmp_m)  # v = u − J k_n e_n
-            _dot(u, P, BZ)  # [Jᵀy, J'ᵀy], y = A⁻¹v
+            u -= J.dot(kn_en, self._tmp_m)  # v = u − J k_n e_n
+            u.dot(P, BZ)  # [Jᵀy, J'ᵀy], y = A⁻¹v
             BZ += self._E2  # [b, β]
         else:
-            _dot(u, P, BZ)  # [b, β] = [Jᵀy, J'ᵀy]
-        du -= _dot(self._dJ_J, BZ, self._tmp_m)  # u'' = u' − J' b − J β
+            u.dot(P, BZ)  # [b, β] = [Jᵀy, J'ᵀy]
+        du -= self._dJ_J.dot(BZ, self._tmp_m)  # u'' = u' − J' b − J β
         if dlam2 != 0.0:  # (A⁻¹)' gains −(λ²)' A⁻² : u'' −= (λ²)' A⁻¹ v, v = u here
             du -= dlam2 * (A_inv @ u)
-        inner = _dot(du, self._P_J, self._inner)  # J⁺u''
+        inner = du.dot(self._P_J, self._inner)  # J⁺u''
 
         bracket, beta = self._BZ_halves
         inner += beta
@@ -395,7 +398,7 @@ class RobotLevel:
         # Y_g is a by-product worth keeping only if the next adapt() runs the filtered regressor
         keep = self.composite and self._count % self.every == 0
         self.Y = Y = self.regressors.slotine_li(q, dq, self.dq_r, self.ddq_r, keep)
-        theta_d = _dot(Y, self.psi, self.theta_d)
+        theta_d = Y.dot(self.psi, self.theta_d)
         tmp = _multiply(self.K_q, s_q, self._tmp_n)
         if w != 1.0:
             self._w0.fill(w)
@@ -436,7 +439,7 @@ class RobotLevel:
                     q, dq, tau_meas, self.regressors.last_gravity if same_sample else None, kinematics
                 )
                 self.W, self.F_tau = W, F_tau
-                _dot(W, self.psi, self.e_p)
+                W.dot(self.psi, self.e_p)
                 self.e_p -= F_tau
                 if self.printed_e_p_sign:  # printed: measured minus predicted (destabilizing)
                     np.negative(self.e_p, out=self.e_p)
@@ -446,18 +449,18 @@ class RobotLevel:
         if composite_step and self._normalised:
             # N e_p = γ_p (W L Wᵀ + ε I)⁻¹ e_p: the prediction error then decays at γ_p [1/s]
             WL = _multiply(self.W, self.L_q, self._WL)
-            G = _dot(WL, self.W.T, self._G)
+            G = WL.dot(self.W.T, self._G)
             eps = 1e-2 * sum(self._G_diag.tolist()) / self.n + 1e-12  # trace: Python sum beats G.trace() at n ≤ ~10
             e_p = self._Ne_p
             if self.n <= 3:  # closed-form inverse of G + ε I (a LAPACK call costs ~10 µs here)
-                _dot(_inverse_spd_small(G, eps, self._G_inv), self.e_p, e_p)
+                _inverse_spd_small(G, eps, self._G_inv).dot(self.e_p, e_p)
             else:
                 self._G_diag += eps
                 _, _, x, info = self._gesv(G, self.e_p)  # type: ignore[misc]  # set when n > 3
                 if info != 0:
                     raise np.linalg.LinAlgError(f"W L Wᵀ + ε I is singular (LAPACK dgesv info = {info})")
                 e_p[...] = x
-            e_p *= self.gamma_p
+            e_p *= self._gamma_p0
         psi_dot = self._psi_dot
         ell = self._uniform_L
         weighted = self._tmp_n
@@ -465,17 +468,20 @@ class RobotLevel:
             # ψ^ += Yᵀ(−Δt L c_s s_q) + Wᵀ(−Δt L c_p every e_p)
             c0 = self._c0
             c0.fill(ell * c_s)
-            _dot(_multiply(self.s_q, c0, weighted), self.Y, psi_dot)
+            _multiply(self.s_q, c0, weighted).dot(self.Y, psi_dot)
             if composite_step and c_p != 0.0:
                 c0.fill(ell * c_p * self.every)
-                psi_dot += _dot(_multiply(e_p, c0, weighted), self.W, self._psi_dot2)
+                psi_dot += _multiply(e_p, c0, weighted).dot(self.W, self._psi_dot2)
         else:
-            np.dot(self.s_q, self.Y, out=psi_dot)  # Yᵀ s_q
+            self.s_q.dot(self.Y, psi_dot)  # Yᵀ s_q
             if c_s != 1.0:
-                psi_dot *= c_s
+                c0 = self._c0
+                c0.fill(c_s)
+                psi_dot *= c0
             if composite_step and c_p != 0.0:
-                np.multiply(e_p, c_p * self.every, out=weighted)
-                psi_dot += np.dot(weighted, self.W, out=self._psi_dot2)
+                c0 = self._c0
+                c0.fill(c_p * self.every)
+                psi_dot += _multiply(e_p, c0, weighted).dot(self.W, self._psi_dot2)
             if self.leakage > 0.0:
                 psi_dot += self.leakage * (self.psi - self.psi0)
             psi_dot *= self._minus_dt_L
@@ -486,6 +492,6 @@ class RobotLevel:
     def project_friction(self) -> None:
         """The projection of ``ψ^_q`` on friction estimates ``≥ 0`` (in place)."""
         if self._psi_friction is not None:
-            np.maximum(self._psi_friction, 0.0, out=self._psi_friction)
+            np.maximum(self._psi_friction, _ZERO, out=self._psi_friction)
         elif self.friction_columns.size:
             self.psi[self.friction_columns] = np.maximum(self.psi[self.friction_columns], 0.0)

@@ -96,7 +96,7 @@ class Circle:
         C[0, 0], C[0, 1] = r * s, r * c
         C[1, 0], C[1, 1] = rw * c, -rw * s
         C[2, 0], C[2, 1] = -rww * s, -rww * c
-        np.dot(C, self._axes, out=self._out)
+        C.dot(self._axes, self._out)
         self._x += self.center
         return self._x, self._dx, self._ddx
 

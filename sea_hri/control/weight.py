@@ -75,7 +75,7 @@ class WeightFactor:
 
     def __call__(self, f: np.ndarray) -> float:
         """``w(f)`` (10), dimensionless in ``[0, 1]``."""
-        rho = float(np.dot(f, f))
+        rho = float(f.dot(f)) if type(f) is np.ndarray else float(np.dot(f, f))
         if self._quick and rho - self._R2 <= self._a:  # the robot-in-charge branch of of_norm_sq
             return 1.0
         return self.of_norm_sq(rho)[0]

@@ -327,7 +327,7 @@ class Regressors:
                 args = self._vd_args_other = self._velocity_derivative_args(kinematics)
         np.concatenate(list(_chain(starmap(pin.getJointVelocityDerivatives, args))), out=self._dvJ_rows)
         np.matmul(self._jac, dq, self._vel)  # body spatial velocities (linear, angular), LOCAL
-        np.matmul(self._vel, _H_MAP, self._H_flat)  # I_b v_b = H_b π_b
+        self._vel.dot(_H_MAP, self._H_flat)  # I_b v_b = H_b π_b (a 2-D product: dot, cheaper than matmul)
         # per body: (∂v_b/∂q)ᵀ H_b into Y_n's block (∂T/∂q = Σ_b (∂v_b/∂q)ᵀ I_b v_b) and J_bᵀ H_b
         # into Y_p's block (M q' = Σ_b J_bᵀ I_b v_b), in one batched product
         np.matmul(self._dvJ_T, self._H_b, views.bodies)
@@ -429,7 +429,7 @@ class FilteredRegressor:
         self._last = self._views[k]
         self.regressors._momentum_and_rest_into(self._last, q, dq, gravity, kinematics)
         self._tau_in[k][...] = tau_meas
-        np.dot(self._M, self._inputs[k], self._outputs[1 - k])
+        self._M.dot(self._inputs[k], self._outputs[1 - k])
         k = 1 - k
         self._k = k
         self.W, self._y_tau = W, Ftau = self._W_out[k], self._Ftau_out[k]

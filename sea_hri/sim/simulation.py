@@ -34,12 +34,28 @@ DIVERGENCE_LIMITS = (1e3, 1e4)
 
 def beyond_limits(q: np.ndarray, dq: np.ndarray) -> bool:
     """Whether a state counts as diverged: non-finite, or beyond :data:`DIVERGENCE_LIMITS`."""
+    if _within_squares(q, _Q2) and _within_squares(dq, _DQ2):  # the common case, without numpy reductions
+        return False
     return bool(
         not np.all(np.isfinite(q))
         or not np.all(np.isfinite(dq))
         or np.max(np.abs(q)) > DIVERGENCE_LIMITS[0]
         or np.max(np.abs(dq)) > DIVERGENCE_LIMITS[1]
     )
+
+
+_Q2, _DQ2 = DIVERGENCE_LIMITS[0] ** 2, DIVERGENCE_LIMITS[1] ** 2
+
+
+def _within_squares(x: np.ndarray, bound2: float) -> bool:
+    """``xᵀx < bound2`` for a float64 vector: then every entry is finite and ``|x_i| < √bound2``
+    (False, NaN included, says nothing: the caller then tests element-wise)."""
+    return type(x) is np.ndarray and x.ndim == 1 and x.dtype == np.float64 and float(x.dot(x)) < bound2
+
+
+def _surely_finite(x: np.ndarray) -> bool:
+    """True only if every entry of a float64 vector is finite (``xᵀx`` finite); False says nothing."""
+    return type(x) is np.ndarray and x.ndim == 1 and x.dtype == np.float64 and math.isfinite(x.dot(x))
 
 
 #: Keys of :meth:`SimulationLog.save_npz` (and of the arrays of the log).
@@ -190,7 +206,10 @@ def _loop(
             f_meas = f + (np.asarray(meas.f_e) - f_applied)  # keep the sensor noise
         else:
             f_meas = f
-        meas = dataclasses.replace(meas, f_e=f_meas)
+        if type(meas) is Measurement:  # dataclasses.replace, without its generic machinery
+            meas = Measurement(meas.t, meas.q, meas.dq, meas.theta, meas.dtheta, f_meas, meas.tau_o)
+        else:
+            meas = dataclasses.replace(meas, f_e=f_meas)
         if k == 0 and reset_controller:
             controller.reset(meas)
         try:
@@ -213,11 +232,14 @@ def _loop(
                 cols[key][k] = sig[key]
         for key, value in sig.items():
             if key not in cols:
-                extra.setdefault(key, []).append(np.array(value, dtype=float))
+                if type(value) is float:  # immutable: stacked as np.array(value) would be
+                    extra.setdefault(key, []).append(value)
+                else:
+                    extra.setdefault(key, []).append(np.array(value, dtype=float))
         k_done = k + 1
         if callback is not None and callback(k, meas, tau, sig):
             break
-        if not np.all(np.isfinite(tau)):
+        if not _surely_finite(tau) and not np.all(np.isfinite(tau)):
             diverged = float(meas.t)
             break
         try:
