@@ -451,7 +451,10 @@ class HRIController:
         self.observer = DesiredInputObserver(
             self.B, g.beta, g.vector("K_e", n), g.vector("L_o", n), dt, project=config.projection
         )
-        self.ddtheta = FilteredDerivative(n, config.theta_d_ddot, config.theta_d_ddot_bandwidth_rad_s, dt)
+        # θ^_d'' lands in the observer's stack [θ^_d'', θ^_d', θ^_d], which the motor level reads whole
+        self.ddtheta = FilteredDerivative(
+            n, config.theta_d_ddot, config.theta_d_ddot_bandwidth_rad_s, dt, out=self.observer.hats[0]
+        )
         bound = config.psi_theta_max_Nms_per_rad
         if bound is not None and np.size(bound) not in (1, n):
             raise ConfigError(f"controller psi_theta_max_Nms_per_rad has {np.size(bound)} values, the robot {n} joints")
@@ -674,7 +677,7 @@ class HRIController:
         theta_hat, dtheta_hat, _ = obs.output(theta_d)
         ddtheta_hat = self.ddtheta.update(dtheta_hat)
         # motor level (53)
-        tau = self.motor.torque(theta, dtheta, self.tau_o, theta_hat, dtheta_hat, ddtheta_hat)
+        tau = self.motor.torque_stacked(theta, dtheta, self.tau_o, obs.hats)  # = torque(…, θ^_d, θ^_d', θ^_d'')
         saturated = False
         if self._limited:
             # cheap test on Python floats first (faster than numpy for n ≤ ~10)

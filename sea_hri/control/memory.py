@@ -67,6 +67,7 @@ class RegressorMemory:
         self.dt = float(dt)
         self.every = int(every)
         self.decay = math.exp(-self.dt / float(memory_s))
+        self._decay0, self._c0 = np.array(self.decay), np.array(0.0)
         self.gamma_m = float(gamma_m)
         self.Q = np.zeros((p, p))
         self.b = np.zeros(p)
@@ -84,15 +85,17 @@ class RegressorMemory:
 
     def record(self, W: np.ndarray, F_tau: np.ndarray, weight: float) -> None:
         """Add one sample ``(W_q, F[τ])`` with weight ``c_p`` (0 records nothing but still forgets)."""
-        self.Q *= self.decay
-        self.b *= self.decay
+        decay = self._decay0  # 0-d operands: a Python float costs a scalar conversion per ufunc call
+        self.Q *= decay
+        self.b *= decay
         if weight == 0.0:
             return
-        c = self.dt * weight
-        WtW = np.dot(W.T, W, self._WtW)
+        c = self._c0
+        c.fill(self.dt * weight)
+        WtW = W.T.dot(W, self._WtW)
         WtW *= c
         self.Q += WtW
-        Wtf = np.dot(F_tau, W, self._Wtf)
+        Wtf = F_tau.dot(W, self._Wtf)
         Wtf *= c
         self.b += Wtf
 

@@ -112,10 +112,10 @@ class MomentumObserver:
         if Yp_prev is None or dYp is None:
             raise ConfigError("MomentumObserver.update() before reset()")
         u, u_prev, eps = self._u, self._u_prev, self._eps
-        np.dot(Yn, psi, u)
+        Yn.dot(psi, u)
         np.subtract(tau_o, u, u)  # u_k = τ_o − Y_n ψ
         np.subtract(Yp, Yp_prev, dYp)
-        np.dot(dYp, psi, eps)  # (Y_p,k − Y_p,k−1) ψ
+        dYp.dot(psi, eps)  # (Y_p,k − Y_p,k−1) ψ
         u_prev += u
         u_prev *= self._half_dt
         eps -= u_prev  # ε_k = Δp − ½Δt (u_k + u_{k−1})

@@ -54,10 +54,17 @@ class MotorLevel:
         self.project = bool(project)
         self.psi_theta_max = np.full(n, np.inf) if psi_theta_max is None else np.asarray(psi_theta_max, dtype=float)
         self._bounded = bool(np.any(np.isfinite(self.psi_theta_max)))
-        self.psi_theta = np.zeros(n)
-        self.s_theta = np.zeros(n)
-        self.dtheta_r = np.zeros(n)
-        self.ddtheta_r = np.zeros(n)
+        # rows [B, ψ^_θ, K_θ] meet [θ^_r'', θ^_r', s^_θ] in one product (torque_stacked)
+        self._coef = np.zeros((3, n))
+        self._coef[0], self._coef[2] = self.B, self.K_theta
+        self.psi_theta = self._coef[1]
+        self._Q = np.zeros((3, n))  # rows θ^_r'', θ^_r', s^_θ
+        self.ddtheta_r, self.dtheta_r, self.s_theta = self._Q
+        self._Q_r = self._Q[:2]
+        self._S = np.zeros((2, n))  # rows θ', θ
+        self._S_rows = tuple(self._S)
+        self._P = np.zeros((3, n))
+        self._P_rows = tuple(self._P)
         self.tau = np.zeros(n)
         self._tmp = np.zeros(n)
         self._minus_dt_L = -self.dt * self.L_theta
@@ -95,6 +102,25 @@ class MotorLevel:
         tau += tau_o
         tau -= mul(self.K_theta, s_theta, tmp)
         tau += mul(dtheta_r, self.psi_theta, tmp)
+        return tau
+
+    def torque_stacked(self, theta: np.ndarray, dtheta: np.ndarray, tau_o: np.ndarray, hats: np.ndarray) -> np.ndarray:
+        """:meth:`torque` with ``hats`` the (3, n) stack ``[θ^_d'', θ^_d', θ^_d]``
+        (:attr:`sea_hri.control.observer.DesiredInputObserver.hats`): the same operations on the
+        same values, stacked into fewer numpy calls (the result is identical)."""
+        S, Q, P = self._S, self._Q, self._P
+        S0, S1 = self._S_rows
+        S0[...] = dtheta
+        S1[...] = theta
+        R = np.subtract(S, hats[1:3], self._Q_r)  # [θ' − θ^_d', Δθ^]
+        R *= self._minus_alpha0
+        R += hats[0:2]  # [θ^_r'', θ^_r'] = [θ^_d'' − α (θ' − θ^_d'), θ^_d' − α Δθ^]
+        np.subtract(dtheta, self.dtheta_r, self.s_theta)  # s^_θ = θ' − θ^_r'
+        np.multiply(self._coef, Q, P)  # [B θ^_r'', ψ^_θ θ^_r', K_θ s^_θ]
+        P0, P1, P2 = self._P_rows
+        tau = np.add(P0, tau_o, self.tau)
+        tau -= P2
+        tau += P1
         return tau
 
     def adapt(self) -> None:

@@ -52,10 +52,11 @@ class FilteredDerivative:
 
     Args:
         size: Signal length. mode: See above. bandwidth: ``N`` [rad/s] (filtered mode).
-        dt: Sample period [s].
+        dt: Sample period [s]. out: The (size,) array to hold the derivative (default: a new one),
+            e.g. the ``θ^_d''`` row of :attr:`DesiredInputObserver.hats`.
     """
 
-    def __init__(self, size: int, mode: str, bandwidth: float, dt: float) -> None:
+    def __init__(self, size: int, mode: str, bandwidth: float, dt: float, out: np.ndarray | None = None) -> None:
         if mode not in DERIVATIVE_MODES:
             raise ConfigError(f"theta_d_ddot = {mode!r}; known: {DERIVATIVE_MODES}")
         if mode == "filtered" and not (0 < bandwidth < np.inf):
@@ -69,7 +70,8 @@ class FilteredDerivative:
         self._a = (2.0 - nd) / (2.0 + nd)
         self._b = 2.0 * self.N / (2.0 + nd)
         self._a0, self._b0 = np.array(self._a), np.array(self._b)  # cheaper numpy operands
-        self.d = np.zeros(size)
+        self.d = np.zeros(size) if out is None else out  # out: a row of another object's stack (written in place)
+        self.d[...] = 0.0
         self._u_prev = np.zeros(size)
         self._zeta = np.zeros(size)  # ζ_k = a d_{k−1} − b u_{k−1} (filtered mode)
         self._tmp = np.zeros(size)
@@ -120,18 +122,26 @@ class DesiredInputObserver:
         self.K_e = np.asarray(K_e, dtype=float)
         self.L_o = np.asarray(L_o, dtype=float)
         self.dt = float(dt)
-        self.theta_hat = np.zeros(n)
-        # rows [η, e_o] and [ψ^_o, −K_e]: D^_θo η − K_e e_o is one product and one sum
-        self._state = np.zeros((2, n))
-        self.eta, self.e_o = self._state
+        # rows [θ^_d'', θ^_d', θ^_d, η, e_o] (row 0 for the derivative filter, see hats): the motor level
+        # reads [θ^_d'', θ^_d', θ^_d] as one stack, [η, e_o] meets [ψ^_o, −K_e] in one product
+        # (D^_θo η − K_e e_o) and [θ^_d, η] is advanced by one sum
+        self._buf = np.zeros((5, n))
+        #: ``[θ^_d'', θ^_d', θ^_d]`` as one (3, n) view (row 0 written by a FilteredDerivative given it as out)
+        self.hats = self._buf[0:3]
+        self.dtheta_hat, self.theta_hat, self.eta, self.e_o = self._buf[1], self._buf[2], self._buf[3], self._buf[4]
+        self._state = self._buf[3:5]
+        self._advanced = self._buf[2:4]  # [θ^_d, η]
         self._gains = np.zeros((2, n))
         self.psi_o = self._gains[0]
         self._gains[1] = -self.K_e
-        self.dtheta_hat = np.zeros(n)
-        self._t1 = np.zeros(n)
         self._t2 = np.zeros(n)
         self._t3 = np.zeros((2, n))
+        self._t3_rows = tuple(self._t3)
         self._dt_B_inv = self.dt * self.B_inv
+        # increments [θ^_d' Δt, (τ − τ_o − D^_θo η + K_e e_o) Δt/B] of [θ^_d, η], scaled by one product
+        self._incr = np.zeros((2, n))
+        self._incr_rows = tuple(self._incr)
+        self._incr_scale = np.vstack([np.full(n, self.dt), self._dt_B_inv])
         self._minus_dt_L = -self.dt * self.L_o
         self._beta0, self._dt0 = np.array(self.beta), np.array(self.dt)  # cheaper numpy operands
 
@@ -156,20 +166,21 @@ class DesiredInputObserver:
             tau: Applied motor torque [N·m]. tau_o: ``K(θ − q)`` [N·m]. dtheta: ``θ'`` [rad/s].
             adapt: Update ``ψ^_o`` (50).
         """
-        # θ^_d ← θ^_d + Δt θ^_d'
-        self.theta_hat += np.multiply(self.dtheta_hat, self._dt0, self._t1)
         # ψ^_o' = −L_o η ⊙ (θ' − η)   (with η at the current sample)
         if adapt:
             t2 = np.subtract(dtheta, self.eta, self._t2)
             t2 *= self.eta
             t2 *= self._minus_dt_L
-        # η' = B⁻¹ (τ − τ_o − D^_θo η + K_e e_o)
-        t1 = np.subtract(tau, tau_o, self._t1)
-        t3 = np.multiply(self._gains, self._state, self._t3)  # [D^_θo η, −K_e e_o]
-        t1 -= t3[0]
-        t1 -= t3[1]
-        t1 *= self._dt_B_inv
-        self.eta += t1
+        # θ^_d ← θ^_d + Δt θ^_d', η ← η + Δt B⁻¹ (τ − τ_o − D^_θo η + K_e e_o), both with the values
+        # at the current sample: the two increments scaled by one product, added by one sum
+        incr, t1 = self._incr, self._incr_rows[1]
+        incr[0] = self.dtheta_hat
+        np.subtract(tau, tau_o, t1)
+        np.multiply(self._gains, self._state, self._t3)  # [D^_θo η, −K_e e_o]
+        t1 -= self._t3_rows[0]
+        t1 -= self._t3_rows[1]
+        incr *= self._incr_scale
+        self._advanced += incr
         if adapt:
             self.psi_o += self._t2
             if self.project:

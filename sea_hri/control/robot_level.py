@@ -455,7 +455,9 @@ class RobotLevel:
             if self.n <= 3:  # closed-form inverse of G + ε I (a LAPACK call costs ~10 µs here)
                 _inverse_spd_small(G, eps, self._G_inv).dot(self.e_p, e_p)
             else:
-                self._G_diag += eps
+                c0 = self._c0
+                c0.fill(eps)
+                self._G_diag += c0
                 _, _, x, info = self._gesv(G, self.e_p)  # type: ignore[misc]  # set when n > 3
                 if info != 0:
                     raise np.linalg.LinAlgError(f"W L Wᵀ + ε I is singular (LAPACK dgesv info = {info})")

@@ -119,13 +119,19 @@ class Sinusoid:
         self.amplitude = _vector("amplitude", amp, self.m)
         self.omega = _scalar("omega", omega)
         self.phase = _scalar("phase", phase)
+        self._coef = np.zeros((3, 1))  # (s, ω c, −ω² s) per call
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(x_d, x_d', x_d'')`` (new arrays)."""
+        """``(x_d, x_d', x_d'')`` (new arrays: the rows of a block made by this call)."""
         a = self.omega * t + self.phase
         s, c = math.sin(a), math.cos(a)
         w = self.omega
-        return (self.offset + self.amplitude * s, self.amplitude * (w * c), self.amplitude * (-w * w * s))
+        coef = self._coef
+        coef[0, 0], coef[1, 0], coef[2, 0] = s, w * c, -w * w * s
+        # offset + A s, A (ω c), A (−ω² s) in one product (the same elementwise operations)
+        out = np.multiply(coef, self.amplitude)
+        out[0] += self.offset
+        return out[0], out[1], out[2]
 
 
 class Constant:
