@@ -98,6 +98,7 @@ def _surely_valid(meas: Measurement, n: int, m: int | None) -> bool:
 
 
 _F64 = np.dtype(np.float64)
+_OFFSET_MODES = {"capture": 0.0, "return": 1.0, "engaged": 2.0}  # the "offset_mode" signal
 
 
 @dataclass(frozen=True)
@@ -751,7 +752,7 @@ class HRIController:
             "x_d": self.x_d.copy(),
             "x_ref": self.x_ref.copy(),
             "dx_ref": self.dx_ref.copy(),
-            "offset_mode": {"capture": 0.0, "return": 1.0, "engaged": 2.0}[self.offset.mode],
+            "offset_mode": _OFFSET_MODES[self.offset.mode],
             "dq_r": rl.dq_r.copy(),
             "ddq_r": rl.ddq_r.copy(),
             "s_q": rl.s_q.copy(),

@@ -109,7 +109,12 @@ def singular_damping(
     eps2 = threshold * threshold
     k = m - 1
     det, adj = _det_adjugate(A0)  # type: ignore[misc]  # not None for m ≤ 3
-    T = float(A0.trace()) / k if m > 1 else 1.0
+    if m > 1:  # tr(A0) in Python floats (the same sum as A0.trace(), without a numpy call)
+        rows = A0.tolist()
+        trace = rows[0][0] + rows[1][1] if m == 2 else rows[0][0] + rows[1][1] + rows[2][2]
+        T = trace / k
+    else:
+        T = 1.0
     if T <= 0.0:  # J = 0: as singular as it gets (μ = 0), and no finite derivative of μ to follow
         return damping * damping, 0.0
     mu = det / T**k if m > 1 else det

@@ -45,6 +45,7 @@ def beyond_limits(q: np.ndarray, dq: np.ndarray) -> bool:
 
 
 _Q2, _DQ2 = DIVERGENCE_LIMITS[0] ** 2, DIVERGENCE_LIMITS[1] ** 2
+_F64 = np.dtype(np.float64)
 
 
 def _within_squares(x: np.ndarray, bound2: float) -> bool:
@@ -201,7 +202,7 @@ def _loop(
     for k in range(steps):
         q_true, dq_true = plant.q, plant.dq
         kin.update(q_true, dq_true)
-        f = np.asarray(human.force(float(plant.t), kin.x.copy(), kin.J @ dq_true), dtype=float)
+        f = np.asarray(human.force(float(plant.t), kin.x.copy(), kin.J.dot(dq_true)), dtype=float)
         if meas.f_e is not None:
             f_meas = f + (np.asarray(meas.f_e) - f_applied)  # keep the sensor noise
         else:
@@ -234,6 +235,8 @@ def _loop(
             if key not in cols:
                 if type(value) is float:  # immutable: stacked as np.array(value) would be
                     extra.setdefault(key, []).append(value)
+                elif type(value) is np.ndarray and value.dtype == _F64:  # np.array(value, dtype=float), cheaper
+                    extra.setdefault(key, []).append(value.copy())
                 else:
                     extra.setdefault(key, []).append(np.array(value, dtype=float))
         k_done = k + 1
