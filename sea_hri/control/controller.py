@@ -737,6 +737,10 @@ class HRIController:
         """Current ``ψ^_q`` (a copy)."""
         return self.robot_level.psi.copy()
 
+    #: Every value of :attr:`signals` is a new float64 array or a Python float, shared with nothing:
+    #: a logger may keep them as they are (:func:`sea_hri.sim.simulation.simulate` then copies nothing).
+    signals_fresh = True
+
     @property
     def signals(self) -> Mapping[str, np.ndarray | float]:
         """Signals of the last step (copies), SI: see the keys."""

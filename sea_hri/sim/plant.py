@@ -68,6 +68,7 @@ Example::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -273,6 +274,32 @@ class PlantConfig:
         k = integer_substeps(self.control_dt_s, self.dt_s)
         assert k is not None  # __post_init__ refused any other ratio
         return k
+
+
+#: ``Measurement`` (a frozen dataclass, no ``__post_init__``, no slots) can be made by filling the
+#: instance dict: its generated ``__init__`` does nothing else, at one ``object.__setattr__`` per field
+_FILL_MEASUREMENT = (
+    not hasattr(Measurement, "__post_init__")
+    and not hasattr(Measurement, "__slots__")
+    and [f.name for f in dataclasses.fields(Measurement)] == ["t", "q", "dq", "theta", "dtheta", "f_e", "tau_o"]
+)
+
+
+def new_measurement(
+    t: float,
+    q: np.ndarray,
+    dq: np.ndarray,
+    theta: np.ndarray,
+    dtheta: np.ndarray,
+    f_e: np.ndarray | None,
+    tau_o: np.ndarray | None,
+) -> Measurement:
+    """``Measurement(t, q, dq, theta, dtheta, f_e, tau_o)``, the same object made cheaper (~3 µs less)."""
+    if not _FILL_MEASUREMENT:
+        return Measurement(t, q, dq, theta, dtheta, f_e, tau_o)
+    new = object.__new__(Measurement)
+    new.__dict__.update(t=t, q=q, dq=dq, theta=theta, dtheta=dtheta, f_e=f_e, tau_o=tau_o)
+    return new
 
 
 def _square_norm(x: np.ndarray) -> float:
@@ -621,9 +648,9 @@ class ElasticJointPlant:
             q, dq, th, dth = r[:n], r[n : 2 * n], r[2 * n : 3 * n], r[3 * n : 4 * n]
             f = r[4 * n :]
             f += self._fe_applied
-            return Measurement(self.t, q, dq, th, dth, f, self._K * (th - q))
+            return new_measurement(self.t, q, dq, th, dth, f, self._K * (th - q))
         s = self._meas_dot(self._Z)
-        return Measurement(
+        return new_measurement(
             self._t0 + self._k * self._control_dt,
             s[:n],
             s[n : 2 * n],

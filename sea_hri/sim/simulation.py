@@ -27,6 +27,7 @@ import numpy as np
 from ..core.errors import ConfigError, MeasurementError, SeaHriError
 from ..core.measurement import Measurement
 from ..model.kinematics import TaskKinematics
+from .plant import ElasticJointPlant, new_measurement
 
 #: ``(|q| [rad], |q'| [rad/s])`` beyond which a run counts as diverged.
 DIVERGENCE_LIMITS = (1e3, 1e4)
@@ -140,7 +141,8 @@ def simulate(
             ``t``, ``q``, ``dq``, ``theta``, ``dtheta``, ``control_dt_s`` and ``step``), already
             reset to the initial state.
         controller: Anything with ``reset(measurement)``, ``step(measurement) -> τ`` and
-            ``signals``.
+            ``signals`` (copied per step, unless the controller has ``signals_fresh = True``: its
+            values are then new float64 arrays or floats, kept as they are).
         human: Anything with ``force(t, x, dx) -> f_e``.
         duration_s: Simulated duration [s] (``round(duration_s / control_dt_s)`` steps).
         callback: ``callback(k, measurement, tau, signals)`` after each step (progress,
@@ -197,10 +199,15 @@ def _loop(
     """The stepping loop of :func:`simulate`; returns ``(rows written, diverged_at_s)``."""
     m = kin.x.size
     f_applied = np.zeros(m)  # the force the plant applied over the last period
+    fresh = getattr(controller, "signals_fresh", False) is True
+    own = type(plant) is ElasticJointPlant
     diverged: float | None = None
     k_done = 0
     for k in range(steps):
-        q_true, dq_true = plant.q, plant.dq
+        if own:  # the plant's own state arrays, read before the plant.step that changes them (no copies)
+            q_true, dq_true, theta_true, dtheta_true = plant._q, plant._dq, plant._theta, plant._dtheta
+        else:
+            q_true, dq_true = plant.q, plant.dq
         kin.update(q_true, dq_true)
         f = np.asarray(human.force(float(plant.t), kin.x.copy(), kin.J.dot(dq_true)), dtype=float)
         if meas.f_e is not None:
@@ -208,7 +215,7 @@ def _loop(
         else:
             f_meas = f
         if type(meas) is Measurement:  # dataclasses.replace, without its generic machinery
-            meas = Measurement(meas.t, meas.q, meas.dq, meas.theta, meas.dtheta, f_meas, meas.tau_o)
+            meas = new_measurement(meas.t, meas.q, meas.dq, meas.theta, meas.dtheta, f_meas, meas.tau_o)
         else:
             meas = dataclasses.replace(meas, f_e=f_meas)
         if k == 0 and reset_controller:
@@ -223,8 +230,8 @@ def _loop(
         cols["t"][k] = meas.t
         cols["q"][k] = q_true
         cols["dq"][k] = dq_true
-        cols["theta"][k] = plant.theta
-        cols["dtheta"][k] = plant.dtheta
+        cols["theta"][k] = theta_true if own else plant.theta
+        cols["dtheta"][k] = dtheta_true if own else plant.dtheta
         cols["tau"][k] = tau
         cols["x"][k] = kin.x
         cols["f_e"][k] = f
@@ -233,7 +240,9 @@ def _loop(
                 cols[key][k] = sig[key]
         for key, value in sig.items():
             if key not in cols:
-                if type(value) is float:  # immutable: stacked as np.array(value) would be
+                if fresh:  # new float64 arrays and floats (the controller says so): kept as they are
+                    extra.setdefault(key, []).append(value)
+                elif type(value) is float:  # immutable: stacked as np.array(value) would be
                     extra.setdefault(key, []).append(value)
                 elif type(value) is np.ndarray and value.dtype == _F64:  # np.array(value, dtype=float), cheaper
                     extra.setdefault(key, []).append(value.copy())
@@ -251,7 +260,7 @@ def _loop(
             diverged = float(plant.t)
             break
         f_applied = f
-        if beyond_limits(plant.q, plant.dq):
+        if beyond_limits(plant._q, plant._dq) if own else beyond_limits(plant.q, plant.dq):
             diverged = float(plant.t)
             break
     return k_done, diverged
