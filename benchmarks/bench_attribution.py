@@ -9,7 +9,7 @@ The step is replayed on the measurements of a closed-loop tracking run on the pl
 * reference and damped J⁺: ``RobotLevel.reference`` ((12) and its exact derivative);
 * Slotine–Li: ``RobotLevel.desired_input`` (Y_q of (6), s_q (11), θ_d (15));
 * observer/motor level: ``DesiredInputObserver.output``/``advance`` (49)-(50), θ^_d'', motor level
-  (51)-(54);
+  (51)-(54) (``MotorLevel.torque_stacked``, or ``torque`` in older trees);
 * adaptation: ``RobotLevel.adapt`` (filtered regressor (7) every ``composite_every`` steps, (16));
 * glue: the rest of ``HRIController.step`` (instrumented total minus the stages).
 
@@ -70,6 +70,8 @@ def _instrument(ctl: HRIController) -> dict[str, list[int]]:
     acc: dict[str, int] = defaultdict(int)
 
     def wrap(obj: object, attr: str, stage: str) -> None:
+        if not hasattr(obj, attr):  # a method of another version of the code
+            return
         fn: Callable = getattr(obj, attr)
         clock = time.perf_counter_ns
 
@@ -89,7 +91,7 @@ def _instrument(ctl: HRIController) -> dict[str, list[int]]:
     wrap(rl, "reference", STAGES[2])
     wrap(rl, "desired_input", STAGES[3])
     for obj, attr in ((ctl.observer, "output"), (ctl.ddtheta, "update"), (ctl.motor, "torque"),
-                      (ctl.motor, "adapt"), (ctl.observer, "advance")):
+                      (ctl.motor, "torque_stacked"), (ctl.motor, "adapt"), (ctl.observer, "advance")):
         wrap(obj, attr, STAGES[4])
     wrap(rl, "adapt", STAGES[5])
     return acc  # type: ignore[return-value]

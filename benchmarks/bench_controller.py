@@ -27,6 +27,7 @@ and the ratios step / (sea_hri kinematics + regressor calls) and step / (bare Pi
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -171,6 +172,8 @@ def main() -> None:
     parser.add_argument("--composite-every", type=int, nargs="+", default=[1, 4])
     parser.add_argument("--intents", nargs="+", default=["force"], choices=["force", "tau_o", "tau_ext"])
     args = parser.parse_args()
+    print(f"load: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores (1-min average; the figures are from the"
+          " least disturbed of 5 blocks)")
     print("step: one HRIController.step (median, mean, p90); sat = share of steps with saturated torque.\n"
           "  Beside it, same run, same states: kin/Y_SL/W = sea_hri calls (TaskKinematics.update,\n"
           "  Regressors.slotine_li averaged over the 3-call and 2-call steps, momentum_and_rest as the\n"
