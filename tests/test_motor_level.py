@@ -73,3 +73,24 @@ def test_friction_bound_from_the_controller_config():
     with pytest.raises(ConfigError):
         ControllerConfig(psi_theta_max_Nms_per_rad=0.0)
     assert ControllerConfig(psi_theta_max_Nms_per_rad=(1.0, 2.0)).psi_theta_max_Nms_per_rad == (1.0, 2.0)
+
+
+def test_torque_stacked_is_torque_bit_for_bit():
+    """``torque_stacked`` (the controller's) runs the same operations as ``torque`` on stacks."""
+    rng = np.random.default_rng(5)
+    n = 7
+    a = MotorLevel(rng.uniform(0.1, 1.0, n), 30.0, rng.uniform(5, 50, n), rng.uniform(0, 1e-2, n), DT)
+    b = MotorLevel(a.B, a.alpha, a.K_theta, a.L_theta, DT)
+    a.reset(rng.uniform(0.0, 2.0, n))
+    b.reset(a.psi_theta.copy())
+    for _ in range(50):
+        th, dth, tau_o = rng.standard_normal((3, n))
+        hats = rng.standard_normal((3, n))  # [θ^_d'', θ^_d', θ^_d]
+        t1 = a.torque(th, dth, tau_o, hats[2], hats[1], hats[0]).copy()
+        t2 = b.torque_stacked(th, dth, tau_o, hats).copy()
+        assert np.array_equal(t1, t2)
+        for x, y in ((a.s_theta, b.s_theta), (a.dtheta_r, b.dtheta_r), (a.ddtheta_r, b.ddtheta_r)):
+            assert np.array_equal(x, y)
+        a.adapt()
+        b.adapt()
+        assert np.array_equal(a.psi_theta, b.psi_theta)

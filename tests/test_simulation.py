@@ -89,3 +89,29 @@ def test_callback_can_stop_and_bad_duration(robot):
     assert calls == list(range(10)) and log.t.size == 10 and not log.diverged
     with pytest.raises(ConfigError, match="duration_s"):
         simulate(plant, HoldGravity(robot), RampHoldForce(1, 2, 0.1, (0.0, 0.0)), -1.0)
+
+
+def test_fast_paths_decide_as_the_element_wise_tests():
+    """``beyond_limits`` and ``new_measurement``: the cheap forms give what the plain ones give."""
+    from sea_hri.core.measurement import Measurement
+    from sea_hri.sim.plant import new_measurement
+    from sea_hri.sim.simulation import DIVERGENCE_LIMITS, beyond_limits
+
+    z = np.zeros(3)
+    for q, dq, expected in (
+        (z, z, False),
+        (np.full(3, 999.0), z, False),
+        (np.array([0.0, 1e3 + 1e-9, 0.0]), z, True),
+        (z, np.array([0.0, -DIVERGENCE_LIMITS[1] * 1.0001, 0.0]), True),
+        (np.array([np.nan, 0.0, 0.0]), z, True),
+        (z, np.array([0.0, np.inf, 0.0]), True),
+        (np.full(3, 1e200), z, True),
+        (np.full(3, 600.0), z, False),  # qᵀq > 1e6 but every |q_i| < 1e3: the element-wise test decides
+    ):
+        with np.errstate(over="ignore"):  # as in simulate()
+            assert beyond_limits(q, dq) is expected
+    args = (0.5, z, z + 1, z + 2, z + 3, None, z + 4)
+    m, ref = new_measurement(*args), Measurement(*args)
+    assert type(m) is Measurement and repr(m) == repr(ref) and vars(m).keys() == vars(ref).keys()
+    with pytest.raises(AttributeError):
+        m.t = 1.0  # still frozen
