@@ -214,8 +214,11 @@ class Regressors:
         self._dvJ = np.zeros((nb, 2, 6, n))
         self._dvJ_rows = self._dvJ.reshape(-1) if self._single else self._dvJ.reshape(nb * 12, n)
         self._dvJ_T = self._dvJ.transpose(0, 1, 3, 2)
-        self._jac = self._dvJ[:, 1]
-        self._vel = np.zeros((nb, 6))
+        # [∂v_b/∂q; J_b] q' for every body in one matrix-vector product (a dot, cheaper than a batched
+        # matmul over the J_b alone); the body velocities v_b = J_b q' are its J rows (a view)
+        self._dvJ_2d = self._dvJ.reshape(nb * 12, n)
+        self._v_all = np.zeros(nb * 12)
+        self._vel = self._v_all.reshape(nb, 2, 6)[:, 1]
         self._H = np.zeros((nb, 6, 10))
         self._H_flat = self._H.reshape(nb, 60)
         self._H_b = self._H[:, None]
@@ -326,7 +329,7 @@ class Regressors:
             if not args or args[0][1] is not kinematics:
                 args = self._vd_args_other = self._velocity_derivative_args(kinematics)
         np.concatenate(list(_chain(starmap(pin.getJointVelocityDerivatives, args))), out=self._dvJ_rows)
-        np.matmul(self._jac, dq, self._vel)  # body spatial velocities (linear, angular), LOCAL
+        self._dvJ_2d.dot(dq, self._v_all)  # body spatial velocities (linear, angular), LOCAL, in _vel
         self._vel.dot(_H_MAP, self._H_flat)  # I_b v_b = H_b π_b (a 2-D product: dot, cheaper than matmul)
         # per body: (∂v_b/∂q)ᵀ H_b into Y_n's block (∂T/∂q = Σ_b (∂v_b/∂q)ᵀ I_b v_b) and J_bᵀ H_b
         # into Y_p's block (M q' = Σ_b J_bᵀ I_b v_b), in one batched product
