@@ -1,7 +1,8 @@
 """Robustness matrix of the HRI controller: wrong estimates, plant damping, stiffness error, sensor effects.
 
 Run: ``python benchmarks/robustness.py [--robot two_link|panda|all] [--workers N] [--quick] [--no-sensors]
-[--gains paper|tuned] [--json PATH]``, or ``python benchmarks/robustness.py --counts-from PATH``.
+[--gains paper|tuned] [--set-gain NAME=VALUE ...] [--set-engagement NAME=VALUE ...] [--json PATH]``, or
+``python benchmarks/robustness.py --counts-from PATH``, or ``python benchmarks/robustness.py --floor``.
 
 Runs the cases of :func:`sea_hri.app.robustness.two_link_matrix` (144 two-link cases, ~7-15 s each) and
 :func:`~sea_hri.app.robustness.panda_matrix` (4 Panda cases) in a process pool, and prints one row per
@@ -12,9 +13,16 @@ two-link cases; the Panda's ψ_q 0.5 / 1.5 with ψ_θ = 0). ``--no-sensors`` run
 ``--gains tuned`` replaces the default gains (the paper's V-A gains on the two-link arm, ``panda_gains`` on the
 Panda) by those :func:`sea_hri.control.tuning.design_gains` finds for the robot's SEAs at 1 kHz (as
 ``sea-hri tune``, one period of latency in the model, the link velocity observer with the sensor effects),
-designed once at the matrix's start configuration. ``--counts-from PATH`` runs nothing: it reads a file
+designed once at the matrix's start configuration. ``--set-gain K_q=8`` changes one gain of the two-link
+arm's (``Gains`` field name and value, repeatable; e.g. the paper's V-A gains with ``K_q = 8`` instead of 20,
+which damps their 16 Hz mode; see ``docs/robustness.md``). ``--set-engagement omega_capture_rad_s=5`` changes one
+field of the controller's :class:`~sea_hri.control.engagement.EngagementConfig` in every case (repeatable).
+``--counts-from PATH`` runs nothing: it reads a file
 written by ``--json`` and prints how many two-link cases meet every limit (per stiffness factor) and how many
-miss each one.
+miss each one. ``--floor`` runs only the true-model case (``ψ^_q = ψ_q``, ``ψ^_θ = D_θ``, ``D_q = 2.5``, ``K`` × 1)
+and prints the torque's per-step ``|Δτ|`` over steady tracking before the push (2-8 s): the floor the sensor
+chain alone puts under the release-step limit, with every sensor effect, with the noise off (quantisation and
+latency only), and without sensor effects, for the paper's gains and for those of ``--set-gain``.
 """
 
 from __future__ import annotations
@@ -26,6 +34,8 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+
+import numpy as np
 
 from sea_hri import load_robot
 from sea_hri.app.robustness import (
@@ -44,6 +54,7 @@ from sea_hri.app.robustness import (
 )
 from sea_hri.app.tune import describe
 from sea_hri.control import Gains
+from sea_hri.control.engagement import EngagementConfig
 from sea_hri.control.tuning import design_gains
 
 
@@ -107,9 +118,40 @@ def print_counts(path: str) -> None:
                 print(f"  misses: {label}: " + "; ".join(v))
 
 
-def _run(case: RobustnessCase, gains: Gains | None) -> CaseResult:
+def _run(case: RobustnessCase, gains: Gains | None, engagement: EngagementConfig | None) -> CaseResult:
     """One case in a worker, without its time series (they are not printed; keeps the results small)."""
-    return dataclasses.replace(run_case(case, gains=gains), trace=None)
+    controller = None if engagement is None else {"engagement": engagement}
+    return dataclasses.replace(run_case(case, controller=controller, gains=gains), trace=None)
+
+
+def _changes(items: list[str], cls: type, option: str, parser: argparse.ArgumentParser) -> dict[str, float]:
+    """``NAME=VALUE`` items as ``{name: float}``, each name a field of the dataclass ``cls``."""
+    fields = {f.name for f in dataclasses.fields(cls)}
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or name not in fields:
+            parser.error(f"{option} {item!r}: expected NAME=VALUE with NAME a field of {cls.__name__}")
+        out[name] = float(value)
+    return out
+
+
+def print_floor(gains: list[tuple[str, Gains]]) -> None:
+    """``--floor``: per-step ``|Δτ|`` [N·m] over 2-8 s of the true-model case, by gains and sensor effects."""
+    effects = {
+        "sensor effects on": SensorEffects(),
+        "noise off": SensorEffects(noise_q_rad=0.0, noise_theta_rad=0.0, noise_tau_o_Nm=0.0, noise_force_N=0.0),
+        "sensor effects off": SensorEffects.off(),
+    }
+    print("true-model case, per-step |Δτ| over steady tracking (2-8 s) [N·m]: max / rms")
+    for name, g in gains:
+        for label, sensors in effects.items():
+            case = RobustnessCase(psi_q_fraction=1.0, psi_theta_fraction=1.0, D_q=2.5, sensors=sensors)
+            trace = run_case(case, gains=g).trace
+            assert trace is not None
+            s = (trace.t[1:] >= 2.0) & (trace.t[1:] < 8.0)
+            step = np.abs(np.diff(trace.tau, axis=0))[s]
+            print(f"  {name:>24}, {label:>18}: {step.max():.3f} / {np.sqrt(np.mean(step**2)):.3f}", flush=True)
 
 
 def tuned(robot: str, sensors: SensorEffects) -> Gains:
@@ -138,8 +180,25 @@ def main(argv: list[str] | None = None) -> int:
         default="paper",
         help="paper: the V-A gains (Panda: panda_gains); tuned: design_gains for the robot",
     )
+    parser.add_argument(
+        "--set-gain",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change one gain of the two-link arm's (a Gains field, e.g. K_q=8); repeatable",
+    )
+    parser.add_argument(
+        "--set-engagement",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change one field of the controller's EngagementConfig (e.g. omega_capture_rad_s=5); repeatable",
+    )
     parser.add_argument("--json", metavar="PATH", help="also write every case's figures, by label, as JSON")
     parser.add_argument("--counts-from", metavar="PATH", help="print the summary of a --json file and exit")
+    parser.add_argument(
+        "--floor", action="store_true", help="only the per-step torque of steady tracking, true model (see above)"
+    )
     args = parser.parse_args(argv)
     if args.counts_from:
         print_counts(args.counts_from)
@@ -149,17 +208,29 @@ def main(argv: list[str] | None = None) -> int:
     sensors = SensorEffects.off() if args.no_sensors else SensorEffects()
     todo = cases(args.robot, args.quick, sensors)
     gains = {r: tuned(r, sensors) for r in {c.robot for c in todo}} if args.gains == "tuned" else {}
+    if args.set_gain:
+        changes = _changes(args.set_gain, Gains, "--set-gain", parser)
+        gains["two_link"] = dataclasses.replace(gains.get("two_link", Gains()), **changes)
+    engagement = None
+    if args.set_engagement:
+        engagement = EngagementConfig(**_changes(args.set_engagement, EngagementConfig, "--set-engagement", parser))
     for r, g in gains.items():
-        print(f"{r}: tuned gains {g}", flush=True)
+        print(f"{r}: gains {g}", flush=True)
+    if args.floor:
+        variants = [("paper", Gains())]
+        if "two_link" in gains:
+            variants.append((", ".join(args.set_gain) or "tuned", gains["two_link"]))
+        print_floor(variants)
+        return 0
     print(
         f"{len(todo)} cases on {args.workers} workers, sensors {'off' if args.no_sensors else 'on'}, "
-        f"gains {args.gains}",
+        f"gains {args.gains}" + "".join(f", {item}" for item in args.set_gain + args.set_engagement),
         flush=True,
     )
     start = time.perf_counter()
     results: dict[int, CaseResult] = {}
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        futures = {pool.submit(_run, c, gains.get(c.robot)): i for i, c in enumerate(todo)}
+        futures = {pool.submit(_run, c, gains.get(c.robot), engagement): i for i, c in enumerate(todo)}
         for done, fut in enumerate(as_completed(futures), 1):
             i = futures[fut]
             results[i] = fut.result()

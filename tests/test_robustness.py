@@ -8,6 +8,7 @@ other 135 are marked ``matrix`` and run with ``pytest --matrix`` (about 25 min o
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -28,7 +29,10 @@ from sea_hri.app.robustness import (
     run_case,
     two_link_corners,
     two_link_matrix,
+    violations,
 )
+from sea_hri.control import Gains
+from sea_hri.control.engagement import EngagementConfig
 from sea_hri.core.errors import ConfigError
 from sea_hri.model.regressor import Regressors, true_parameters
 from sea_hri.sim.simulation import simulate
@@ -38,6 +42,14 @@ from sea_hri.sim.simulation import simulate
 #: what was measured (plus a small floor), so a change that makes any case markedly worse fails.
 MEASURED_FILE = Path(__file__).parent / "data" / "robustness_two_link.json"
 MEASURED: dict[str, dict[str, float | None]] = json.loads(MEASURED_FILE.read_text()) if MEASURED_FILE.exists() else {}
+
+#: The same matrix with the paper's V-A gains but ``K_q = 8`` and the capture's ``ω_c = 5`` rad/s (``python
+#: benchmarks/robustness.py --robot two_link --set-gain K_q=8 --set-engagement omega_capture_rad_s=5 --json
+#: tests/data/robustness_two_link_kq8_wc5.json``): the settings for these sensors (docs/robustness.md).
+KQ8_GAINS = Gains(K_q=8.0)
+KQ8_CONTROLLER = {"engagement": EngagementConfig(omega_capture_rad_s=5.0)}
+MEASURED_KQ8_FILE = Path(__file__).parent / "data" / "robustness_two_link_kq8_wc5.json"
+MEASURED_KQ8: dict[str, dict[str, float | None]] = json.loads(MEASURED_KQ8_FILE.read_text())
 
 #: (factor, floor) of the bound on each figure: ``value <= factor · measured + floor``.
 MARGINS: dict[str, tuple[float, float]] = {
@@ -211,11 +223,9 @@ def test_sensors_off_reproduces_simulate(true_model_off):
 
 
 # --- the matrix ---------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("case", _matrix_params())
-def test_matrix_case(case):
-    measured = MEASURED.get(case.label)
-    assert measured is not None, f"{case.label}: not in {MEASURED_FILE.name} (rerun the benchmark with --json)"
-    r = run_case(case)
+def _check_against_measured(case: RobustnessCase, r: CaseResult, measured: dict[str, float | None] | None) -> None:
+    """``r`` within :data:`MARGINS` of what was measured, and missing no issue limit the measured run met."""
+    assert measured is not None, f"{case.label}: not in the measured file (rerun the benchmark with --json)"
     assert (r.diverged_at_s is None) == (measured["diverged_at_s"] is None), f"diverged at {r.diverged_at_s} s"
     failed = []
     for name, (factor, floor) in MARGINS.items():
@@ -225,3 +235,25 @@ def test_matrix_case(case):
         if value is None or not math.isfinite(value) or value > factor * ref + floor:
             failed.append(f"{name} = {value!r} > {factor:g} × {ref!r} + {floor:g}")
     assert not failed, "; ".join(failed)
+    # A case that met every limit with a 20 % margin must still meet every limit (nearer the limits, the 2x
+    # bounds above decide: the loop is lightly damped, and a rounding-level change may move a figure by more).
+    # The yield keeps its limit: it is set by the weight shaper alone (43 ms in every case).
+    limits = Limits.for_robot(case.robot)
+    tight = dataclasses.replace(
+        limits, **{k: 0.8 * v for k, v in dataclasses.asdict(limits).items() if isinstance(v, float) and k != "yield_s"}
+    )
+    if not violations(measured, tight):
+        assert not r.violations(limits), f"met every limit when measured, now: {r.violations(limits)}"
+
+
+@pytest.mark.parametrize("case", _matrix_params())
+def test_matrix_case(case):
+    _check_against_measured(case, run_case(case), MEASURED.get(case.label))
+
+
+@pytest.mark.parametrize("case", _matrix_params())
+def test_matrix_case_kq8_wc5(case):
+    """``K_q = 8``, ``ω_c = 5`` rad/s, sensor effects on (docs/robustness.md: 132 of 144 cases meet every limit,
+    none saturates; a push step above 10 N·m from 150 % estimates with ``ω_c = 20``)."""
+    r = run_case(case, controller=KQ8_CONTROLLER, gains=KQ8_GAINS)
+    _check_against_measured(case, r, MEASURED_KQ8.get(case.label))

@@ -80,6 +80,10 @@ class EngagementConfig:
         omega_up_rad_s: Bandwidth of the rising weight (re-engagement) [rad/s]; ignored
             (= ``omega_down_rad_s``) when safe re-engagement is off.
         omega_capture_rad_s: Bandwidth ``ω_c`` of the capture of the arm by the offset [rad/s].
+            While capturing, ``M^ q''_r`` feeds the arm's acceleration back with the gain
+            ``w_r (M^/M)(K/K^)``: above 1 (inertias over-estimated, ``w_r`` still near 1 at the
+            push) a lower ``ω_c`` keeps that positive feedback small (docs/robustness.md: 5 rad/s
+            takes the push step from 150 % estimates from 22.6 to at most 9.7 N·m).
         capture_below_w: Raw weight (10) below which the human is taken to be in charge and the
             offset captures the arm, in (0, 1]. Above it (a light touch, or nobody) the
             reference is not re-planned onto the arm.
