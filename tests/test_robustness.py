@@ -66,9 +66,10 @@ MARGINS: dict[str, tuple[float, float]] = {
 CORNERS = {c.label for c in two_link_corners()}
 
 
-def _matrix_params() -> list:
+def _matrix_params(default: set[str] = CORNERS) -> list:
+    """Every case of the matrix; those not in ``default`` marked ``slow`` and ``matrix`` (run with --matrix)."""
     return [
-        pytest.param(c, id=c.label, marks=() if c.label in CORNERS else (pytest.mark.slow, pytest.mark.matrix))
+        pytest.param(c, id=c.label, marks=() if c.label in default else (pytest.mark.slow, pytest.mark.matrix))
         for c in two_link_matrix()
     ]
 
@@ -251,9 +252,18 @@ def test_matrix_case(case):
     _check_against_measured(case, run_case(case), MEASURED.get(case.label))
 
 
-@pytest.mark.parametrize("case", _matrix_params())
+#: The cases of the ``K_q = 8``, ``ω_c = 5`` matrix in the default suite (one per mechanism, to keep CI short): the
+#: start-up sag from half the parameters, the capture from 150 % estimates, the true model; the rest with --matrix.
+KQ8_DEFAULT = {
+    "psi_q=0.5 all, psi_th=0, D_q=0.5, K x0.8",
+    "psi_q=1.5 all, psi_th=0, D_q=0.5, K x0.8",
+    "psi_q=1 all, psi_th=1, D_q=2.5, K x1",
+}
+
+
+@pytest.mark.parametrize("case", _matrix_params(KQ8_DEFAULT))
 def test_matrix_case_kq8_wc5(case):
     """``K_q = 8``, ``ω_c = 5`` rad/s, sensor effects on (docs/robustness.md: 132 of 144 cases meet every limit,
-    none saturates; a push step above 10 N·m from 150 % estimates with ``ω_c = 20``)."""
+    none saturates; with ``ω_c = 20`` the push from 150 % estimates steps by up to 22.8 N·m)."""
     r = run_case(case, controller=KQ8_CONTROLLER, gains=KQ8_GAINS)
     _check_against_measured(case, r, MEASURED_KQ8.get(case.label))
