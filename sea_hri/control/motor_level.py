@@ -89,25 +89,12 @@ class MotorLevel:
             theta, dtheta: ``θ`` [rad], ``θ'`` [rad/s]. tau_o: ``K(θ − q)`` [N·m].
             theta_hat, dtheta_hat, ddtheta_hat: ``θ^_d``, ``θ^_d'``, ``θ^_d''``.
         """
-        minus_a, tmp = self._minus_alpha0, self._tmp
-        sub, mul = np.subtract, np.multiply
-        # Δθ^ in tmp;  θ^_r' = θ^_d' − α Δθ^;  s^_θ = θ' − θ^_r'
-        dtheta_r = mul(sub(theta, theta_hat, tmp), minus_a, self.dtheta_r)
-        dtheta_r += dtheta_hat
-        s_theta = sub(dtheta, dtheta_r, self.s_theta)
-        # θ^_r'' = θ^_d'' − α (θ' − θ^_d')
-        ddtheta_r = mul(sub(dtheta, dtheta_hat, tmp), minus_a, self.ddtheta_r)
-        ddtheta_r += ddtheta_hat
-        tau = mul(self.B, ddtheta_r, self.tau)
-        tau += tau_o
-        tau -= mul(self.K_theta, s_theta, tmp)
-        tau += mul(dtheta_r, self.psi_theta, tmp)
-        return tau
+        return self.torque_stacked(theta, dtheta, tau_o, np.stack((ddtheta_hat, dtheta_hat, theta_hat)))
 
     def torque_stacked(self, theta: np.ndarray, dtheta: np.ndarray, tau_o: np.ndarray, hats: np.ndarray) -> np.ndarray:
         """:meth:`torque` with ``hats`` the (3, n) stack ``[θ^_d'', θ^_d', θ^_d]``
-        (:attr:`sea_hri.control.observer.DesiredInputObserver.hats`): the same operations on the
-        same values, stacked into fewer numpy calls (the result is identical)."""
+        (:attr:`sea_hri.control.observer.DesiredInputObserver.hats`, read in place on the hot path):
+        ``θ^_r'`` (52), ``s^_θ`` (51), ``θ^_r''`` and ``τ`` (53) in few numpy calls on stacks."""
         S, Q, P = self._S, self._Q, self._P
         S0, S1 = self._S_rows
         S0[...] = dtheta
