@@ -42,7 +42,6 @@ Example (the paper's two-link scenario, section V-A)::
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -73,31 +72,6 @@ LINK_VELOCITIES = ("measured", "observer")
 E_P_SIGNS = ("corrected", "printed")
 
 
-def _surely_valid(meas: Measurement, n: int, m: int | None) -> bool:
-    """True only if ``meas.validate(n, m)`` would pass: float64 arrays of the right shapes whose
-    sums of squares are finite (no numpy reduction; a value above ~1e154 overflows the test, which
-    is then left to :meth:`Measurement.validate`). False says nothing: validate then decides."""
-    t, tau_o, f_e = meas.t, meas.tau_o, meas.f_e
-    if type(t) is not float or not math.isfinite(t):
-        return False
-    shape, nd, f64 = (n,), np.ndarray, _F64
-    total = 0.0
-    for x in (meas.q, meas.dq, meas.theta, meas.dtheta):
-        if type(x) is not nd or x.dtype is not f64 or x.shape != shape:
-            return False
-        total += x.dot(x)
-    if tau_o is not None:
-        if type(tau_o) is not nd or tau_o.dtype is not f64 or tau_o.shape != shape:
-            return False
-        total += tau_o.dot(tau_o)
-    if f_e is not None:
-        if type(f_e) is not nd or f_e.dtype is not f64 or f_e.ndim != 1 or (m is not None and f_e.shape != (m,)):
-            return False
-        total += f_e.dot(f_e)
-    return math.isfinite(total)
-
-
-_F64 = np.dtype(np.float64)
 _OFFSET_MODES = {"capture": 0.0, "return": 1.0, "engaged": 2.0}  # the "offset_mode" signal
 
 
@@ -628,7 +602,7 @@ class HRIController:
         if not self._reset_done:
             raise MeasurementError("HRIController.step() before reset(): call reset(measurement) first")
         meas = measurement
-        if self._validate and not _surely_valid(meas, self.n, self._m_validate):
+        if self._validate:
             meas.validate(self.n, self._m_validate)
         q, dq, theta, dtheta = meas.q, meas.dq, meas.theta, meas.dtheta
         vel_obs = self.velocity_observer

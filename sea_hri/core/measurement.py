@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +44,8 @@ class Measurement:
             n: Expected number of joints.
             m: Expected task dimension of ``f_e`` (skipped when ``None``).
         """
+        if _surely_valid(self, n, m):  # the common case first: a few dot products, no numpy reductions
+            return self
         if not np.isfinite(self.t):
             raise MeasurementError(f"measurement time is not finite: {self.t!r}", field="t")
         for name in ("q", "dq", "theta", "dtheta", "tau_o"):
@@ -65,3 +68,30 @@ class Measurement:
             if not np.all(np.isfinite(self.f_e)):
                 raise MeasurementError(f"measurement field 'f_e' is not finite: {self.f_e!r}", field="f_e")
         return self
+
+
+_F64 = np.dtype(np.float64)
+
+
+def _surely_valid(meas: Measurement, n: int, m: int | None) -> bool:
+    """True only if :meth:`Measurement.validate` ``(n, m)`` passes: float64 arrays of the right shapes whose
+    sums of squares are finite (no numpy reduction; a value above ~1e154 overflows the test, which
+    is then left to the element-wise checks). False says nothing: those checks then decide."""
+    t, tau_o, f_e = meas.t, meas.tau_o, meas.f_e
+    if type(t) is not float or not math.isfinite(t):
+        return False
+    shape, nd, f64 = (n,), np.ndarray, _F64
+    total = 0.0
+    for x in (meas.q, meas.dq, meas.theta, meas.dtheta):
+        if type(x) is not nd or x.dtype is not f64 or x.shape != shape:
+            return False
+        total += x.dot(x)
+    if tau_o is not None:
+        if type(tau_o) is not nd or tau_o.dtype is not f64 or tau_o.shape != shape:
+            return False
+        total += tau_o.dot(tau_o)
+    if f_e is not None:
+        if type(f_e) is not nd or f_e.dtype is not f64 or f_e.ndim != 1 or (m is not None and f_e.shape != (m,)):
+            return False
+        total += f_e.dot(f_e)
+    return math.isfinite(total)
