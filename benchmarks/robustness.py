@@ -1,7 +1,8 @@
 """Robustness matrix of the HRI controller: wrong estimates, plant damping, stiffness error, sensor effects.
 
 Run: ``python benchmarks/robustness.py [--robot two_link|panda|all] [--workers N] [--quick] [--no-sensors]
-[--gains paper|tuned] [--set-gain NAME=VALUE ...] [--set-engagement NAME=VALUE ...] [--json PATH]``, or
+[--gains paper|tuned] [--set-gain NAME=VALUE ...] [--set-engagement NAME=VALUE ...] [--duration S] [--true-model]
+[--json PATH]``, or
 ``python benchmarks/robustness.py --counts-from PATH``, or ``python benchmarks/robustness.py --floor``.
 
 Runs the cases of :func:`sea_hri.app.robustness.two_link_matrix` (144 two-link cases, ~7-15 s each) and
@@ -17,6 +18,9 @@ designed once at the matrix's start configuration. ``--set-gain K_q=8`` changes 
 arm's (``Gains`` field name and value, repeatable; e.g. the paper's V-A gains with ``K_q = 8`` instead of 20,
 which damps their 16 Hz mode; see ``docs/robustness.md``). ``--set-engagement omega_capture_rad_s=5`` changes one
 field of the controller's :class:`~sea_hri.control.engagement.EngagementConfig` in every case (repeatable).
+``--duration S`` runs every case for ``S`` simulated seconds instead of the robot's default (two-link 18 s, Panda
+8 s): the Panda's circle reaches the configuration where its gains burst only after 18 s (``docs/robustness.md``).
+``--true-model`` adds the Panda's true-model case (``ψ^_q = ψ_q``, ``ψ^_θ = D_θ``; the two-link matrix has its own).
 ``--counts-from PATH`` runs nothing: it reads a file
 written by ``--json`` and prints how many two-link cases meet every limit (per stiffness factor) and how many
 miss each one. ``--floor`` runs only the true-model case (``ψ^_q = ψ_q``, ``ψ^_θ = D_θ``, ``D_q = 2.5``, ``K`` × 1)
@@ -56,16 +60,23 @@ from sea_hri.app.tune import describe
 from sea_hri.control import Gains
 from sea_hri.control.engagement import EngagementConfig
 from sea_hri.control.tuning import design_gains
+from sea_hri.core.errors import ConfigError
 
 
-def cases(robot: str, quick: bool, sensors: SensorEffects) -> list[RobustnessCase]:
-    """The cases to run for ``--robot``, ``--quick`` and the sensor effects."""
+def cases(
+    robot: str, quick: bool, sensors: SensorEffects, duration_s: float | None = None, true_model: bool = False
+) -> list[RobustnessCase]:
+    """The cases to run for ``--robot``, ``--quick``, the sensor effects, ``--duration`` and ``--true-model``."""
     out: list[RobustnessCase] = []
     if robot in ("two_link", "all"):
         out += two_link_corners(sensors) if quick else two_link_matrix(sensors)
     if robot in ("panda", "all"):
         panda = panda_matrix(sensors)
         out += [c for c in panda if c.psi_theta_fraction == 0.0] if quick else panda
+        if true_model:
+            out.append(RobustnessCase("panda", 1.0, "all", 1.0, None, 1.0, sensors))
+    if duration_s is not None:
+        out = [dataclasses.replace(c, duration_s=duration_s) for c in out]
     return out
 
 
@@ -194,6 +205,10 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME=VALUE",
         help="change one field of the controller's EngagementConfig (e.g. omega_capture_rad_s=5); repeatable",
     )
+    parser.add_argument(
+        "--duration", type=float, metavar="S", help="simulated seconds of every case (default: the robot's)"
+    )
+    parser.add_argument("--true-model", action="store_true", help="add the Panda's true-model case")
     parser.add_argument("--json", metavar="PATH", help="also write every case's figures, by label, as JSON")
     parser.add_argument("--counts-from", metavar="PATH", help="print the summary of a --json file and exit")
     parser.add_argument(
@@ -206,7 +221,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.workers < 1:
         parser.error("--workers must be >= 1")
     sensors = SensorEffects.off() if args.no_sensors else SensorEffects()
-    todo = cases(args.robot, args.quick, sensors)
+    try:
+        todo = cases(args.robot, args.quick, sensors, args.duration, args.true_model)
+    except ConfigError as exc:
+        parser.error(str(exc))
     gains = {r: tuned(r, sensors) for r in {c.robot for c in todo}} if args.gains == "tuned" else {}
     if args.set_gain:
         changes = _changes(args.set_gain, Gains, "--set-gain", parser)

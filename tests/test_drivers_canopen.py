@@ -40,9 +40,7 @@ from sea_hri.drivers.canopen.od import build_eds
 T = 1e-3
 
 
-
-
-def rig(robot, ids=None, q0=None, timeout=0.2, period=T, lockstep=True):
+def rig(robot, ids=None, q0=None, timeout=0.2, period=T, lockstep=True, rpdo_deadline_periods=2, heartbeat_s=0.5):
     """Emulated arm + driver; ``lockstep``: the driver waits for each SYNC's TPDOs (virtual-clock runs)."""
     ch = f"test-{uuid.uuid4().hex[:8]}"
     ids = ids or list(range(3, 3 + robot.n))
@@ -53,7 +51,8 @@ def rig(robot, ids=None, q0=None, timeout=0.2, period=T, lockstep=True):
         tuple(DriveConfig(j, i) for j, i in zip(robot.joint_names, ids)),
         period_s=period,
         tpdo_timeout_s=timeout,
-        heartbeat_timeout_s=0.5,  # lock-step runs: a wall-time budget that no machine load reaches
+        heartbeat_timeout_s=heartbeat_s,  # lock-step runs: a wall-time budget that no machine load reaches
+        rpdo_deadline_periods=rpdo_deadline_periods,
     )
     return arm, CanopenDriver(cfg, lockstep=arm.lockstep_barrier if lockstep else None)
 
@@ -240,9 +239,10 @@ def test_real_clock_protocol_run_at_100_hz(one_joint):
     """Real clock, default TPDO timeout (0.6 T): the emulated stack in Python keeps 100 Hz on 2 shared
     cores (1 kHz it does not, reliably: see benchmarks/bench_loop.py). The drive's cycle follows 0x1006."""
     P = 0.01
-    arm, drv = rig(one_joint, timeout=None, period=P, lockstep=False)
-    # a protocol test on the real clock, not a watchdog test: the watchdog and the skip limit are relaxed so
-    # that a loaded machine (a CPU hog beside it: compute p99 27 ms once) cannot decide the outcome
+    # a protocol test on the real clock, not a watchdog test: the drives' RPDO deadline and heartbeat, the
+    # watchdog and the skip limit are relaxed so that a loaded machine (a CPU hog beside it: compute p99 27 ms
+    # once; a CI run at 36 % CPU once let two SYNCs pass without an RPDO, EMCY 0x8250) cannot decide the outcome
+    arm, drv = rig(one_joint, timeout=None, period=P, lockstep=False, rpdo_deadline_periods=100, heartbeat_s=5.0)
     sup = SafetySupervisor(
         SafetyLimits.for_robot(one_joint, margin_rad=0.1, max_skipped_periods=10**6, max_age_s=1.0), P
     )

@@ -173,15 +173,21 @@ def test_any_robot_and_task_can_be_pushed(tmp_path, scenario, pixels, extra, w_d
     k_on = int(np.argmax(np.linalg.norm(log.f_e, axis=1) > 0))
     assert abs(log.t[k_on] - t_on) < 0.02
     k_off = int(np.searchsorted(log.t, t_off))
-    gap, gap_d = (float(np.linalg.norm((p_h - spring.point(v))[rows])) for v in (log.x[k_off], log.x_d[k_off]))
+    # the arm against its desired point, over the last 0.2 s of the hold (not at one instant: the desired point
+    # moves along the path, and how near it passes to the handle just at the release depends on when, in
+    # simulated time, a wall-clock paced drag lands; a loaded CI run once gave an instant ratio of 0.59)
+    k_hold = int(np.searchsorted(log.t, t_off - 0.2))
+    p_arm, p_des = (np.array([spring.point(v) for v in x[k_hold:k_off]])[:, rows] for x in (log.x, log.x_d))
+    gap = float(np.linalg.norm(p_h[rows] - p_arm, axis=1).mean())
+    gap_d = float(np.linalg.norm(p_h[rows] - p_des, axis=1).mean())
     k_w = k_on + int(np.argmax(log.w[k_on:] < 0.5))
     print(
         f"play {scenario}: w min {log.w[k_on:].min():.2f}"
         + (f", w < 0.5 after {1000 * (log.t[k_w] - log.t[k_on]):.0f} ms; " if log.w[k_w] < 0.5 else "; ")
-        + f"|f_e| max {np.abs(log.f_e).max():.1f}; at release the arm {100 * gap:.1f} cm from the handle, "
-        f"its desired point {100 * gap_d:.1f} cm"
+        + f"|f_e| max {np.abs(log.f_e).max():.1f}; over the last 0.2 s of the hold the arm {100 * gap:.2f} cm from "
+        f"the handle, its desired point {100 * gap_d:.2f} cm (ratio {gap / gap_d:.3f})"
     )
-    assert gap < 0.35 * gap_d  # measured 0.02 (ur5_obstacle), 0.16 (paper_exp1)
+    assert gap < 0.12 * gap_d  # measured 0.016-0.017 (ur5_obstacle), 0.008-0.051 (paper_exp1), quiet and loaded
     # the weight answers the intent measure, however fast the (wall-clock paced) drag builds it up:
     # below κR w stays 1; once the measure reaches R, w is below 0.5 within 25 ms
     c = load_scenario(scenario).controller
