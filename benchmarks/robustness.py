@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/robustness.py [--robot two_link|panda|all] [--workers N] [--quick] [--no-sensors]
 [--gains paper|tuned] [--set-gain NAME=VALUE ...] [--set-engagement NAME=VALUE ...] [--duration S] [--true-model]
-[--json PATH]``, or
+[--only-effect latency|noise|quantise|difference] [--json PATH]``, or
 ``python benchmarks/robustness.py --counts-from PATH``, or ``python benchmarks/robustness.py --floor``.
 
 Runs the cases of :func:`sea_hri.app.robustness.two_link_matrix` (144 two-link cases, ~7-15 s each) and
@@ -20,6 +20,9 @@ which damps their 16 Hz mode; see ``docs/robustness.md``). ``--set-engagement om
 field of the controller's :class:`~sea_hri.control.engagement.EngagementConfig` in every case (repeatable).
 ``--duration S`` runs every case for ``S`` simulated seconds instead of the robot's default (two-link 18 s, Panda
 8 s): the Panda's circle reaches the configuration where its gains burst only after 18 s (``docs/robustness.md``).
+``--only-effect E`` turns on one sensor effect alone (``latency``: one period of command latency; ``noise``: the
+reading noise of :class:`~sea_hri.app.robustness.SensorEffects`; ``quantise``: the calibration's sensor chain;
+``difference``: ``q'`` from the filtered difference of ``q``), to see which one a gain set cannot take.
 ``--true-model`` adds the Panda's true-model case (``ψ^_q = ψ_q``, ``ψ^_θ = D_θ``; the two-link matrix has its own).
 ``--counts-from PATH`` runs nothing: it reads a file
 written by ``--json`` and prints how many two-link cases meet every limit (per stiffness factor) and how many
@@ -79,6 +82,15 @@ def cases(
         out = [dataclasses.replace(c, duration_s=duration_s) for c in out]
     return out
 
+
+_ON = SensorEffects()
+#: ``--only-effect``: the fields that turn one sensor effect of :class:`SensorEffects` on, at its default size.
+ONE_EFFECT: dict[str, dict[str, object]] = {
+    "latency": {"latency_cycles": _ON.latency_cycles},
+    "noise": {k: getattr(_ON, k) for k in ("noise_q_rad", "noise_theta_rad", "noise_tau_o_Nm", "noise_force_N")},
+    "quantise": {"quantise": True},
+    "difference": {"dq_source": "difference", "velocity_cutoff_hz": _ON.velocity_cutoff_hz},
+}
 
 FIGURES = (
     "diverged_at_s",
@@ -209,6 +221,9 @@ def main(argv: list[str] | None = None) -> int:
         "--duration", type=float, metavar="S", help="simulated seconds of every case (default: the robot's)"
     )
     parser.add_argument("--true-model", action="store_true", help="add the Panda's true-model case")
+    parser.add_argument(
+        "--only-effect", choices=tuple(ONE_EFFECT), help="one sensor effect alone (the others off); see above"
+    )
     parser.add_argument("--json", metavar="PATH", help="also write every case's figures, by label, as JSON")
     parser.add_argument("--counts-from", metavar="PATH", help="print the summary of a --json file and exit")
     parser.add_argument(
@@ -221,6 +236,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.workers < 1:
         parser.error("--workers must be >= 1")
     sensors = SensorEffects.off() if args.no_sensors else SensorEffects()
+    if args.only_effect:
+        if args.no_sensors:
+            parser.error("--only-effect and --no-sensors exclude each other")
+        sensors = dataclasses.replace(SensorEffects.off(), **ONE_EFFECT[args.only_effect])
     try:
         todo = cases(args.robot, args.quick, sensors, args.duration, args.true_model)
     except ConfigError as exc:
@@ -241,7 +260,9 @@ def main(argv: list[str] | None = None) -> int:
         print_floor(variants)
         return 0
     print(
-        f"{len(todo)} cases on {args.workers} workers, sensors {'off' if args.no_sensors else 'on'}, "
+        f"{len(todo)} cases on {args.workers} workers, sensors "
+        + (f"{args.only_effect} only" if args.only_effect else "off" if args.no_sensors else "on")
+        + ", "
         f"gains {args.gains}" + "".join(f", {item}" for item in args.set_gain + args.set_engagement),
         flush=True,
     )

@@ -9,8 +9,11 @@ is built without ``allow_unstable_gains``):
   a uniform ``K_q = 20`` asks 3000 rad/s of the light wrist (M_77 = 0.0067 kg·m²), beyond
   what a 1 kHz loop on a 500+ rad/s link mode can give, and chatters at the torque limit;
 * ``α_θ = 100``, ``K_θ = 150``: ``α_θ² K_θ D_q = 1.5e6 > K²/4 = 1e6`` (34);
-* ``β = 500``, ``K_e = 1e4``: (62b) ``7.5e4 > 2.5e3``, (62c) ``3.6e14 > 2.25e14``;
-  observer poles ``s² + βs + K_e/B`` at −45 and −455 rad/s (0.46 per 1 ms step);
+* ``β = 1000``, ``K_e = 1e4``: (62) holds (``check_gains``); observer poles ``s² + βs + K_e/B`` at −20 and
+  −980 rad/s. ``β = 500`` (poles −45, −455) also meets (62), but its sampled loop has a 76 Hz mode of damping
+  ratio −0.053 where the circle brings joints 1 and 3 near alignment (18-22 s into a run): the torque bursts
+  to the limit there, after the 10 s the runs below last (``benchmarks/robustness.py --robot panda
+  --no-sensors --duration 26 --true-model``);
 * ``R = 5 N`` (κ = 0.7): the light-touch band is 3.5–5 N.
 """
 
@@ -22,9 +25,10 @@ import pytest
 from sea_hri import load_robot
 from sea_hri.app.robustness import PUSH_TIMES_S, panda_gains, panda_push, panda_trajectory
 from sea_hri.control import ControllerConfig, HRIController, check_gains
+from sea_hri.control.tuning import closed_loop_modes
 from sea_hri.model.kinematics import TaskKinematics, damped_pinv
-from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 from sea_hri.model.regressor import true_parameters
+from sea_hri.sim.plant import ElasticJointPlant, PlantConfig
 from sea_hri.sim.simulation import simulate
 
 T1, T2 = PUSH_TIMES_S["panda"]  # push (0, 6, 0) N with 4 ms ramps (3.0 s, 3.5 s)
@@ -61,6 +65,19 @@ def test_panda_gains_meet_the_conditions():
     assert check_gains(panda_gains(robot), robot.sea.K, 1.0).ok
 
 
+#: Configurations of the circle run: the start, and where joints 1 and 3 come near alignment (18.75 s).
+CIRCLE_Q = ((0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785), (-0.02, -0.43, 0.0, -2.57, -0.01, 1.73, 0.79))
+
+
+@pytest.mark.parametrize("q", CIRCLE_Q, ids=("q0", "aligned"))
+def test_panda_gains_damp_every_mode_of_the_sampled_loop(q):
+    """The 1 kHz loop of the Panda gains (exact model, no latency) is damped along the circle: measured
+    least damping ratio 0.206 (q0) and 0.204 (aligned); with ``β = 500``: 0.078 and −0.053."""
+    robot = load_robot("panda")
+    least = closed_loop_modes(robot, panda_gains(robot), 1e-3, [np.array(q)])[0]
+    assert least.damping_ratio > 0.1, least
+
+
 def test_panda_tracks_yields_and_comes_back(panda_run):
     robot, log = panda_run
     assert not log.diverged
@@ -77,10 +94,11 @@ def test_panda_tracks_yields_and_comes_back(panda_run):
 def test_panda_push_and_release_torques(panda_run):
     _, log = panda_run
     t = log.t
-    for a, b in ((T1 - 0.05, T1 + 0.45), (T2 - 0.05, t[-1])):
+    # measured: push peak 27.6, step 5.58 N·m; release peak 25.9, step 3.30 N·m
+    for (a, b), peak, step in (((T1 - 0.05, T1 + 0.45), 55.0, 11.0), ((T2 - 0.05, t[-1]), 52.0, 6.6)):
         s = (t >= a) & (t < b)
-        assert np.abs(log.tau[s]).max() < 55.0  # measured 26.8 (push), 25.8 N·m (release)
-        assert np.abs(np.diff(log.tau[s], axis=0)).max() < 8.0  # measured 3.85, 3.05 N·m
+        assert np.abs(log.tau[s]).max() < peak
+        assert np.abs(np.diff(log.tau[s], axis=0)).max() < step
 
 
 def test_panda_null_space_stays_bounded(panda_run):

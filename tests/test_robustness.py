@@ -147,6 +147,22 @@ def test_setup_builds_the_case():
     assert ctl.config.D_q_lower_bound == 10.0 and ctl.config.composite_every == 2
 
 
+@pytest.mark.slow
+def test_panda_keeps_damped_over_the_whole_circle():
+    """26 s of the Panda run (true model, no sensor effects): past 18 s the circle brings joints 1 and 3 near
+    alignment, where the ``β = 500`` gains burst to the torque limit (1569 saturated steps, per-step ``|Δτ|``
+    304 N·m); ``panda_gains`` (``β = 1000``) stay smooth: measured no saturation and at most 0.099 N·m per
+    step over 6-26 s, the release step 3.22 N·m."""
+    r = run_case(RobustnessCase("panda", sensors=SensorEffects.off(), duration_s=26.0))
+    assert r.trace is not None
+    late = r.trace.t[1:] > 6.0
+    step = float(np.abs(np.diff(r.trace.tau, axis=0))[late].max())
+    print(f"panda 26 s: saturated {r.saturated_steps}, per-step |dtau| over 6-26 s {step:.3f} N·m")
+    assert r.saturated_steps == 0 and r.diverged_at_s is None
+    assert step < 0.2
+    assert r.release_step_Nm < 6.5
+
+
 def test_panda_calibration_matches_the_robot(panda):
     cal = calibration_for(panda)  # check_stiffness inside
     np.testing.assert_allclose(cal.stiffness, panda.sea.K)

@@ -228,11 +228,18 @@ def ik_two_link(x: float, z: float, l1: float = 0.42, l2: float = 0.42) -> np.nd
 
 def panda_gains(robot: SEARobot) -> Gains:
     """Gains of the Panda run (``tests/test_panda_hri.py``): ``K_q = 25 diag M(q0)`` [N·m·s/rad] per joint,
-    ``α_q = 4``, ``α_θ = 100``, ``K_θ = 150``, ``β = 500``, ``K_e = 1e4``, ``R = 5`` N; they meet (34) and
-    (62) for ``K = 2000`` N·m/rad and ``D_q >= 1`` N·m·s/rad."""
+    ``α_q = 4``, ``α_θ = 100``, ``K_θ = 150``, ``β = 1000``, ``K_e = 1e4``, ``R = 5`` N; they meet (34) and
+    (62) for ``K = 2000`` N·m/rad and ``D_q >= 1`` N·m·s/rad.
+
+    ``β = 1000`` [1/s] (``βT = 1`` at 1 kHz), not 500: with ``β = 500`` the sampled loop
+    (:func:`sea_hri.control.tuning.closed_loop_modes`) has a 76 Hz mode of damping ratio −0.053 where the circle
+    takes joints 1 and 3 near alignment (``q ≈ (0, −0.43, 0, −2.57, 0, 1.73, 0.79)``, 18–22 s into the run):
+    ``λ_max(M(q)⁻¹ K_q)`` is 260 rad/s there against 97 at ``q0``, and the torque bursts to the limit. With
+    ``β = 1000`` the least damping ratio is 0.20 there and over a whole run's configurations (docs/robustness.md;
+    ``tests/test_panda_hri.py``). With one period of command latency neither is damped (docs/robustness.md)."""
     M = pin.crba(robot.model, robot.model.createData(), robot.q0)
     K_q = tuple(float(v) for v in np.round(25.0 * np.diag(M), 3))
-    return Gains(alpha_q=4.0, K_q=K_q, alpha_theta=100.0, K_theta=150.0, beta=500.0, K_e=1e4, R=5.0)
+    return Gains(alpha_q=4.0, K_q=K_q, alpha_theta=100.0, K_theta=150.0, beta=1000.0, K_e=1e4, R=5.0)
 
 
 def panda_trajectory(robot: SEARobot) -> Circle:
