@@ -85,6 +85,32 @@ def test_offset_capture_return_engaged_cycle():
     np.testing.assert_allclose(off.o, 0.0)
 
 
+def _capture(cfg: EngagementConfig, w_ref: tuple[float, float], steps: int = 400) -> np.ndarray:
+    """o, o', o'' of a capture of an arm drifting with a constant acceleration, reference weight held."""
+    off = ReferenceOffset(2, cfg, DT)
+    off.reset(0.0, np.zeros(2), np.zeros(2), human_present=True)
+    a = np.array([0.5, -0.3])
+    out = [np.concatenate(off.update(k * DT, 0.5 * a * (k * DT) ** 2, a * k * DT, True, 0.0, None, w_ref))
+           for k in range(steps)]
+    return np.array(out)
+
+
+def test_capture_bandwidth_follows_the_reference_weight():
+    """``omega_capture_push_rad_s`` (ω_p): ω_p + (ω_c − ω_p)(1 − w_r) unless w_r rises, then ω_c."""
+    push = EngagementConfig(omega_capture_rad_s=20.0, omega_capture_push_rad_s=5.0)
+    fixed = {w: EngagementConfig(omega_capture_rad_s=w, omega_capture_push_rad_s=None) for w in (5.0, 12.5, 20.0)}
+    np.testing.assert_array_equal(_capture(push, (1.0, 0.0)), _capture(fixed[5.0], (1.0, 0.0)))  # push starts
+    np.testing.assert_array_equal(_capture(push, (0.5, -3.0)), _capture(fixed[12.5], (0.5, -3.0)))
+    np.testing.assert_array_equal(_capture(push, (0.0, 0.0)), _capture(fixed[20.0], (0.0, 0.0)))  # in charge
+    np.testing.assert_array_equal(_capture(push, (0.9, 2.0)), _capture(fixed[20.0], (0.9, 2.0)))  # release
+    # the bandwidth matters: ω_c = 5 lags the arm more than 20 (lag 3 e''/ω_c² of a constant acceleration)
+    lag5, lag20 = (np.abs(_capture(fixed[w], (1.0, 0.0))[-1, :2] - 0.5 * np.array([0.5, -0.3]) * (399 * DT) ** 2)
+                   for w in (5.0, 20.0))
+    assert np.all(lag5 > 5.0 * lag20)
+    with pytest.raises(ConfigError, match="omega_capture_push_rad_s"):
+        EngagementConfig(omega_capture_push_rad_s=0.0)
+
+
 def test_bad_engagement_config():
     with pytest.raises(ConfigError, match="omega_down_rad_s"):
         EngagementConfig(omega_down_rad_s=0.0)

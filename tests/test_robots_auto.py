@@ -30,15 +30,15 @@ _spec.loader.exec_module(robots_auto)
 #: robot: (rms before the push [mm], return [s], least damping ratio over the loops without and with one
 #: period of latency, noise figure [N·m]) measured by the benchmark.
 MEASURED = {
-    "panda": (0.352, 0.98, 0.034, 18.8),
-    "ur5": (0.309, 1.27, 0.098, 18.6),
-    "ur10": (0.308, 1.15, 0.043, 19.8),
-    "kinova": (0.532, 1.28, 0.036, 18.8),
-    "z1": (0.507, 0.99, 0.034, 18.8),
-    "xarm7": (0.899, 1.35, -0.003, math.inf),  # the loop with the latency is unstable; the simulator has none
+    "panda": (0.352, 1.01, 0.034, 18.8),
+    "ur5": (0.309, 1.31, 0.098, 18.6),
+    "ur10": (0.308, 1.17, 0.043, 19.8),
+    "kinova": (0.532, 1.25, 0.036, 18.8),
+    "z1": (0.507, 1.01, 0.034, 18.8),
+    "xarm7": (0.899, 1.37, -0.003, math.inf),  # the loop with the latency is unstable; the simulator has none
     "bravo7_gripper": (0.542, 0.92, 0.109, 18.6),
-    "so101": (0.953, 1.31, 0.042, 18.8),
-    "two_link": (0.309, 1.13, 0.111, 6.7),
+    "so101": (0.953, 1.30, 0.042, 18.8),
+    "two_link": (0.309, 1.16, 0.111, 6.7),
 }
 
 

@@ -32,7 +32,6 @@ from sea_hri.app.robustness import (
     violations,
 )
 from sea_hri.control import Gains
-from sea_hri.control.engagement import EngagementConfig
 from sea_hri.core.errors import ConfigError
 from sea_hri.model.regressor import Regressors, true_parameters
 from sea_hri.sim.simulation import simulate
@@ -43,12 +42,11 @@ from sea_hri.sim.simulation import simulate
 MEASURED_FILE = Path(__file__).parent / "data" / "robustness_two_link.json"
 MEASURED: dict[str, dict[str, float | None]] = json.loads(MEASURED_FILE.read_text()) if MEASURED_FILE.exists() else {}
 
-#: The same matrix with the paper's V-A gains but ``K_q = 8`` and the capture's ``ω_c = 5`` rad/s (``python
-#: benchmarks/robustness.py --robot two_link --set-gain K_q=8 --set-engagement omega_capture_rad_s=5 --json
-#: tests/data/robustness_two_link_kq8_wc5.json``): the settings for these sensors (docs/robustness.md).
+#: The same matrix with the paper's V-A gains but ``K_q = 8`` (``python benchmarks/robustness.py --robot two_link
+#: --set-gain K_q=8 --json tests/data/robustness_two_link_kq8.json``): the gains for these sensors
+#: (docs/robustness.md), with the default engagement (the capture starting at ``ω_p = 5`` rad/s).
 KQ8_GAINS = Gains(K_q=8.0)
-KQ8_CONTROLLER = {"engagement": EngagementConfig(omega_capture_rad_s=5.0)}
-MEASURED_KQ8_FILE = Path(__file__).parent / "data" / "robustness_two_link_kq8_wc5.json"
+MEASURED_KQ8_FILE = Path(__file__).parent / "data" / "robustness_two_link_kq8.json"
 MEASURED_KQ8: dict[str, dict[str, float | None]] = json.loads(MEASURED_KQ8_FILE.read_text())
 
 #: (factor, floor) of the bound on each figure: ``value <= factor · measured + floor``.
@@ -268,7 +266,7 @@ def test_matrix_case(case):
     _check_against_measured(case, run_case(case), MEASURED.get(case.label))
 
 
-#: The cases of the ``K_q = 8``, ``ω_c = 5`` matrix in the default suite (one per mechanism, to keep CI short): the
+#: The cases of the ``K_q = 8`` matrix in the default suite (one per mechanism, to keep CI short): the
 #: start-up sag from half the parameters, the capture from 150 % estimates, the true model; the rest with --matrix.
 KQ8_DEFAULT = {
     "psi_q=0.5 all, psi_th=0, D_q=0.5, K x0.8",
@@ -278,8 +276,8 @@ KQ8_DEFAULT = {
 
 
 @pytest.mark.parametrize("case", _matrix_params(KQ8_DEFAULT))
-def test_matrix_case_kq8_wc5(case):
-    """``K_q = 8``, ``ω_c = 5`` rad/s, sensor effects on (docs/robustness.md: 132 of 144 cases meet every limit,
-    none saturates; with ``ω_c = 20`` the push from 150 % estimates steps by up to 22.8 N·m)."""
-    r = run_case(case, controller=KQ8_CONTROLLER, gains=KQ8_GAINS)
+def test_matrix_case_kq8(case):
+    """``K_q = 8``, sensor effects on (docs/robustness.md: 133 of 144 cases meet every limit, none saturates; the
+    capture starting at ``ω_p = 5`` rad/s keeps the push step from 150 % estimates at 9.70 N·m, 22.5 without it)."""
+    r = run_case(case, gains=KQ8_GAINS)
     _check_against_measured(case, r, MEASURED_KQ8.get(case.label))

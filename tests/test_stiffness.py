@@ -102,16 +102,16 @@ def test_printed_law_keeps_the_configured_stiffness():
 def test_a_stiffness_20_percent_low_costs_nothing_with_the_estimate():
     """V-A two-link run (true model, D_q = 2.5, sensors off) with the controller's K at 0.8 of the plant's.
 
-    Measured (``python tests/test_stiffness.py``): with the estimate, release peak 16.75 N·m and per-step
-    0.671 N·m, push step 4.27 N·m, final error 0.007 mm, exactly the K x1 figures; with the configured K
-    only: release 300.8 / 36.8 N·m, final error 8.75 mm."""
+    Measured (``python tests/test_stiffness.py``): with the estimate, release peak 16.78 N·m and per-step
+    0.675 N·m, push step 4.26 N·m, final error 0.007 mm, the K x1 figures; with the configured K
+    only: release 302.9 / 37.2 N·m, final error 8.75 mm."""
     case = RobustnessCase(psi_q_fraction=1.0, D_q=2.5, K_factor=0.8, sensors=SensorEffects.off())
     est = run_case(case)
     fixed = run_case(case, controller={"stiffness_estimation": False})
     assert not est.diverged and est.saturated_steps == 0
-    assert est.release_peak_Nm < 2.0 * 16.75 and est.release_step_Nm < 2.0 * 0.671
-    assert est.push_step_Nm < 2.0 * 4.27
-    assert fixed.release_peak_Nm > 0.5 * 300.8  # the term it tests: without it the release peaks
+    assert est.release_peak_Nm < 2.0 * 16.78 and est.release_step_Nm < 2.0 * 0.675
+    assert est.push_step_Nm < 2.0 * 4.26
+    assert fixed.release_peak_Nm > 0.5 * 302.9  # the term it tests: without it the release peaks
     assert est.final_error_m < 0.05e-3 < fixed.final_error_m
 
 

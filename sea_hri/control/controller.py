@@ -635,7 +635,7 @@ class HRIController:
         if self._safe and (offset.mode != "engaged" or human):
             np.subtract(x, x_d, self.e)
             np.subtract(dx, dx_d, self.de)
-            o, do, ddo = offset.update(t, self.e, self.de, human, min(w, w_r), (x_d, dx_d, ddx_d))
+            o, do, ddo = offset.update(t, self.e, self.de, human, min(w, w_r), (x_d, dx_d, ddx_d), (w_r, dw_r))
             np.add(x_d, o, self.x_ref)
             np.add(dx_d, do, self.dx_ref)
             np.add(ddx_d, ddo, self.ddx_ref)

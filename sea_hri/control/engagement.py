@@ -35,8 +35,13 @@ Two problems of the printed law (``docs/equations.md``, "Where sea-hri differs f
     ``w_s`` rises, the robot first only damps the arm's motion. ``o''`` is a state of the
     filter: it is continuous when the capture starts, so ``q''_r`` and ``θ_d`` do not step. A
     light touch (raw ``w`` above ``capture_below_w``) does not capture: while capturing,
-    ``x_ref'' ≈ x''`` and the model term ``M^ q''_r`` feeds the arm's own acceleration back with
-    a gain ``w_r (M^/M)(K/K^)``, which must stay below 1;
+    ``x_ref'' ≈ x''`` within the filter's bandwidth and the model term ``M^ q''_r`` feeds the
+    arm's own acceleration back with a gain ``w_r (M^/M)(K/K^)``, which must stay below 1. It
+    can exceed 1 at the start of a push (inertias over-estimated, ``w_r`` still near 1: the
+    reference weight falls over 0.3 s), so the capture starts at a lower bandwidth ``ω_p``
+    and reaches ``ω_c`` as ``w_r`` falls: ``ω = ω_p + (ω_c − ω_p)(1 − w_r)``. At a release
+    (``w_r`` rising) it runs at ``ω_c``: a slow capture there lags the arm, and the lagged
+    acceleration fed back as ``w_r`` rises made the Panda's release chatter (docs/robustness.md);
   - then **returns** to the path: ``x_ref = (1 − s) A + s x_d`` with the blend
     ``s = 10τ³ − 15τ⁴ + 6τ⁵``, ``τ = (t − t0)/T``, ``T = max(T_min, 1.875 d / v_max,
     √(5.77 d / a_max))``, ``d = ‖o‖``, and ``A`` the arm's captured state brought to rest by a
@@ -52,7 +57,11 @@ Two problems of the printed law (``docs/equations.md``, "Where sea-hri differs f
 Why stability is kept: the analysis (20)-(62) of the paper holds for any bounded reference
 ``x_ref`` with bounded ``x_ref', x_ref''`` and any ``w(t) ∈ [0, 1]`` with ``q''_r`` the exact
 time derivative of ``q'_r`` (``w`` enters ``P`` only through ``w K_q ≥ 0``): ``o`` and
-``w_s`` are such signals, smooth (C¹ in ``o'`` and C¹ in ``w_s``) and bounded.
+``w_s`` are such signals, smooth (C¹ in ``o'`` and C¹ in ``w_s``) and bounded. The capture's
+bandwidth varying between ``ω_p`` and ``ω_c`` changes only the jerk ``o'''``: ``o, o', o''`` stay states
+of the filter, continuous, and bounded for bounded ``e, e'``: the bandwidth moves only while ``w_r``
+falls (a finite time, over which a linear filter with bounded coefficients stays bounded), and is the
+fixed stable filter at ``ω_c`` before and after. So the same argument holds.
 """
 
 from __future__ import annotations
@@ -79,11 +88,15 @@ class EngagementConfig:
             ``q'_r`` [rad/s] (ignored, = ``omega_down_rad_s``, when safe re-engagement is off).
         omega_up_rad_s: Bandwidth of the rising weight (re-engagement) [rad/s]; ignored
             (= ``omega_down_rad_s``) when safe re-engagement is off.
-        omega_capture_rad_s: Bandwidth ``ω_c`` of the capture of the arm by the offset [rad/s].
-            While capturing, ``M^ q''_r`` feeds the arm's acceleration back with the gain
-            ``w_r (M^/M)(K/K^)``: above 1 (inertias over-estimated, ``w_r`` still near 1 at the
-            push) a lower ``ω_c`` keeps that positive feedback small (docs/robustness.md: 5 rad/s
-            takes the push step from 150 % estimates from 22.6 to at most 9.7 N·m).
+        omega_capture_rad_s: Bandwidth ``ω_c`` of the capture of the arm by the offset [rad/s], once the
+            human is in charge and at a release.
+        omega_capture_push_rad_s: Bandwidth ``ω_p`` of the capture at the start of a push [rad/s] (None:
+            ``ω_c`` throughout). Unless the reference weight rises (``w_r' > 0``) the capture runs at
+            ``ω_p + (ω_c − ω_p)(1 − w_r)``: ``ω_p`` while ``w_r`` is near 1, where the feedback gain
+            ``w_r (M^/M)(K/K^)`` of the captured acceleration can exceed 1, ``ω_c`` once it is near 0; at
+            ``ω_c`` while ``w_r`` rises (a release: a slow capture there lags the arm). With the V-A gains
+            and ``K_q = 8`` under sensor effects, 5 rad/s takes the push step from 150 % estimates from
+            22.5 to 9.6 N·m (docs/robustness.md).
         capture_below_w: Raw weight (10) below which the human is taken to be in charge and the
             offset captures the arm, in (0, 1]. Above it (a light touch, or nobody) the
             reference is not re-planned onto the arm.
@@ -100,6 +113,7 @@ class EngagementConfig:
     omega_reference_down_rad_s: float = 20.0
     omega_up_rad_s: float = 5.0
     omega_capture_rad_s: float = 20.0
+    omega_capture_push_rad_s: float | None = 5.0
     capture_below_w: float = 0.5
     return_start_w: float = 0.95
     omega_stop_rad_s: float = 5.0
@@ -120,6 +134,8 @@ class EngagementConfig:
             "T_return_min_s",
         ):
             positive(f"engagement {name}", getattr(self, name))
+        if self.omega_capture_push_rad_s is not None:
+            positive("engagement omega_capture_push_rad_s", self.omega_capture_push_rad_s)
         for name in ("capture_below_w", "return_start_w"):
             if not (0.0 < getattr(self, name) <= 1.0):
                 raise ConfigError(f"engagement {name} = {getattr(self, name)!r} must be in (0, 1]")
@@ -212,13 +228,17 @@ class ReferenceOffset:
         self._anchor3 = np.zeros((3, m))
         self._path3 = np.zeros((3, m))
         # Python floats as numpy operands cost a scalar conversion each (~1 µs): 0-d arrays instead
-        wc = config.omega_capture_rad_s
-        self._wc3 = np.array(wc * wc * wc)
-        self._3wc2 = np.array(3.0 * wc * wc)
-        self._3wc = np.array(3.0 * wc)
+        self._wc3, self._3wc2, self._3wc = np.zeros(()), np.zeros(()), np.zeros(())
+        self._set_bandwidth(config.omega_capture_rad_s)
         self._dt0 = np.array(self.dt)
         self._k = np.zeros(5)  # 0-d views filled per step (scalars of the return)
         self._k0, self._k1, self._k2, self._k3, self._k4 = (self._k[i : i + 1].reshape(()) for i in range(5))
+
+    def _set_bandwidth(self, wc: float) -> None:
+        """The capture filter's coefficients ``ω³, 3ω², 3ω`` for the bandwidth ``wc`` [rad/s]."""
+        self._wc3[...] = wc * wc * wc
+        self._3wc2[...] = 3.0 * wc * wc
+        self._3wc[...] = 3.0 * wc
 
     def reset(
         self,
@@ -295,6 +315,7 @@ class ReferenceOffset:
         human_present: bool,
         w_s: float,
         path: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+        w_ref: tuple[float, float] = (0.0, 0.0),
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(o, o', o'')`` at time ``t`` (arrays owned by this object), then advance.
 
@@ -303,6 +324,8 @@ class ReferenceOffset:
             human_present: The human is in charge (raw weight below ``capture_below_w``).
             w_s: Shaped weight at this sample.
             path: ``(x_d, x_d', x_d'')`` at ``t`` (default zero: ``o`` is then the reference itself).
+            w_ref: ``(w_r, w_r')``, the reference weight and its rate [1, 1/s] (used with
+                ``omega_capture_push_rad_s``).
         """
         cfg = self.config
         if human_present:
@@ -315,6 +338,11 @@ class ReferenceOffset:
             self.ddo[:] = 0.0
             self.mode = ENGAGED
         if self.mode == CAPTURE:
+            wp = cfg.omega_capture_push_rad_s
+            if wp is not None:
+                w_r, dw_r = w_ref
+                wc = cfg.omega_capture_rad_s
+                self._set_bandwidth(wc if dw_r > 0.0 else wp + (wc - wp) * (1.0 - w_r))
             # jerk o''' = wc^3 (e - o) + 3 wc^2 (e' - o') - 3 wc o'' (a triple pole at -wc; o'' is a
             # state, so it is continuous when the capture starts); semi-implicit Euler to t + dt
             # (the same operations as written out in numpy with temporaries, into buffers)
