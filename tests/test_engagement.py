@@ -109,6 +109,10 @@ def test_capture_bandwidth_follows_the_reference_weight():
     assert np.all(lag5 > 5.0 * lag20)
     with pytest.raises(ConfigError, match="omega_capture_push_rad_s"):
         EngagementConfig(omega_capture_push_rad_s=0.0)
+    for name in ("omega_capture_rad_s", "omega_capture_push_rad_s"):  # the filter's step diverges above ω dt ~0.55
+        with pytest.raises(ConfigError, match=f"{name} = 1000.0 rad/s is too fast"):
+            ReferenceOffset(2, EngagementConfig(**{name: 1000.0}), DT)
+    ReferenceOffset(2, EngagementConfig(omega_capture_rad_s=0.4 / DT, omega_capture_push_rad_s=0.4 / DT), DT)
 
 
 def test_bad_engagement_config():

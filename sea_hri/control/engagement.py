@@ -207,10 +207,21 @@ class ReferenceOffset:
         dt: Control period [s].
     """
 
+    #: Largest ``ω dt`` of the capture filter: its semi-implicit Euler step of the triple pole diverges above ~0.55.
+    MAX_OMEGA_DT = 0.4
+
     def __init__(self, m: int, config: EngagementConfig, dt: float) -> None:
         self.m = m
         self.config = config
         self.dt = float(dt)
+        for name in ("omega_capture_rad_s", "omega_capture_push_rad_s"):
+            omega = getattr(config, name)
+            if omega is not None and omega * self.dt > self.MAX_OMEGA_DT:
+                raise ConfigError(
+                    f"engagement {name} = {omega!r} rad/s is too fast for the control period {self.dt!r} s: the "
+                    f"capture filter needs omega·dt <= {self.MAX_OMEGA_DT} "
+                    f"(at most {self.MAX_OMEGA_DT / self.dt:g} rad/s)"
+                )
         self.mode = ENGAGED
         self._t0 = 0.0
         self.T = 0.0
