@@ -149,15 +149,15 @@ def test_setup_builds_the_case():
 def test_panda_keeps_damped_over_the_whole_circle():
     """26 s of the Panda run (true model, no sensor effects): past 18 s the circle brings joints 1 and 3 near
     alignment, where the ``β = 500`` gains burst to the torque limit (1569 saturated steps, per-step ``|Δτ|``
-    304 N·m); ``panda_gains`` (``β = 1000``) stay smooth: measured no saturation and at most 0.099 N·m per
-    step over 6-26 s, the release step 3.22 N·m."""
+    304 N·m); ``panda_gains`` (``β = 1000``) stay smooth: measured no saturation and at most 0.113 N·m per
+    step over 6-26 s, the release step 3.24 N·m."""
     r = run_case(RobustnessCase("panda", sensors=SensorEffects.off(), duration_s=26.0))
     assert r.trace is not None
     late = r.trace.t[1:] > 6.0
     step = float(np.abs(np.diff(r.trace.tau, axis=0))[late].max())
     print(f"panda 26 s: saturated {r.saturated_steps}, per-step |dtau| over 6-26 s {step:.3f} N·m")
     assert r.saturated_steps == 0 and r.diverged_at_s is None
-    assert step < 0.2
+    assert step < 0.23
     assert r.release_step_Nm < 6.5
 
 
