@@ -249,6 +249,7 @@ def test_real_clock_protocol_run_at_100_hz(one_joint):
     ctrl = MotorPDController(one_joint, Sinusoid([0.0], [0.28], math.pi), kp=20.0, kd=1.0)  # soft at 100 Hz
     try:
         res = RealTimeLoop(drv, ctrl, sup, LoopConfig(P)).run(0.5)
+        arm.wait_for_period(drv.last_sync_k)  # the emulator's thread takes every SYNC sent
     finally:
         arm.stop()
     st = res.stats

@@ -36,8 +36,6 @@ T = 1e-3
 ROOT = Path(__file__).resolve().parents[1]
 
 
-
-
 def rig(robot, q0=None, consumers=None, **driver_kw):
     ch = f"test-{uuid.uuid4().hex[:8]}"
     ids = list(range(3, 3 + robot.n))
@@ -457,5 +455,28 @@ def test_a_drive_without_an_object_the_driver_configures_is_a_clear_error(one_jo
         drv.open()  # without brake automation the same drive comes up
         drv.close()
         assert not arm.drives[0].brake_automation
+    finally:
+        arm.stop()
+
+
+def test_wait_for_period_waits_for_the_emulator_and_times_out_without_syncs(one_joint):
+    """``EmulatedArm.wait_for_period``: returns once the drive cycle reached the period, else a DriverError."""
+    ch = f"test-{uuid.uuid4().hex[:8]}"
+    arm = EmulatedArm(one_joint, [3], ArmCalibration([JointCalibration()]), channel=ch).start()
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(DriverError, match="period 3 not reached after 0.05 s"):
+            arm.wait_for_period(3, timeout_s=0.05)  # nobody sends SYNC
+        assert time.monotonic() - t0 < 5.0
+        cfg = CanopenDriverConfig(CanBusConfig("virtual", ch), (DriveConfig("joint", 3),), period_s=0.002)
+        drv = CanopenDriver(cfg, lockstep=arm.lockstep_barrier)
+        try:
+            drv.open()
+            for k in range(1, 4):
+                drv.write(drv.read(k).tau_o)
+        finally:
+            drv.close()
+        arm.wait_for_period(3, timeout_s=10.0)
+        assert arm.k >= 3
     finally:
         arm.stop()

@@ -55,6 +55,7 @@ def run_with_a_stall(robot, producer, stall_s=0.03, k_stall=20):
 
     try:
         res = RealTimeLoop(drv, ctrl, sup, LoopConfig(P), on_cycle=on_cycle).run(0.5)
+        arm.wait_for_period(drv.last_sync_k)  # the emulator's thread takes every SYNC sent
     finally:
         arm.stop()
     assert arm.exception is None
@@ -123,6 +124,9 @@ def test_the_periodic_sync_counter_runs_1_to_240(one_joint):
             drv.write(m.tau_o)
     finally:
         drv.close()
+        # the emulator's thread may still be behind the SYNCs on the bus (a loaded machine: CI once stopped it
+        # two short); let it take every SYNC sent before stopping it
+        arm.wait_for_period(drv.last_sync_k)
         arm.stop()
     assert arm.sync_count == arm.k + 1 and arm.k == drv.last_sync_k > 300
     assert math.isfinite(m.q[0])

@@ -94,7 +94,7 @@ def test_panda_tracks_yields_and_comes_back(panda_run):
 def test_panda_push_and_release_torques(panda_run):
     _, log = panda_run
     t = log.t
-    # measured: push peak 27.6, step 5.58 N·m; release peak 25.9, step 3.30 N·m
+    # measured: push peak 27.6, step 6.06 N·m; release peak 25.8, step 3.32 N·m
     for (a, b), peak, step in (((T1 - 0.05, T1 + 0.45), 55.0, 11.0), ((T2 - 0.05, t[-1]), 52.0, 6.6)):
         s = (t >= a) & (t < b)
         assert np.abs(log.tau[s]).max() < peak

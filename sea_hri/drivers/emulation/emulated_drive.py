@@ -656,6 +656,17 @@ class EmulatedArm:
                 raise DriverError(f"EmulatedArm: SYNC {sync_number} not processed after {timeout_s} s")
             return self._tx_frames.pop(sync_number, 0)
 
+    def wait_for_period(self, k: int, timeout_s: float = 10.0) -> None:
+        """Wait until the drive cycle has reached period ``k`` (:attr:`k`, read from the SYNC counter): the
+        emulator's thread takes the SYNCs on the bus after the master sent them, later on a loaded machine.
+        Raises :class:`DriverError` after ``timeout_s`` of wall time or when the emulator failed."""
+        with self._synced:
+            ok = self._synced.wait_for(lambda: self.k >= k or self.exception is not None, timeout_s)
+        if self.exception is not None:
+            raise DriverError(f"EmulatedArm failed: {self.exception!r}") from self.exception
+        if not ok:
+            raise DriverError(f"EmulatedArm: period {k} not reached after {timeout_s} s (at {self.k})")
+
     # --- the drive cycle ------------------------------------------------------------------------
     def _sync(self, data: bytes) -> None:
         self.sync_count += 1
