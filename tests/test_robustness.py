@@ -278,6 +278,6 @@ KQ8_DEFAULT = {
 @pytest.mark.parametrize("case", _matrix_params(KQ8_DEFAULT))
 def test_matrix_case_kq8(case):
     """``K_q = 8``, sensor effects on (docs/robustness.md: 133 of 144 cases meet every limit, none saturates; the
-    capture starting at ``ω_p = 5`` rad/s keeps the push step from 150 % estimates at 9.70 N·m, 22.5 without it)."""
+    capture starting at ``ω_p = 5`` rad/s keeps the push step from 150 % estimates at 9.70 N·m, 22.6 without it)."""
     r = run_case(case, gains=KQ8_GAINS)
     _check_against_measured(case, r, MEASURED_KQ8.get(case.label))
