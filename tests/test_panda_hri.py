@@ -65,16 +65,16 @@ def test_panda_gains_meet_the_conditions():
     assert check_gains(panda_gains(robot), robot.sea.K, 1.0).ok
 
 
-#: Configurations of the circle run: the start, and where joints 1 and 3 come near alignment (18.75 s).
-CIRCLE_Q = ((0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785), (-0.02, -0.43, 0.0, -2.57, -0.01, 1.73, 0.79))
+#: Where the circle run brings joints 1 and 3 near alignment (18.75 s); None: the start, ``robot.q0``.
+ALIGNED_Q = (-0.02, -0.43, 0.0, -2.57, -0.01, 1.73, 0.79)
 
 
-@pytest.mark.parametrize("q", CIRCLE_Q, ids=("q0", "aligned"))
+@pytest.mark.parametrize("q", (None, ALIGNED_Q), ids=("q0", "aligned"))
 def test_panda_gains_damp_every_mode_of_the_sampled_loop(q):
     """The 1 kHz loop of the Panda gains (exact model, no latency) is damped along the circle: measured
     least damping ratio 0.206 (q0) and 0.204 (aligned); with ``β = 500``: 0.078 and −0.053."""
     robot = load_robot("panda")
-    least = closed_loop_modes(robot, panda_gains(robot), 1e-3, [np.array(q)])[0]
+    least = closed_loop_modes(robot, panda_gains(robot), 1e-3, [robot.q0 if q is None else np.array(q)])[0]
     assert least.damping_ratio > 0.1, least
 
 

@@ -183,9 +183,9 @@ def test_any_robot_and_task_can_be_pushed(tmp_path, scenario, pixels, extra, w_d
     i_h = np.clip(np.searchsorted(ts, log.t[k_a:k_off], side="right") - 1, 0, None)
     p_hw = ps[i_h][:, rows]  # the handle at each step of the hold
     p_arm, p_des = (np.array([spring.point(v) for v in x[k_a:k_off]])[:, rows] for x in (log.x, log.x_d))
-    ratio = np.linalg.norm(p_hw - p_arm, axis=1) / np.linalg.norm(p_hw - p_des, axis=1)
-    k_min = int(np.argmin(ratio))
-    gap, gap_d = float(np.linalg.norm(p_hw - p_arm, axis=1)[k_min]), float(np.linalg.norm(p_hw - p_des, axis=1)[k_min])
+    d_arm, d_des = (np.linalg.norm(p_hw - p, axis=1) for p in (p_arm, p_des))
+    k_min = int(np.argmin(d_arm / d_des))
+    gap, gap_d = float(d_arm[k_min]), float(d_des[k_min])
     k_w = k_on + int(np.argmax(log.w[k_on:] < 0.5))
     print(
         f"play {scenario}: w min {log.w[k_on:].min():.2f}"

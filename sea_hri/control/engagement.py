@@ -240,13 +240,17 @@ class ReferenceOffset:
         self._path3 = np.zeros((3, m))
         # Python floats as numpy operands cost a scalar conversion each (~1 µs): 0-d arrays instead
         self._wc3, self._3wc2, self._3wc = np.zeros(()), np.zeros(()), np.zeros(())
+        self._omega = math.nan  # the bandwidth the coefficients hold [rad/s]
         self._set_bandwidth(config.omega_capture_rad_s)
         self._dt0 = np.array(self.dt)
         self._k = np.zeros(5)  # 0-d views filled per step (scalars of the return)
         self._k0, self._k1, self._k2, self._k3, self._k4 = (self._k[i : i + 1].reshape(()) for i in range(5))
 
     def _set_bandwidth(self, wc: float) -> None:
-        """The capture filter's coefficients ``ω³, 3ω², 3ω`` for the bandwidth ``wc`` [rad/s]."""
+        """The capture filter's coefficients ``ω³, 3ω², 3ω`` for the bandwidth ``wc`` [rad/s] (kept when unchanged)."""
+        if wc == self._omega:
+            return
+        self._omega = wc
         self._wc3[...] = wc * wc * wc
         self._3wc2[...] = 3.0 * wc * wc
         self._3wc[...] = 3.0 * wc

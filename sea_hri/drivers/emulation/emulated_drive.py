@@ -643,28 +643,30 @@ class EmulatedArm:
             with self._synced:
                 self._synced.notify_all()
 
+    def _wait_cycle(self, reached: Callable[[], bool], timeout_s: float) -> bool:
+        """Wait (wall time, at most ``timeout_s``) until ``reached()`` after a drive cycle; whether it was.
+        Raises :class:`DriverError` when the emulator failed."""
+        with self._synced:
+            ok = self._synced.wait_for(lambda: reached() or self.exception is not None, timeout_s)
+        if self.exception is not None:
+            raise DriverError(f"EmulatedArm failed: {self.exception!r}") from self.exception
+        return ok
+
     def lockstep_barrier(self, sync_number: int, timeout_s: float = 30.0) -> int:
         """Wait until the ``sync_number``-th SYNC (1, 2, ...) has been through the drive cycle; return how
         many TPDO frames the drives sent for it (the master then waits for exactly those: a lock-step
         run gives the same result under any machine load). Raises :class:`DriverError` after
         ``timeout_s`` of wall time (the emulator is dead) or when the emulator failed."""
-        with self._synced:
-            ok = self._synced.wait_for(lambda: self.sync_count >= sync_number or self.exception, timeout_s)
-            if self.exception is not None:
-                raise DriverError(f"EmulatedArm failed: {self.exception!r}") from self.exception
-            if not ok:
-                raise DriverError(f"EmulatedArm: SYNC {sync_number} not processed after {timeout_s} s")
+        if not self._wait_cycle(lambda: self.sync_count >= sync_number, timeout_s):
+            raise DriverError(f"EmulatedArm: SYNC {sync_number} not processed after {timeout_s} s")
+        with self.lock:  # the drive cycle writes _tx_frames under it
             return self._tx_frames.pop(sync_number, 0)
 
     def wait_for_period(self, k: int, timeout_s: float = 10.0) -> None:
         """Wait until the drive cycle has reached period ``k`` (:attr:`k`, read from the SYNC counter): the
         emulator's thread takes the SYNCs on the bus after the master sent them, later on a loaded machine.
         Raises :class:`DriverError` after ``timeout_s`` of wall time or when the emulator failed."""
-        with self._synced:
-            ok = self._synced.wait_for(lambda: self.k >= k or self.exception is not None, timeout_s)
-        if self.exception is not None:
-            raise DriverError(f"EmulatedArm failed: {self.exception!r}") from self.exception
-        if not ok:
+        if not self._wait_cycle(lambda: self.k >= k, timeout_s):
             raise DriverError(f"EmulatedArm: period {k} not reached after {timeout_s} s (at {self.k})")
 
     # --- the drive cycle ------------------------------------------------------------------------
