@@ -12,9 +12,10 @@ total wall time. ``--quick`` runs only the corners (:func:`~sea_hri.app.robustne
 two-link cases; the Panda's ψ_q 0.5 / 1.5 with ψ_θ = 0). ``--no-sensors`` runs the same cases with
 :meth:`SensorEffects.off() <sea_hri.app.robustness.SensorEffects.off>` (the controller sees the plant's state).
 ``--gains tuned`` replaces the default gains (the paper's V-A gains on the two-link arm, ``panda_gains`` on the
-Panda) by those :func:`sea_hri.control.tuning.design_gains` finds for the robot's SEAs at 1 kHz (as
-``sea-hri tune``, one period of latency in the model, the link velocity observer with the sensor effects),
-designed once at the matrix's start configuration. ``--set-gain K_q=8`` changes one gain of the two-link
+Panda) by those :func:`sea_hri.app.robustness.tuned_gains` designs for each case: ``sea-hri tune``'s design
+for what that case's controller knows (its spring stiffness, the plant's ``D_q`` as the lower bound, the
+measurement path), at the matrix's start configuration, with one period of latency in the checked loop.
+``--set-gain K_q=8`` changes one gain of the two-link
 arm's (``Gains`` field name and value, repeatable; e.g. the paper's V-A gains with ``K_q = 8`` instead of 20,
 which damps their 16 Hz mode; see ``docs/robustness.md``). ``--set-engagement omega_capture_rad_s=5`` changes one
 field of the controller's :class:`~sea_hri.control.engagement.EngagementConfig` in every case (repeatable).
@@ -44,17 +45,16 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
-from sea_hri import load_robot
 from sea_hri.app.robustness import (
     CaseResult,
     Limits,
     RobustnessCase,
     SensorEffects,
     format_table,
-    ik_two_link,
     missed_counts,
     panda_matrix,
     run_case,
+    tuned_gains,
     two_link_corners,
     two_link_matrix,
     violations,
@@ -62,7 +62,6 @@ from sea_hri.app.robustness import (
 from sea_hri.app.tune import describe
 from sea_hri.control import Gains
 from sea_hri.control.engagement import EngagementConfig
-from sea_hri.control.tuning import design_gains
 from sea_hri.core.errors import ConfigError
 
 
@@ -177,18 +176,6 @@ def print_floor(gains: list[tuple[str, Gains]]) -> None:
             print(f"  {name:>24}, {label:>18}: {step.max():.3f} / {np.sqrt(np.mean(step**2)):.3f}", flush=True)
 
 
-def tuned(robot: str, sensors: SensorEffects) -> Gains:
-    """The gains ``sea-hri tune`` designs for the robot of the matrix (two-link at its start, Panda at q0),
-    for the measurement path the run's controller has: ``--link-velocity observer`` with the sensor effects
-    (``q'`` a filtered difference), ``measured`` without; one period of command latency in the model either way.
-    """
-    link_velocity = "measured" if sensors.dq_source == "plant" else "observer"
-    r = load_robot("two_link", q0=ik_two_link(0.19, 0.7)) if robot == "two_link" else load_robot(robot)
-    result = design_gains(r, 1e-3, config_changes={"link_velocity": link_velocity})
-    print(f"{robot}: {describe(result)}", flush=True)
-    return result.gains
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--robot", choices=("two_link", "panda", "all"), default="all")
@@ -201,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
         "--gains",
         choices=("paper", "tuned"),
         default="paper",
-        help="paper: the V-A gains (Panda: panda_gains); tuned: design_gains for the robot",
+        help="paper: the V-A gains (Panda: panda_gains); tuned: tuned_gains of each case",
     )
     parser.add_argument(
         "--set-gain",
@@ -244,10 +231,20 @@ def main(argv: list[str] | None = None) -> int:
         todo = cases(args.robot, args.quick, sensors, args.duration, args.true_model)
     except ConfigError as exc:
         parser.error(str(exc))
-    gains = {r: tuned(r, sensors) for r in {c.robot for c in todo}} if args.gains == "tuned" else {}
+    gains: dict[str, Gains] = {}
+    per_case: dict[int, Gains] = {}  # --gains tuned: designed for each case
+    if args.gains == "tuned":
+        if args.set_gain or args.floor:
+            parser.error("--gains tuned designs the gains of every case: it takes neither --set-gain nor --floor")
+        for i, c in enumerate(todo):
+            first = (c.robot, c.D_q, c.K_factor) not in {(d.robot, d.D_q, d.K_factor) for d in todo[:i]}
+            per_case[i] = tuned_gains(c).gains
+            if first:
+                print(f"{c.robot}, D_q {c.D_q}, K x{c.K_factor:g}: {describe(tuned_gains(c))}", flush=True)
+                print(f"  {per_case[i]}", flush=True)
     if args.set_gain:
         changes = _changes(args.set_gain, Gains, "--set-gain", parser)
-        gains["two_link"] = dataclasses.replace(gains.get("two_link", Gains()), **changes)
+        gains["two_link"] = dataclasses.replace(Gains(), **changes)
     engagement = None
     if args.set_engagement:
         engagement = EngagementConfig(**_changes(args.set_engagement, EngagementConfig, "--set-engagement", parser))
@@ -256,7 +253,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.floor:
         variants = [("paper", Gains())]
         if "two_link" in gains:
-            variants.append((", ".join(args.set_gain) or "tuned", gains["two_link"]))
+            variants.append((", ".join(args.set_gain), gains["two_link"]))
         print_floor(variants)
         return 0
     print(
@@ -269,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     results: dict[int, CaseResult] = {}
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        futures = {pool.submit(_run, c, gains.get(c.robot), engagement): i for i, c in enumerate(todo)}
+        futures = {pool.submit(_run, c, per_case.get(i, gains.get(c.robot)), engagement): i for i, c in enumerate(todo)}
         for done, fut in enumerate(as_completed(futures), 1):
             i = futures[fut]
             results[i] = fut.result()

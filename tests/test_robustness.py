@@ -16,7 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sea_hri import load_robot
 from sea_hri.app.robustness import (
+    STIFFNESS_TOLERANCE,
     CaseResult,
     Limits,
     RobustnessCase,
@@ -27,11 +29,13 @@ from sea_hri.app.robustness import (
     initial_link_estimate,
     panda_matrix,
     run_case,
+    tuned_gains,
     two_link_corners,
     two_link_matrix,
     violations,
 )
 from sea_hri.control import Gains
+from sea_hri.control.gains import check_gains
 from sea_hri.core.errors import ConfigError
 from sea_hri.model.regressor import Regressors, true_parameters
 from sea_hri.sim.simulation import simulate
@@ -48,6 +52,12 @@ MEASURED: dict[str, dict[str, float | None]] = json.loads(MEASURED_FILE.read_tex
 KQ8_GAINS = Gains(K_q=8.0)
 MEASURED_KQ8_FILE = Path(__file__).parent / "data" / "robustness_two_link_kq8.json"
 MEASURED_KQ8: dict[str, dict[str, float | None]] = json.loads(MEASURED_KQ8_FILE.read_text())
+
+#: The same matrix with the gains ``sea-hri tune --stiffness-tolerance 0.2`` designs for each case's controller
+#: (``python benchmarks/robustness.py --robot two_link --gains tuned --json``
+#: ``tests/data/robustness_two_link_tuned.json``).
+MEASURED_TUNED_FILE = Path(__file__).parent / "data" / "robustness_two_link_tuned.json"
+MEASURED_TUNED: dict[str, dict[str, float | None]] = json.loads(MEASURED_TUNED_FILE.read_text())
 
 #: (factor, floor) of the bound on each figure: ``value <= factor · measured + floor``.
 MARGINS: dict[str, tuple[float, float]] = {
@@ -281,3 +291,27 @@ def test_matrix_case_kq8(case):
     capture starting at ``ω_p = 5`` rad/s keeps the push step from 150 % estimates at 9.70 N·m, 22.6 without it)."""
     r = run_case(case, gains=KQ8_GAINS)
     _check_against_measured(case, r, MEASURED_KQ8.get(case.label))
+
+
+#: The cases of the tuned matrix in the default suite (each with its own design): the start-up sag from half
+#: the parameters on the least damped arm, the capture from 150 % estimates with the stiffness 20 % high, the
+#: true model; the rest with --matrix.
+TUNED_DEFAULT = {
+    "psi_q=0.5 all, psi_th=0, D_q=0.5, K x0.8",
+    "psi_q=1.5 all, psi_th=0, D_q=0.5, K x1.2",
+    "psi_q=1 all, psi_th=1, D_q=2.5, K x1",
+}
+
+
+@pytest.mark.parametrize("case", _matrix_params(TUNED_DEFAULT))
+def test_matrix_case_tuned(case):
+    """The gains designed for what the case's controller knows (docs/robustness.md: every case meets every limit
+    with the sensor effects on). The design meets (34)/(62) for the case's ``D_q`` at the stiffest plant the
+    controller's ``K`` allows, and its loop bounds on the plant's own stiffness."""
+    result = tuned_gains(case)
+    K_ctl = case.K_factor * np.asarray(load_robot("two_link").sea.K)
+    assert result.ok and result.noise_ok
+    assert check_gains(result.gains, K_ctl / (1.0 - STIFFNESS_TOLERANCE), case.D_q).ok
+    r = run_case(case, gains=result.gains)
+    _check_against_measured(case, r, MEASURED_TUNED.get(case.label))
+

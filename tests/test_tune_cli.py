@@ -68,6 +68,8 @@ def test_tune_bad_input_exits_2(tmp_path, capsys):
     assert "--rate" in capsys.readouterr().err
     assert main(["tune", "two_link", "--latency", "-1"]) == 2
     assert "--latency" in capsys.readouterr().err
+    assert main(["tune", "two_link", "--stiffness-tolerance", "0.5"]) == 2
+    assert "--stiffness-tolerance" in capsys.readouterr().err
     assert main(["tune", "no_such_robot_xyz"]) == 2
 
 

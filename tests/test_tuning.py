@@ -198,6 +198,38 @@ def test_design_gains_refuses_bad_arguments(two_link):
         design_gains(two_link, 0.0)
     with pytest.raises(ConfigError, match="margin"):
         design_gains(two_link, 1e-3, margin=1.0)
+    for tol in (-0.1, 0.5, float("nan")):
+        with pytest.raises(ConfigError, match="stiffness_tolerance"):
+            design_gains(two_link, 1e-3, stiffness_tolerance=tol)
+
+
+def test_a_stiffness_tolerance_keeps_the_bounds_on_the_real_stiffness():
+    """Designed from a stiffness 20 % high, with ``stiffness_tolerance = 0.2``, the gains meet the damping and
+    noise bounds on the plant of the real stiffness; designed without it they miss the noise bound there. The
+    robustness matrix's ``D_q = 0.5`` arm, q' from the link velocity observer; measured: with the tolerance
+    damping ratio 0.103, noise 0.498 N·m per step on the real plant, without it 0.561 and 0.608."""
+    from sea_hri.app.robustness import ik_two_link
+
+    true_robot = load_robot("two_link", q0=ik_two_link(0.19, 0.7))
+    true_robot = true_robot.with_sea(true_robot.sea.replace(D_q=np.full(2, 0.5)))
+    high = true_robot.with_sea(true_robot.sea.replace(K=1.2 * np.asarray(true_robot.sea.K)))
+    changes = {"link_velocity": "observer"}
+    qs = sample_configurations(high, center=true_robot.q0)
+    robust = design_gains(high, 1e-3, configurations=qs, config_changes=changes, stiffness_tolerance=0.2)
+    plain = design_gains(high, 1e-3, configurations=qs, config_changes=changes)
+    assert robust.stiffness_tolerance == 0.2 and robust.ok and robust.noise_ok
+    on_true = evaluate_gains(true_robot, robust.gains, 1e-3, qs, config_changes=changes)
+    assert on_true.modes[0].damping_ratio >= DAMPING_RATIO_MIN
+    assert on_true.noise_step_Nm <= NOISE_STEP_MAX_NM
+    # the result's figures are the worst over the three plants, so they bound those of the real one
+    assert robust.noise_step_Nm >= on_true.noise_step_Nm - 1e-12
+    assert robust.least_damped.damping_ratio <= on_true.modes[0].damping_ratio + 1e-12
+    # the conditions hold for the stiffest plant of the range, K^/(1 − 0.2)
+    assert check_gains(robust.gains, np.asarray(high.sea.K) / 0.8, 0.5).ok
+    assert robust.report.ok
+    # without the tolerance the design is good for the stiffness it was given only
+    assert plain.noise_ok
+    assert evaluate_gains(true_robot, plain.gains, 1e-3, qs, config_changes=changes).noise_step_Nm > NOISE_STEP_MAX_NM
 
 
 # -- the scenario keys: [controller] gains = "auto" and the default / refused plant step ------------

@@ -24,6 +24,7 @@ and the plant advances one period under the torque the drive applies and the for
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -35,6 +36,7 @@ import pinocchio as pin
 
 from ..control import ControllerConfig, Gains, HRIController
 from ..control.trajectory import Circle, Trajectory, paper_circle
+from ..control.tuning import TuningResult, design_gains, sample_configurations
 from ..core.errors import ConfigError, MeasurementError, SeaHriError
 from ..core.measurement import Measurement
 from ..core.validation import integer, positive
@@ -294,11 +296,49 @@ class _Setup:
     t2: float
 
 
-def _setup(case: RobustnessCase, controller: Mapping[str, Any] | None, gains: Gains | None) -> _Setup:
+def _robots(case: RobustnessCase) -> tuple[SEARobot, SEARobot]:
+    """The plant's robot (its ``D_q`` the case's) and the controller's (the same, its ``K`` scaled by ``K_factor``)."""
     robot = load_robot(case.robot)
     if case.D_q is not None:
         robot = robot.with_sea(robot.sea.replace(D_q=np.full(robot.n, float(case.D_q))))
-    ctl_robot = robot.with_sea(robot.sea.replace(K=np.asarray(robot.sea.K, dtype=float) * case.K_factor))
+    return robot, robot.with_sea(robot.sea.replace(K=np.asarray(robot.sea.K, dtype=float) * case.K_factor))
+
+
+#: The fraction by which the matrix's controller may have the spring stiffness wrong (its ``K`` × 0.8 … 1.2):
+#: what :func:`tuned_gains` designs for.
+STIFFNESS_TOLERANCE = 0.2
+
+
+@functools.lru_cache(maxsize=32)
+def _tuned(robot_name: str, D_q: float | None, K_factor: float, link_velocity: str) -> TuningResult:
+    case = RobustnessCase(robot_name, D_q=D_q, K_factor=K_factor)
+    _, ctl_robot = _robots(case)
+    q0 = ik_two_link(0.19, 0.7) if robot_name == "two_link" else ctl_robot.q0
+    return design_gains(
+        ctl_robot,
+        _DT_S,
+        configurations=sample_configurations(ctl_robot, center=q0),
+        config_changes={"link_velocity": link_velocity},
+        stiffness_tolerance=STIFFNESS_TOLERANCE,
+    )
+
+
+def tuned_gains(case: RobustnessCase) -> TuningResult:
+    """The gains ``sea-hri tune --stiffness-tolerance 0.2`` designs for what the case's controller knows.
+
+    That is the controller's robot: its spring stiffness (``K_factor`` × the plant's, known within
+    :data:`STIFFNESS_TOLERANCE`), the plant's ``D_q`` as the lower bound (34)/(62) are designed for, at the
+    matrix's start configuration (two-link: ``x = (0.19, 0.7)`` m; Panda: ``q0``), at 1 kHz, with one period of
+    command latency in the checked loop and the measurement path the case's controller has (the link velocity
+    observer on a filtered-difference ``q'``, else the measured ``q'``). The estimates ``ψ^_q(0)``, ``ψ^_θ(0)``
+    do not enter the design. Cached per process (a design takes ~10 s).
+    """
+    link_velocity = "measured" if case.sensors.dq_source == "plant" else "observer"
+    return _tuned(case.robot, case.D_q, case.K_factor, link_velocity)
+
+
+def _setup(case: RobustnessCase, controller: Mapping[str, Any] | None, gains: Gains | None) -> _Setup:
+    robot, ctl_robot = _robots(case)
     trajectory: Trajectory
     human: HumanModel
     if case.robot == "two_link":

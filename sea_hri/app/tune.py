@@ -1,16 +1,18 @@
 """The ``tune`` subcommand: gains designed for a robot, its SEAs and the control rate.
 
 ``sea-hri tune ROBOT [--sea FILE] [--rate HZ] [--lock JOINT ...] [--q0 RAD ...] [--latency CYCLES]
-[--link-velocity measured|observer] [--out FILE]`` runs :func:`sea_hri.control.tuning.design_gains` and
-writes a ``[controller.gains]`` TOML table (to ``--out``, else to standard output) that meets (34)/(62)
-with the margin :data:`~sea_hri.control.tuning.CONDITION_MARGIN`, whose sampled closed loop, without
-command latency and with ``--latency`` periods of it (default
+[--link-velocity measured|observer] [--stiffness-tolerance FRACTION] [--out FILE]`` runs
+:func:`sea_hri.control.tuning.design_gains` and writes a ``[controller.gains]`` TOML table (to ``--out``, else
+to standard output) that meets (34)/(62) with the margin :data:`~sea_hri.control.tuning.CONDITION_MARGIN`,
+whose sampled closed loop, without command latency and with ``--latency`` periods of it (default
 :data:`~sea_hri.control.tuning.LATENCY_CYCLES`), has no mode with a damping ratio below
 :data:`~sea_hri.control.tuning.DAMPING_RATIO_MIN`, and whose rms per-step torque change from the
 sensor noise stays below :data:`~sea_hri.control.tuning.NOISE_STEP_MAX_NM`; it prints the conditions,
 the noise figure, the least-damped and the slowest modes to standard error. Exit 1 if no gains of the
 search reach the damping bound (the best found are still written); the noise bound is reported, met or
 NOT MET (on stiff SEAs (62) needs a ``β K_θ`` that carries the ``q`` noise above it: docs/tuning.md).
+``--stiffness-tolerance δ`` designs for a spring stiffness known only within ``±δ`` (the bounds then hold on
+the plants of stiffness ``K/(1 ± δ)`` too).
 """
 
 from __future__ import annotations
@@ -56,10 +58,14 @@ def describe(result: TuningResult) -> str:
     L = result.latency_cycles
     loops = f"no latency and {L} period(s) of it" if L else "no command latency"
     with_latency = " with the latency" if L else ""
+    tol = result.stiffness_tolerance
+    plants = f", stiffness K and K/(1 +- {tol:g})" if tol > 0.0 else ""
     out = [
-        f"(34)/(62) with margin {result.margin:g} (lhs >= {result.margin:g} rhs): "
+        f"(34)/(62) with margin {result.margin:g} (lhs >= {result.margin:g} rhs"
+        + (f", stiffness K/(1 - {tol:g})" if tol > 0.0 else "")
+        + "): "
         + ", ".join(f"{c.name} ratio {c.ratio:.3g}" for c in result.report.conditions if c.required),
-        f"damping bound {result.damping_ratio_min:g} ({loops}): "
+        f"damping bound {result.damping_ratio_min:g} ({loops}{plants}): "
         f"{'met' if result.least_damped.damping_ratio >= result.damping_ratio_min else 'NOT MET'} "
         f"over {len(result.configurations)} configurations, {result.evaluated} candidates",
         f"noise: rms per-step |dtau| {result.noise_step_Nm:.3g} N*m from the sensor noise{with_latency} "
@@ -77,12 +83,24 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         raise ConfigError(f"--rate must be > 0 Hz, got {args.rate}", key="--rate")
     if args.latency < 0:
         raise ConfigError(f"--latency must be >= 0 control periods, got {args.latency}", key="--latency")
+    if not 0.0 <= args.stiffness_tolerance < 0.5:
+        raise ConfigError(
+            f"--stiffness-tolerance must be in [0, 0.5) (a fraction of K), got {args.stiffness_tolerance}",
+            key="--stiffness-tolerance",
+        )
     robot = load_robot(args.robot, sea_file=args.sea, locked_joints=args.lock or None, q0=args.q0)
     changes = {"link_velocity": args.link_velocity}
     # at q0 and 5 configurations spread around it
-    result = design_gains(robot, 1.0 / args.rate, latency_cycles=args.latency, config_changes=changes)
+    result = design_gains(
+        robot,
+        1.0 / args.rate,
+        latency_cycles=args.latency,
+        config_changes=changes,
+        stiffness_tolerance=args.stiffness_tolerance,
+    )
     command = f"sea-hri tune {args.robot}" + (f" --sea {args.sea}" if args.sea else "") + f" --rate {args.rate:g}"
     command += f" --latency {args.latency} --link-velocity {args.link_velocity}"
+    command += f" --stiffness-tolerance {args.stiffness_tolerance:g}" if args.stiffness_tolerance else ""
     command += "".join(f" --lock {j}" for j in args.lock or ())
     command += (" --q0 " + " ".join(f"{x:g}" for x in args.q0)) if args.q0 else ""
     header = f"{command}\n{describe(result)}"
@@ -137,6 +155,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         choices=("measured", "observer"),
         default="measured",
         help="the q' the law will get: measured, or the link velocity observer (a differentiated potentiometer)",
+    )
+    p.add_argument(
+        "--stiffness-tolerance",
+        metavar="FRACTION",
+        type=float,
+        default=0.0,
+        help="the fraction by which the SEA stiffness K may be off (e.g. 0.2): every bound is then also checked on "
+        "the plants of stiffness K/(1 +- FRACTION), the conditions on the stiffest (default 0: K exact)",
     )
     p.add_argument("--out", metavar="FILE", default=None, help="write the table here (default: standard output)")
     p.set_defaults(func=_cmd_tune)

@@ -33,6 +33,15 @@ grid over ``(ω_θ T, β T)`` within the caps :data:`MOTOR_RATE_DT_MAX`, :data:`
 largest ``ω_q``, and the largest ``α_q`` of 16, 8 1/s (else ``base``'s), that keep what it reached.
 :attr:`TuningResult.ok` says whether (34)/(62) and the damping bound were reached,
 :attr:`TuningResult.noise_ok` whether the noise bound was.
+
+**Stiffness tolerance.** With ``stiffness_tolerance = δ > 0`` the spring stiffness ``K^`` the design is
+given may be off by ``±δ`` (``K^ ∈ [(1 − δ) K, (1 + δ) K]``): the gains still follow from ``K^``, and
+every candidate is also checked on the plants of stiffness ``K^/(1 + δ)`` and ``K^/(1 − δ)``, the
+controller then using that stiffness (as its online stiffness fit, item 16 of docs/equations.md §13,
+makes it within the first 0.1 s); a candidate is judged by its least-damped mode and its largest noise
+figure over the three. (34) and (62) are met with the margin ``μ`` for the stiffest, ``K^/(1 − δ)``: both
+only get easier as ``K`` falls ((34)'s right side is ``max K²/4``; (62c)'s grows with ``K²`` and its left
+side holds (34)'s slack), so they then hold over the whole range.
 """
 
 from __future__ import annotations
@@ -498,7 +507,8 @@ class TuningResult:
     """Result of :func:`design_gains`.
 
     Attributes:
-        gains: The gains found. report: (34)/(39)/(62) for them.
+        gains: The gains found. report: (34)/(39)/(62) for them (with a stiffness tolerance ``δ``: for the
+            stiffest plant, ``K/(1 − δ)``).
         modes: Every mode over the sampled configurations of both loops checked (no latency and
             ``latency_cycles``), least damped first.
         bandwidths_rad_s: ``(ω_θ, β, ω_q)`` of the gains found [rad/s].
@@ -510,6 +520,8 @@ class TuningResult:
         noise_step_Nm: Rms per-step ``|Δτ|`` from :class:`SensorNoise` in the latency loop [N·m].
         noise_step_max_Nm: The bound on it that was asked for [N·m].
         rate_caps: ``(β T, (K_θ/B) T)`` caps of the search. period_s: The control period ``T`` [s].
+        stiffness_tolerance: The fraction ``δ`` by which ``K`` could be off; ``modes`` and ``noise_step_Nm``
+            are then those of the three plants ``K``, ``K/(1 ± δ)``.
     """
 
     gains: Gains
@@ -525,6 +537,7 @@ class TuningResult:
     noise_step_max_Nm: float = math.inf
     rate_caps: tuple[float, float] = (BETA_DT_MAX, MOTOR_RATE_DT_MAX)
     period_s: float = 1e-3
+    stiffness_tolerance: float = 0.0
 
     @property
     def least_damped(self) -> Mode:
@@ -617,6 +630,7 @@ def design_gains(
     config_changes: dict[str, object] | None = None,
     noise: SensorNoise | None = None,
     noise_step_max_Nm: float = NOISE_STEP_MAX_NM,
+    stiffness_tolerance: float = 0.0,
 ) -> TuningResult:
     """Search gains for ``robot`` at the control period ``control_dt_s`` [s] (module docstring).
 
@@ -627,10 +641,13 @@ def design_gains(
     (:func:`noise_step_rms`, the stationary rms per-step ``|Δτ|`` from ``noise`` in the latency loop) is
     within :data:`NOISE_BUDGET_MOTOR_LEVEL` of ``noise_step_max_Nm``; if none is, the least noisy of those
     that reach ``damping_ratio_min``; else the best damped. Then the largest ``K_q`` and ``α_q`` that keep
-    what that candidate reached.
+    what that candidate reached. ``stiffness_tolerance`` ``δ`` ∈ [0, 0.5): the fraction by which ``robot.sea.K``
+    may be off; every candidate is then also checked on the plants of stiffness ``K/(1 ± δ)`` (module
+    docstring), which triples the cost of the search.
 
     Raises:
-        ConfigError: a non-positive period, margin ≤ 1, a negative latency or a non-positive noise bound.
+        ConfigError: a non-positive period, margin ≤ 1, a negative latency, a non-positive noise bound or a
+            stiffness tolerance outside [0, 0.5).
     """
     if not (control_dt_s > 0 and math.isfinite(control_dt_s)):
         raise ConfigError(f"control_dt_s = {control_dt_s!r} must be > 0")
@@ -640,9 +657,17 @@ def design_gains(
         raise ConfigError(f"latency_cycles = {latency_cycles!r} must be an integer >= 0")
     if not noise_step_max_Nm > 0.0:
         raise ConfigError(f"noise_step_max_Nm = {noise_step_max_Nm!r} must be > 0 N·m")
+    if not 0.0 <= stiffness_tolerance < 0.5:
+        raise ConfigError(f"stiffness_tolerance = {stiffness_tolerance!r} must be in [0, 0.5) (a fraction of K)")
     qs = sample_configurations(robot) if configurations is None else list(configurations)
     inertia = link_inertias(robot, qs)
     T = control_dt_s
+    K_hat = np.asarray(robot.sea.K, dtype=float)
+    plants = [robot] + [
+        robot.with_sea(robot.sea.replace(K=K_hat / (1.0 + d)))
+        for d in ((stiffness_tolerance, -stiffness_tolerance) if stiffness_tolerance > 0.0 else ())
+    ]
+    stiffest = plants[-1]  # the conditions are met for it, and so for every stiffness of the range
     evaluated = 0
     Candidate = tuple[tuple[int, float], tuple[float, float, float], Gains, LoopFigures | None]
 
@@ -660,13 +685,17 @@ def design_gains(
     def judge(g: Gains, omegas: tuple[float, float, float]) -> Candidate:
         nonlocal evaluated
         evaluated += 1
-        fig = evaluate_gains(robot, g, T, qs, latency_cycles=latency_cycles, config_changes=config_changes, noise=noise)
+        figs = [
+            evaluate_gains(plant, g, T, qs, latency_cycles=latency_cycles, config_changes=config_changes, noise=noise)
+            for plant in plants
+        ]
+        fig = figs[0] if len(figs) == 1 else _worst(figs)
         return rank(fig), omegas, g, fig
 
     def score(x_theta: float, x_beta: float, x_q: float) -> Candidate:
         omegas = (x_theta / T, x_beta / T, x_q / T)
         try:
-            g = gains_from_bandwidths(robot, *omegas, inertia, margin, base)
+            g = gains_from_bandwidths(stiffest, *omegas, inertia, margin, base)
         except ConfigError:
             return (-1, 0.0), omegas, Gains(), None
         return judge(g, omegas)
@@ -720,7 +749,7 @@ def design_gains(
             break
     _, omegas, g, fig = best
     assert fig is not None
-    report = check_gains(g, robot.sea.K, robot.sea.D_q)
+    report = check_gains(g, stiffest.sea.K, robot.sea.D_q)
     return TuningResult(
         gains=g,
         report=report,
@@ -735,6 +764,17 @@ def design_gains(
         noise_step_max_Nm=noise_step_max_Nm,
         rate_caps=(BETA_DT_MAX, MOTOR_RATE_DT_MAX),
         period_s=T,
+        stiffness_tolerance=float(stiffness_tolerance),
+    )
+
+
+def _worst(figs: Sequence[LoopFigures]) -> LoopFigures:
+    """One :class:`LoopFigures` of several plants: all their modes (least damped first), the largest noise figure."""
+    key = lambda m: m.damping_ratio  # noqa: E731
+    return LoopFigures(
+        tuple(sorted((m for f in figs for m in f.modes), key=key)),
+        tuple(sorted((m for f in figs for m in f.modes_latency), key=key)),
+        max(f.noise_step_Nm for f in figs),
     )
 
 
@@ -749,10 +789,12 @@ def tuned_gains(
     center: np.ndarray | None = None,
     latency_cycles: int = LATENCY_CYCLES,
     link_velocity: str = "measured",
+    stiffness_tolerance: float = 0.0,
 ) -> TuningResult:
     """:func:`design_gains` at :func:`sample_configurations` around ``center`` (default ``q0``) [rad],
-    with ``latency_cycles`` of command latency checked and the ``link_velocity`` the controller will use,
-    cached in memory per robot (model, task, ``center``), SEA, rate, latency and link velocity."""
+    with ``latency_cycles`` of command latency checked, the ``link_velocity`` the controller will use and the
+    ``stiffness_tolerance`` (fraction of ``K``), cached in memory per robot (model, task, ``center``), SEA, rate,
+    latency, link velocity and tolerance."""
     sea = robot.sea
     base = Gains() if base is None else base
     center = np.asarray(robot.q0 if center is None else center, dtype=float)
@@ -768,6 +810,7 @@ def tuned_gains(
         base,
         int(latency_cycles),
         str(link_velocity),
+        float(stiffness_tolerance),
     )
     if key not in _CACHE:
         qs = sample_configurations(robot, center=center)
@@ -778,5 +821,6 @@ def tuned_gains(
             configurations=qs,
             latency_cycles=latency_cycles,
             config_changes={"link_velocity": link_velocity},
+            stiffness_tolerance=stiffness_tolerance,
         )
     return _CACHE[key]
