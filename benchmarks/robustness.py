@@ -14,7 +14,9 @@ two-link cases; the Panda's ψ_q 0.5 / 1.5 with ψ_θ = 0). ``--no-sensors`` run
 ``--gains tuned`` replaces the default gains (the paper's V-A gains on the two-link arm, ``panda_gains`` on the
 Panda) by those :func:`sea_hri.app.robustness.tuned_gains` designs for each case: ``sea-hri tune``'s design
 for what that case's controller knows (its spring stiffness, the plant's ``D_q`` as the lower bound, the
-measurement path), at the matrix's start configuration, with one period of latency in the checked loop.
+measurement path), at the matrix's start configuration, with one period of latency in the checked loop and the
+stiffness known within ``--stiffness-tolerance`` (default 0.2, the matrix's ``K`` error; 0: designed for the
+controller's ``K`` as if it were exact).
 ``--set-gain K_q=8`` changes one gain of the two-link
 arm's (``Gains`` field name and value, repeatable; e.g. the paper's V-A gains with ``K_q = 8`` instead of 20,
 which damps their 16 Hz mode; see ``docs/robustness.md``). ``--set-engagement omega_capture_rad_s=5`` changes one
@@ -46,6 +48,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 import numpy as np
 
 from sea_hri.app.robustness import (
+    STIFFNESS_TOLERANCE,
     CaseResult,
     Limits,
     RobustnessCase,
@@ -191,6 +194,12 @@ def main(argv: list[str] | None = None) -> int:
         help="paper: the V-A gains (Panda: panda_gains); tuned: tuned_gains of each case",
     )
     parser.add_argument(
+        "--stiffness-tolerance",
+        type=float,
+        default=STIFFNESS_TOLERANCE,
+        help=f"with --gains tuned: the fraction of K the design allows for (default {STIFFNESS_TOLERANCE:g})",
+    )
+    parser.add_argument(
         "--set-gain",
         action="append",
         default=[],
@@ -238,9 +247,10 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("--gains tuned designs the gains of every case: it takes neither --set-gain nor --floor")
         for i, c in enumerate(todo):
             first = (c.robot, c.D_q, c.K_factor) not in {(d.robot, d.D_q, d.K_factor) for d in todo[:i]}
-            per_case[i] = tuned_gains(c).gains
+            result = tuned_gains(c, args.stiffness_tolerance)
+            per_case[i] = result.gains
             if first:
-                print(f"{c.robot}, D_q {c.D_q}, K x{c.K_factor:g}: {describe(tuned_gains(c))}", flush=True)
+                print(f"{c.robot}, D_q {c.D_q}, K x{c.K_factor:g}: {describe(result)}", flush=True)
                 print(f"  {per_case[i]}", flush=True)
     if args.set_gain:
         changes = _changes(args.set_gain, Gains, "--set-gain", parser)

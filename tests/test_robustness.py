@@ -305,9 +305,9 @@ TUNED_DEFAULT = {
 
 @pytest.mark.parametrize("case", _matrix_params(TUNED_DEFAULT))
 def test_matrix_case_tuned(case):
-    """The gains designed for what the case's controller knows (docs/robustness.md: every case meets every limit
-    with the sensor effects on). The design meets (34)/(62) for the case's ``D_q`` at the stiffest plant the
-    controller's ``K`` allows, and its loop bounds on the plant's own stiffness."""
+    """The gains designed for what the case's controller knows (docs/robustness.md: 136 of 144 cases meet every
+    limit with the sensor effects on, one diverges). The design meets (34)/(62) for the case's ``D_q`` at the
+    stiffest plant the tolerance allows for the controller's ``K``."""
     result = tuned_gains(case)
     K_ctl = case.K_factor * np.asarray(load_robot("two_link").sea.K)
     assert result.ok and result.noise_ok

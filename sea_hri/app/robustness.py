@@ -310,7 +310,7 @@ STIFFNESS_TOLERANCE = 0.2
 
 
 @functools.lru_cache(maxsize=32)
-def _tuned(robot_name: str, D_q: float | None, K_factor: float, link_velocity: str) -> TuningResult:
+def _tuned(robot_name: str, D_q: float | None, K_factor: float, link_velocity: str, tolerance: float) -> TuningResult:
     case = RobustnessCase(robot_name, D_q=D_q, K_factor=K_factor)
     _, ctl_robot = _robots(case)
     q0 = ik_two_link(0.19, 0.7) if robot_name == "two_link" else ctl_robot.q0
@@ -319,22 +319,23 @@ def _tuned(robot_name: str, D_q: float | None, K_factor: float, link_velocity: s
         _DT_S,
         configurations=sample_configurations(ctl_robot, center=q0),
         config_changes={"link_velocity": link_velocity},
-        stiffness_tolerance=STIFFNESS_TOLERANCE,
+        stiffness_tolerance=tolerance,
     )
 
 
-def tuned_gains(case: RobustnessCase) -> TuningResult:
+def tuned_gains(case: RobustnessCase, stiffness_tolerance: float = STIFFNESS_TOLERANCE) -> TuningResult:
     """The gains ``sea-hri tune --stiffness-tolerance 0.2`` designs for what the case's controller knows.
 
-    That is the controller's robot: its spring stiffness (``K_factor`` × the plant's, known within
-    :data:`STIFFNESS_TOLERANCE`), the plant's ``D_q`` as the lower bound (34)/(62) are designed for, at the
-    matrix's start configuration (two-link: ``x = (0.19, 0.7)`` m; Panda: ``q0``), at 1 kHz, with one period of
-    command latency in the checked loop and the measurement path the case's controller has (the link velocity
-    observer on a filtered-difference ``q'``, else the measured ``q'``). The estimates ``ψ^_q(0)``, ``ψ^_θ(0)``
-    do not enter the design. Cached per process (a design takes ~10 s).
+    That is the controller's robot: its spring stiffness (``K_factor`` × the plant's, known within the fraction
+    ``stiffness_tolerance``, default :data:`STIFFNESS_TOLERANCE`; 0: as if exact), the plant's ``D_q`` as the
+    lower bound (34)/(62) are designed for, at the matrix's start configuration (two-link: ``x = (0.19, 0.7)``
+    m; Panda: ``q0``), at 1 kHz, with one period of command latency in the checked loop and the measurement
+    path the case's controller has (the link velocity observer on a filtered-difference ``q'``, else the
+    measured ``q'``). The estimates ``ψ^_q(0)``, ``ψ^_θ(0)`` do not enter the design. Cached per process (a
+    design takes ~10 s; ~3 s without the tolerance).
     """
     link_velocity = "measured" if case.sensors.dq_source == "plant" else "observer"
-    return _tuned(case.robot, case.D_q, case.K_factor, link_velocity)
+    return _tuned(case.robot, case.D_q, case.K_factor, link_velocity, float(stiffness_tolerance))
 
 
 def _setup(case: RobustnessCase, controller: Mapping[str, Any] | None, gains: Gains | None) -> _Setup:
