@@ -12,7 +12,7 @@ total wall time. ``--quick`` runs only the corners (:func:`~sea_hri.app.robustne
 two-link cases; the Panda's ψ_q 0.5 / 1.5 with ψ_θ = 0). ``--no-sensors`` runs the same cases with
 :meth:`SensorEffects.off() <sea_hri.app.robustness.SensorEffects.off>` (the controller sees the plant's state).
 ``--gains tuned`` replaces the default gains (the paper's V-A gains on the two-link arm, ``panda_gains`` on the
-Panda) by those :func:`sea_hri.app.robustness.tuned_gains` designs for each case: ``sea-hri tune``'s design
+Panda) by those :func:`sea_hri.app.robustness.case_gains` designs for each case: ``sea-hri tune``'s design
 for what that case's controller knows (its spring stiffness, the plant's ``D_q`` as the lower bound, the
 measurement path), at the matrix's start configuration, with one period of latency in the checked loop and the
 stiffness known within ``--stiffness-tolerance`` (default 0.2, the matrix's ``K`` error; 0: designed for the
@@ -53,11 +53,11 @@ from sea_hri.app.robustness import (
     Limits,
     RobustnessCase,
     SensorEffects,
+    case_gains,
     format_table,
     missed_counts,
     panda_matrix,
     run_case,
-    tuned_gains,
     two_link_corners,
     two_link_matrix,
     violations,
@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
         "--gains",
         choices=("paper", "tuned"),
         default="paper",
-        help="paper: the V-A gains (Panda: panda_gains); tuned: tuned_gains of each case",
+        help="paper: the V-A gains (Panda: panda_gains); tuned: case_gains of each case",
     )
     parser.add_argument(
         "--stiffness-tolerance",
@@ -247,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("--gains tuned designs the gains of every case: it takes neither --set-gain nor --floor")
         for i, c in enumerate(todo):
             first = (c.robot, c.D_q, c.K_factor) not in {(d.robot, d.D_q, d.K_factor) for d in todo[:i]}
-            result = tuned_gains(c, args.stiffness_tolerance)
+            result = case_gains(c, args.stiffness_tolerance)
             per_case[i] = result.gains
             if first:
                 print(f"{c.robot}, D_q {c.D_q}, K x{c.K_factor:g}: {describe(result)}", flush=True)

@@ -25,11 +25,11 @@ from sea_hri.app.robustness import (
     SensorEffects,
     _setup,
     calibration_for,
+    case_gains,
     format_table,
     initial_link_estimate,
     panda_matrix,
     run_case,
-    tuned_gains,
     two_link_corners,
     two_link_matrix,
     violations,
@@ -308,7 +308,7 @@ def test_matrix_case_tuned(case):
     """The gains designed for what the case's controller knows (docs/robustness.md: 136 of 144 cases meet every
     limit with the sensor effects on, one diverges). The design meets (34)/(62) for the case's ``D_q`` at the
     stiffest plant the tolerance allows for the controller's ``K``."""
-    result = tuned_gains(case)
+    result = case_gains(case)
     K_ctl = case.K_factor * np.asarray(load_robot("two_link").sea.K)
     assert result.ok and result.noise_ok
     assert check_gains(result.gains, K_ctl / (1.0 - STIFFNESS_TOLERANCE), case.D_q).ok

@@ -63,6 +63,22 @@ def test_tune_writes_a_gains_table_that_meets_the_conditions(tmp_path, capsys):
     assert gains.K_theta / 0.5 * 1e-3 <= MOTOR_RATE_DT_MAX * (1 + 1e-5)
 
 
+def test_tune_with_a_stiffness_tolerance(tmp_path, capsys):
+    """The V-A two-link SEAs (K = 50 N·m/rad) known to within 20 %, at the V-A start (q0 = 0 is the stretched,
+    singular pose): the conditions hold at K/0.8, and the command in the header carries the option (measured:
+    least damping ratio 0.146 over the three plants)."""
+    out = tmp_path / "gains.toml"
+    args = ["tune", "two_link", "--stiffness-tolerance", "0.2", "--q0", "0.7771", "1.0573", "--out", str(out)]
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert "damping bound 0.1 (no latency and 1 period(s) of it, stiffness K and K/(1 +- 0.2)): met" in err
+    assert "(lhs >= 2 rhs, stiffness K/(1 - 0.2))" in err
+    assert "--stiffness-tolerance 0.2" in out.read_text()
+    table = tomllib.loads(out.read_text())["controller"]["gains"]
+    gains = Gains(**{GAIN_KEYS[k]: (tuple(v) if isinstance(v, list) else v) for k, v in table.items()})
+    assert check_gains(gains, 50.0 / 0.8, 2.5).ok
+
+
 def test_tune_bad_input_exits_2(tmp_path, capsys):
     assert main(["tune", "two_link", "--rate", "0"]) == 2
     assert "--rate" in capsys.readouterr().err

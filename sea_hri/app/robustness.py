@@ -305,7 +305,7 @@ def _robots(case: RobustnessCase) -> tuple[SEARobot, SEARobot]:
 
 
 #: The fraction by which the matrix's controller may have the spring stiffness wrong (its ``K`` × 0.8 … 1.2):
-#: what :func:`tuned_gains` designs for.
+#: what :func:`case_gains` designs for.
 STIFFNESS_TOLERANCE = 0.2
 
 
@@ -323,7 +323,7 @@ def _tuned(robot_name: str, D_q: float | None, K_factor: float, link_velocity: s
     )
 
 
-def tuned_gains(case: RobustnessCase, stiffness_tolerance: float = STIFFNESS_TOLERANCE) -> TuningResult:
+def case_gains(case: RobustnessCase, stiffness_tolerance: float = STIFFNESS_TOLERANCE) -> TuningResult:
     """The gains ``sea-hri tune --stiffness-tolerance 0.2`` designs for what the case's controller knows.
 
     That is the controller's robot: its spring stiffness (``K_factor`` × the plant's, known within the fraction
