@@ -245,13 +245,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.gains == "tuned":
         if args.set_gain or args.floor:
             parser.error("--gains tuned designs the gains of every case: it takes neither --set-gain nor --floor")
+        designed: set[tuple[str, float | None, float]] = set()
         for i, c in enumerate(todo):
-            first = (c.robot, c.D_q, c.K_factor) not in {(d.robot, d.D_q, d.K_factor) for d in todo[:i]}
-            result = case_gains(c, args.stiffness_tolerance)
+            result = case_gains(c, args.stiffness_tolerance)  # cached: one design per (robot, D_q, K)
             per_case[i] = result.gains
-            if first:
+            if (c.robot, c.D_q, c.K_factor) not in designed:
+                designed.add((c.robot, c.D_q, c.K_factor))
                 print(f"{c.robot}, D_q {c.D_q}, K x{c.K_factor:g}: {describe(result)}", flush=True)
-                print(f"  {per_case[i]}", flush=True)
+                print(f"  {result.gains}", flush=True)
     if args.set_gain:
         changes = _changes(args.set_gain, Gains, "--set-gain", parser)
         gains["two_link"] = dataclasses.replace(Gains(), **changes)

@@ -314,4 +314,3 @@ def test_matrix_case_tuned(case):
     assert check_gains(result.gains, K_ctl / (1.0 - STIFFNESS_TOLERANCE), case.D_q).ok
     r = run_case(case, gains=result.gains)
     _check_against_measured(case, r, MEASURED_TUNED.get(case.label))
-
