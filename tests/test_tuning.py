@@ -276,6 +276,23 @@ def test_auto_gains_in_a_scenario_are_the_tuners():
         _scenario(**{"controller.gains": "automatic"})
 
 
+def test_auto_gains_take_the_stiffness_tolerance_and_the_link_velocity_of_the_scenario():
+    from sea_hri.scenario import build
+
+    base = Gains(R=3.0, kappa=0.5)
+    setup = build(_scenario(**{"controller.gains_stiffness_tolerance": 0.2}))
+    assert setup.gains == tuned_gains(setup.robot, 1e-3, base=base, center=Q_FIG6, stiffness_tolerance=0.2).gains
+    assert setup.gains != tuned_gains(setup.robot, 1e-3, base=base, center=Q_FIG6).gains
+    observer = build(_scenario(**{"controller.config": {"link_velocity": "observer"}}))
+    expected = tuned_gains(observer.robot, 1e-3, base=base, center=Q_FIG6, link_velocity="observer").gains
+    assert observer.gains == expected
+    for value in (-0.1, 0.5):
+        with pytest.raises(ConfigError, match="controller.gains_stiffness_tolerance"):
+            _scenario(**{"controller.gains_stiffness_tolerance": value})
+    with pytest.raises(ConfigError, match='only read with controller.gains = "auto"'):
+        _scenario(**{"controller.gains": {}, "controller.gains_stiffness_tolerance": 0.2})
+
+
 def test_scenario_plant_step_default_and_refusal():
     from sea_hri.scenario import build, build_plant, build_robot
 

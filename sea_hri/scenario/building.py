@@ -164,8 +164,9 @@ def build_gains(scenario: Scenario, robot: SEARobot | None = None) -> Gains:
             number of parameters of ``ψ_q``).
 
     With ``[controller] gains = "auto"`` the gains are designed for ``robot`` (required then) and
-    the control rate by :func:`sea_hri.control.tuning.tuned_gains` around the initial configuration
-    (cached per robot, SEA, configuration and rate).
+    the control rate by :func:`sea_hri.control.tuning.tuned_gains` around the initial configuration, for the
+    ``link_velocity`` of ``[controller.config]`` (default ``"measured"``) and the
+    ``gains_stiffness_tolerance`` (cached per robot, SEA, configuration, rate, link velocity and tolerance).
 
     Raises:
         ConfigError: invalid gain; the message names the ``controller.gains`` key.
@@ -177,7 +178,16 @@ def build_gains(scenario: Scenario, robot: SEARobot | None = None) -> Gains:
             )
         base = Gains(R=scenario.controller.R, kappa=scenario.controller.kappa)
         center = initial_configuration(scenario, robot)
-        return tuned_gains(robot, scenario.control_dt_s, base=base, center=center).gains
+        link_velocity = str(dict(scenario.controller.config).get("link_velocity", "measured"))
+        tolerance = scenario.controller.gains_stiffness_tolerance
+        return tuned_gains(
+            robot,
+            scenario.control_dt_s,
+            base=base,
+            center=center,
+            link_velocity=link_velocity,
+            stiffness_tolerance=tolerance,
+        ).gains
     if robot is not None:
         inverse = {fld: key for key, fld in GAIN_KEYS.items()}
         for fld, value in scenario.controller.gains:

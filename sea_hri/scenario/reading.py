@@ -290,6 +290,12 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
         gains: tuple[tuple[str, float | tuple[float, ...]], ...] = ()
     else:
         gains = read_gains(t)
+    tolerance = t.number("gains_stiffness_tolerance", 0.0, minimum=0.0)
+    if t.has("gains_stiffness_tolerance") and not auto_gains:
+        raise ConfigError(
+            'controller.gains_stiffness_tolerance is only read with controller.gains = "auto"',
+            key="controller.gains_stiffness_tolerance",
+        )
     measure, R, kappa = read_intent(t, default_measure="force", task_kind=kind)
     config_t = t.table("config")
     config = tuple((k, freeze(v)) for k, v in sorted(config_t.doc.items()))
@@ -319,6 +325,7 @@ def _parse_controller(t: Table, kind: str) -> ControllerSection:
         kind=ctrl,
         gains=gains,
         auto_gains=auto_gains,
+        gains_stiffness_tolerance=tolerance,
         intent=measure,
         R=R,
         kappa=kappa,

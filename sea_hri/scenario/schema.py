@@ -52,6 +52,8 @@ Schema (``[table]``: keys; *italic* = optional, default in parentheses)::
     derivative_filter_rad_s = 50   # baselines only: filter of dθ_d/dt
     gains = "auto"                 # optional, instead of [controller.gains]: designed for the robot,
                                    # its SEAs and the control rate (sea_hri.control.tuning, as `sea-hri tune`)
+    gains_stiffness_tolerance = 0  # with gains = "auto": the stiffness may be off by this fraction, in [0, 0.5)
+                                   # (`sea-hri tune --stiffness-tolerance`)
     [controller.gains]             # the paper's symbols (defaults: section V-A)
     alpha_q_per_s, K_q_Nms_per_rad, L_q, alpha_theta_per_s, K_theta_Nms_per_rad, L_theta,
     beta_per_s, K_e_Nm_per_rad, L_o
@@ -339,6 +341,8 @@ class ControllerSection:
         gains: ``Gains`` fields given in the file, as ``((field, value), ...)`` (others: defaults).
         auto_gains: ``gains = "auto"``: the gains are designed for the robot
             (:func:`sea_hri.control.tuning.design_gains`) when the scenario is built.
+        gains_stiffness_tolerance: With ``auto_gains``: the fraction by which the SEA stiffness may be off,
+            in [0, 0.5) (``sea-hri tune --stiffness-tolerance``; 0: as if exact).
         intent: ``force`` | ``tau_o`` | ``tau_ext``.
         R: Region radius (9)/(65) [N or N·m], ≥ 0 (``inf`` allowed).
         R_key: The file key of ``R`` (``R_N`` or ``R_Nm``, from the measure and the task kind;
@@ -355,6 +359,7 @@ class ControllerSection:
     kind: str = "proposed"
     gains: tuple[tuple[str, Any], ...] = ()
     auto_gains: bool = False
+    gains_stiffness_tolerance: float = 0.0
     intent: str = "force"
     R: float = 2.0
     kappa: float = 0.7
@@ -369,6 +374,12 @@ class ControllerSection:
         if self.kind not in CONTROLLER_KINDS:
             raise ConfigError(
                 f"controller.kind = {self.kind!r} is unknown; known: {list(CONTROLLER_KINDS)}", key="controller.kind"
+            )
+        if not 0.0 <= self.gains_stiffness_tolerance < 0.5:
+            raise ConfigError(
+                f"controller.gains_stiffness_tolerance = {self.gains_stiffness_tolerance!r} must be in [0, 0.5) "
+                "(a fraction of the stiffness)",
+                key="controller.gains_stiffness_tolerance",
             )
         if self.intent not in ("force", "tau_o", "tau_ext"):
             raise ConfigError(
