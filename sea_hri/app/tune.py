@@ -30,6 +30,7 @@ from ..control.tuning import (
     MOTOR_RATE_DT_MAX,
     NOISE_STEP_MAX_NM,
     TuningResult,
+    check_stiffness_tolerance,
     design_gains,
 )
 from ..core.errors import ConfigError
@@ -83,11 +84,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         raise ConfigError(f"--rate must be > 0 Hz, got {args.rate}", key="--rate")
     if args.latency < 0:
         raise ConfigError(f"--latency must be >= 0 control periods, got {args.latency}", key="--latency")
-    if not 0.0 <= args.stiffness_tolerance < 0.5:
-        raise ConfigError(
-            f"--stiffness-tolerance must be in [0, 0.5) (a fraction of K), got {args.stiffness_tolerance}",
-            key="--stiffness-tolerance",
-        )
+    check_stiffness_tolerance(args.stiffness_tolerance, "--stiffness-tolerance")
     robot = load_robot(args.robot, sea_file=args.sea, locked_joints=args.lock or None, q0=args.q0)
     changes = {"link_velocity": args.link_velocity}
     # at q0 and 5 configurations spread around it

@@ -618,6 +618,20 @@ def link_inertias(robot: SEARobot, configurations: Sequence[np.ndarray]) -> np.n
     return np.min(np.array(diag), axis=0)
 
 
+#: The stiffness tolerance must be below this fraction (``K/(1 − δ)`` stays finite and within a factor 2 of ``K``).
+STIFFNESS_TOLERANCE_MAX = 0.5
+
+
+def check_stiffness_tolerance(value: float, key: str = "stiffness_tolerance") -> float:
+    """``value`` as a float if it is a stiffness tolerance in [0, :data:`STIFFNESS_TOLERANCE_MAX`) (a fraction
+    of ``K``), else a :class:`ConfigError` naming ``key`` (the argument, option or scenario key the user gave)."""
+    if not 0.0 <= value < STIFFNESS_TOLERANCE_MAX:
+        raise ConfigError(
+            f"{key} = {value!r} must be in [0, {STIFFNESS_TOLERANCE_MAX:g}) (a fraction of the stiffness K)", key=key
+        )
+    return float(value)
+
+
 def design_gains(
     robot: SEARobot,
     control_dt_s: float = 1e-3,
@@ -657,8 +671,7 @@ def design_gains(
         raise ConfigError(f"latency_cycles = {latency_cycles!r} must be an integer >= 0")
     if not noise_step_max_Nm > 0.0:
         raise ConfigError(f"noise_step_max_Nm = {noise_step_max_Nm!r} must be > 0 N·m")
-    if not 0.0 <= stiffness_tolerance < 0.5:
-        raise ConfigError(f"stiffness_tolerance = {stiffness_tolerance!r} must be in [0, 0.5) (a fraction of K)")
+    check_stiffness_tolerance(stiffness_tolerance)
     qs = sample_configurations(robot) if configurations is None else list(configurations)
     inertia = link_inertias(robot, qs)
     T = control_dt_s

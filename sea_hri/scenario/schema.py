@@ -126,6 +126,7 @@ from typing import Any
 
 from ..control.baselines import HardSwitchConfig, ImpedanceSwitchConfig
 from ..control.trajectory import Circle, Constant, HeldOrientation, Sinusoid, Trajectory
+from ..control.tuning import check_stiffness_tolerance
 from ..core.errors import ConfigError
 from ..core.validation import positive
 from ..interaction.obstacles import Obstacle
@@ -375,12 +376,7 @@ class ControllerSection:
             raise ConfigError(
                 f"controller.kind = {self.kind!r} is unknown; known: {list(CONTROLLER_KINDS)}", key="controller.kind"
             )
-        if not 0.0 <= self.gains_stiffness_tolerance < 0.5:
-            raise ConfigError(
-                f"controller.gains_stiffness_tolerance = {self.gains_stiffness_tolerance!r} must be in [0, 0.5) "
-                "(a fraction of the stiffness)",
-                key="controller.gains_stiffness_tolerance",
-            )
+        check_stiffness_tolerance(self.gains_stiffness_tolerance, "controller.gains_stiffness_tolerance")
         if self.intent not in ("force", "tau_o", "tau_ext"):
             raise ConfigError(
                 f"controller.intent.measure = {self.intent!r} is unknown; known: ['force', 'tau_o', 'tau_ext']",
